@@ -1,0 +1,80 @@
+"""Command line: ``seiko-drake run SCENARIO.yaml`` and ``seiko-drake graph SCENARIO.yaml``."""
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from seiko_drake.errors import SeikoError
+
+
+def _load(args):
+    from seiko_drake.scenario import load_scenario
+    return load_scenario(args.scenario, overrides=args.set)
+
+
+def _cmd_run(args) -> int:
+    from seiko_drake.run import run_scenario
+    scenario = _load(args)
+    meshcat = None
+    if args.meshcat:
+        from pydrake.geometry import Meshcat
+        meshcat = Meshcat()
+        print(f"Meshcat: {meshcat.web_url()}", flush=True)
+    metrics = run_scenario(scenario, meshcat=meshcat, record_dir=args.record,
+                           progress=not args.quiet, duration_s=args.duration)
+    print(json.dumps(metrics, indent=2))
+    if args.record:
+        print(f"wrote {Path(args.record) / 'replay.html'} and the logs, plots, metrics")
+    if args.meshcat and not args.quiet:
+        input("Simulation done; press Enter to close the Meshcat server.")
+    return 0
+
+
+def _cmd_graph(args) -> int:
+    from seiko_drake.run import graphviz
+    dot = graphviz(_load(args))
+    out = Path(args.output)
+    if out.suffix == ".dot":
+        out.write_text(dot)
+    else:
+        exe = shutil.which("dot")
+        if exe is None:
+            raise SeikoError(f"writing {out.suffix!r} needs GraphViz's 'dot' program "
+                             "(apt-get install graphviz); or ask for a .dot file")
+        subprocess.run([exe, f"-T{out.suffix[1:]}", "-o", str(out)], input=dot.encode(),
+                       check=True)
+    print(f"wrote {out}")
+    return 0
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="seiko-drake", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="simulate a scenario")
+    run.add_argument("scenario", help="a diagrams/*.yaml scenario file")
+    run.add_argument("--meshcat", action="store_true", help="serve the live Meshcat view")
+    run.add_argument("--record", metavar="DIR",
+                     help="write replay.html, metrics.json, config.yaml, logs and plots")
+    run.add_argument("--duration", type=float, help="override the scenario's duration (s)")
+    run.add_argument("--set", metavar="YAML", help="inline YAML overriding scenario fields")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(func=_cmd_run)
+    graph = sub.add_parser("graph", help="write the GraphViz picture of the Diagram")
+    graph.add_argument("scenario")
+    graph.add_argument("-o", "--output", required=True, help="FILE.dot, FILE.svg, FILE.png")
+    graph.add_argument("--set", metavar="YAML")
+    graph.set_defaults(func=_cmd_graph)
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except SeikoError as e:
+        print(f"seiko-drake: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,185 @@
+"""The simulated robot's sensors: what a real Talos gives the controller, and nothing more.
+
+``TalosSensors`` reads the plant's (sampled) output ports and produces:
+
+- ``wrench_<effector>`` (6): the F/T reading of each effector, [torque; force] of the
+  environment on the robot, at the effector frame origin, expressed in the effector frame.
+  It is the reaction force of the weld that carries the contact link (Drake's F/T sensor
+  idiom, pydrake-notes §2.5), with the contact link's own weight compensated (a tare with
+  the link's known mass, as an F/T driver does with its tool mass).
+- ``joint_position``, ``joint_velocity`` (n): encoders, in the robot description's order.
+- ``joint_torque`` (n): the applied (net) actuation of each joint's servo.
+- ``imu_angular_velocity`` (3): gyroscope, angular velocity of the IMU link in its frame.
+- ``imu_orientation`` (4): the attitude estimate of the IMU (quaternion w, x, y, z of R_WI).
+
+Each signal can carry Gaussian noise and a constant bias. The noise is a deterministic
+function of (seed, time-step index, port), so that runs are reproducible and the system has
+no hidden state.
+"""
+
+import dataclasses
+import zlib
+
+import numpy as np
+from pydrake.common.value import Value
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialForce, SpatialVelocity
+from pydrake.systems.framework import LeafSystem
+
+from seiko_drake.errors import ConfigError, ModelError
+from seiko_drake.robot import RobotDescription
+
+
+@dataclasses.dataclass
+class NoiseConfig:
+    std: float = 0.0   # standard deviation, per component, in the signal's unit
+    bias: float = 0.0  # constant offset, per component
+
+
+@dataclasses.dataclass
+class SensorConfig:
+    seed: int = 0
+    ft_force: NoiseConfig = dataclasses.field(default_factory=NoiseConfig)     # N
+    ft_torque: NoiseConfig = dataclasses.field(default_factory=NoiseConfig)    # N*m
+    joint_position: NoiseConfig = dataclasses.field(default_factory=NoiseConfig)  # rad
+    joint_velocity: NoiseConfig = dataclasses.field(default_factory=NoiseConfig)  # rad/s
+    joint_torque: NoiseConfig = dataclasses.field(default_factory=NoiseConfig)    # N*m
+    gyro: NoiseConfig = dataclasses.field(default_factory=NoiseConfig)            # rad/s
+
+    def validate(self) -> None:
+        for f in dataclasses.fields(self):
+            if f.name == "seed":
+                continue
+            n = getattr(self, f.name)
+            if not (np.isfinite(n.std) and n.std >= 0 and np.isfinite(n.bias)):
+                raise ConfigError(f"sensors.{f.name}: std must be >= 0 and bias finite, "
+                                  f"got std={n.std!r}, bias={n.bias!r}")
+
+
+class TalosSensors(LeafSystem):
+    """Encoders, joint torque sensors, F/T sensors and IMU of the simulated Talos.
+
+    .. pydrake_system::
+
+        name: TalosSensors
+        input_ports:
+        - plant_state
+        - reaction_forces
+        - net_actuation
+        - body_poses
+        - body_spatial_velocities
+        output_ports:
+        - wrench_left_foot
+        - wrench_right_foot
+        - wrench_left_hand
+        - wrench_right_hand
+        - joint_position
+        - joint_velocity
+        - joint_torque
+        - imu_angular_velocity
+        - imu_orientation
+    """
+
+    def __init__(self, plant, robot: RobotDescription, *, config: SensorConfig | None = None,
+                 period: float):
+        super().__init__()
+        self._config = config or SensorConfig()
+        self._config.validate()
+        self._period = float(period)
+        n = robot.n
+        self._q_idx = np.array([plant.GetJointByName(j).position_start()
+                                for j in robot.joint_names])
+        self._v_idx = np.array([plant.num_positions() + plant.GetJointByName(j).velocity_start()
+                                for j in robot.joint_names])
+        # Actuators were added in joint order, so net actuation is already in joint order;
+        # keep an explicit map anyway (cheap, and robust to other actuators).
+        act_of_joint = {plant.get_joint_actuator(a).joint().name(): int(a)
+                        for a in plant.GetJointActuatorIndices()}
+        self._u_idx = np.array([act_of_joint[j] for j in robot.joint_names])
+        gravity = plant.gravity_field().gravity_vector()
+        tmp_ctx = plant.CreateDefaultContext()
+        self._ft = []
+        for eff in robot.effectors:
+            joint = plant.GetJointByName(eff.sensor_joint)
+            child = joint.child_body()
+            if child.name() != eff.frame:
+                raise ModelError(f"sensor joint {eff.sensor_joint!r} carries {child.name()!r}, "
+                                 f"not the effector frame {eff.frame!r}")
+            X_CJc = joint.frame_on_child().GetFixedPoseInBodyFrame()
+            if not X_CJc.IsNearlyIdentity(1e-12):
+                raise ModelError(f"sensor joint {eff.sensor_joint!r}: child frame is not "
+                                 "the effector frame")
+            mass = child.default_mass()
+            p_EEcm = child.CalcCenterOfMassInBodyFrame(tmp_ctx) if mass > 0 else np.zeros(3)
+            self._ft.append((eff.name, int(joint.index()), int(child.index()), mass,
+                             np.asarray(p_EEcm), gravity))
+        self._imu_index = int(plant.GetBodyByName(robot.imu_body).index())
+
+        self._state_port = self.DeclareVectorInputPort(
+            "plant_state", plant.num_positions() + plant.num_velocities())
+        self._reaction_port = self.DeclareAbstractInputPort(
+            "reaction_forces", Value([SpatialForce()]))
+        self._actuation_port = self.DeclareVectorInputPort(
+            "net_actuation", plant.num_actuated_dofs())
+        self._poses_port = self.DeclareAbstractInputPort(
+            "body_poses", Value([RigidTransform()]))
+        self._velocities_port = self.DeclareAbstractInputPort(
+            "body_spatial_velocities", Value([SpatialVelocity()]))
+
+        for k, (name, *_rest) in enumerate(self._ft):
+            self.DeclareVectorOutputPort(
+                f"wrench_{name}", 6, lambda ctx, out, k=k: self._calc_wrench(ctx, out, k))
+        self.DeclareVectorOutputPort("joint_position", n, self._calc_joint_position)
+        self.DeclareVectorOutputPort("joint_velocity", n, self._calc_joint_velocity)
+        self.DeclareVectorOutputPort("joint_torque", n, self._calc_joint_torque)
+        self.DeclareVectorOutputPort("imu_angular_velocity", 3, self._calc_gyro)
+        self.DeclareVectorOutputPort("imu_orientation", 4, self._calc_imu_orientation)
+
+    # ------------------------------------------------------------------------------
+    def _noisy(self, ctx, value: np.ndarray, noise: NoiseConfig, port_tag: str) -> np.ndarray:
+        if noise.std == 0.0 and noise.bias == 0.0:
+            return value
+        out = value + noise.bias
+        if noise.std > 0.0:
+            step = int(round(ctx.get_time() / self._period))
+            rng = np.random.default_rng(
+                [self._config.seed, step, zlib.crc32(port_tag.encode())])
+            out = out + noise.std * rng.standard_normal(value.shape)
+        return out
+
+    def _calc_wrench(self, ctx, out, k):
+        name, joint_index, body_index, mass, p_EEcm, gravity = self._ft[k]
+        F_CJc = self._reaction_port.Eval(ctx)[joint_index]
+        torque = -np.asarray(F_CJc.rotational())
+        force = -np.asarray(F_CJc.translational())
+        if mass > 0.0:
+            R_WE = self._poses_port.Eval(ctx)[body_index].rotation()
+            f_weight_E = R_WE.inverse().multiply(mass * gravity)
+            force = force - f_weight_E
+            torque = torque - np.cross(p_EEcm, f_weight_E)
+        torque = self._noisy(ctx, torque, self._config.ft_torque, f"{name}_torque")
+        force = self._noisy(ctx, force, self._config.ft_force, f"{name}_force")
+        out.SetFromVector(np.concatenate([torque, force]))
+
+    def _calc_joint_position(self, ctx, out):
+        x = self._state_port.Eval(ctx)
+        out.SetFromVector(self._noisy(ctx, x[self._q_idx], self._config.joint_position, "q"))
+
+    def _calc_joint_velocity(self, ctx, out):
+        x = self._state_port.Eval(ctx)
+        out.SetFromVector(self._noisy(ctx, x[self._v_idx], self._config.joint_velocity, "v"))
+
+    def _calc_joint_torque(self, ctx, out):
+        u = self._actuation_port.Eval(ctx)
+        out.SetFromVector(self._noisy(ctx, u[self._u_idx], self._config.joint_torque, "tau"))
+
+    def _calc_gyro(self, ctx, out):
+        V_WI = self._velocities_port.Eval(ctx)[self._imu_index]
+        R_WI = self._poses_port.Eval(ctx)[self._imu_index].rotation()
+        w_I = R_WI.inverse().multiply(V_WI.rotational())
+        out.SetFromVector(self._noisy(ctx, w_I, self._config.gyro, "gyro"))
+
+    def _calc_imu_orientation(self, ctx, out):
+        R_WI = self._poses_port.Eval(ctx)[self._imu_index].rotation()
+        q = R_WI.ToQuaternion()
+        out.SetFromVector(np.array([q.w(), q.x(), q.y(), q.z()]))

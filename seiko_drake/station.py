@@ -1,0 +1,271 @@
+"""The simulated, position-controlled Talos ("station"): plant, contact, servos, sensors.
+
+This is the stand-in for the real robot. The controller side of seiko-drake only ever
+talks to it through the ports listed in :class:`TalosStation` (joint commands in; encoder,
+torque, F/T and IMU readings out). Ground-truth ports (``plant_state``, ``contact_results``)
+are exported for evaluation and visualisation only, never for control.
+
+Physics (pydrake-notes §2.6-§2.7):
+- discrete MultibodyPlant (1 ms default) with the SAP solver;
+- each controlled joint is a JointActuator with PdControllerGains (p = K of
+  models/talos.yaml = the joint flexibility model of SEIKO, d = servo_damping_s * K) and
+  the robot's effort limit; driven through the plant's desired-state input port;
+- compliant-hydroelastic box soles and ball hands against rigid world geometry.
+"""
+
+import dataclasses
+import math
+import typing
+
+import numpy as np
+from pydrake.geometry import (
+    AddCompliantHydroelasticProperties, Box, MeshcatVisualizer, MeshcatVisualizerParams,
+    ProximityProperties, Role, Sphere,
+)
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
+from pydrake.multibody.plant import (
+    AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig,
+)
+from pydrake.multibody.tree import PdControllerGains, SpatialInertia
+from pydrake.systems.framework import DiagramBuilder
+
+from seiko_drake.errors import ConfigError
+from seiko_drake.robot import RobotDescription, load_robot_description
+from seiko_drake.sensors import SensorConfig, TalosSensors
+from seiko_drake.talos_urdf import add_robot_to_plant
+from seiko_drake.world import Handrail, SideWall, Slope, Stairs, Table, Wall, add_world
+
+PropConfig = typing.Union[Wall, SideWall, Stairs, Slope, Table, Handrail]
+
+
+@dataclasses.dataclass
+class HandLoad:
+    """An unmodelled load carried by a hand, upstream of its F/T sensor (at the wrist), so
+    the hand's contact sensor does not see it, as with the paper's load on the ball hand."""
+    effector: str = "right_hand"
+    mass_kg: float = 0.0
+    time_s: float = 0.0  # when it is attached (0: from the start)
+
+
+@dataclasses.dataclass
+class ModelErrors:
+    """What the simulated robot has that the controller's model does not know."""
+    torso_extra_mass_kg: float = 0.0           # paper: +6.3 kg on the real robot (§11)
+    torso_mass_offset_m: typing.List[float] = dataclasses.field(
+        default_factory=lambda: [0.0, 0.0, 0.1])  # in the torso link frame
+    hand_loads: typing.List[HandLoad] = dataclasses.field(default_factory=list)
+    stiffness_scale: float = 1.0               # simulated K = scale * model K
+    friction: float = 0.8                      # Coulomb friction of every contact surface
+
+
+@dataclasses.dataclass
+class StationConfig:
+    time_step: float = 0.001                   # s, plant step
+    discrete_contact_approximation: str = "sap"
+    robot_file: str = ""                       # empty: the packaged models/talos.yaml
+    props: typing.List[PropConfig] = dataclasses.field(default_factory=list)
+    model_errors: ModelErrors = dataclasses.field(default_factory=ModelErrors)
+    sensors: SensorConfig = dataclasses.field(default_factory=SensorConfig)
+
+    def validate(self, robot: RobotDescription) -> None:
+        if not (math.isfinite(self.time_step) and 0 < self.time_step <= 0.01):
+            raise ConfigError(f"station.time_step must be in (0, 0.01] s, got {self.time_step!r}")
+        if self.discrete_contact_approximation not in ("sap", "lagged", "similar"):
+            raise ConfigError(
+                "station.discrete_contact_approximation must be 'sap', 'lagged' or 'similar' "
+                f"(PD actuators need a SAP-based solver), got "
+                f"{self.discrete_contact_approximation!r}")
+        e = self.model_errors
+        if not (math.isfinite(e.torso_extra_mass_kg) and e.torso_extra_mass_kg >= 0):
+            raise ConfigError("model_errors.torso_extra_mass_kg must be >= 0, "
+                              f"got {e.torso_extra_mass_kg!r}")
+        if len(e.torso_mass_offset_m) != 3:
+            raise ConfigError("model_errors.torso_mass_offset_m must have 3 components")
+        if not (math.isfinite(e.stiffness_scale) and e.stiffness_scale > 0):
+            raise ConfigError(f"model_errors.stiffness_scale must be > 0, got {e.stiffness_scale!r}")
+        for i, load in enumerate(e.hand_loads):
+            if load.effector not in robot.effector_names or "hand" not in load.effector:
+                raise ConfigError(f"model_errors.hand_loads[{i}].effector = {load.effector!r} "
+                                  "is not a hand effector")
+            if not (math.isfinite(load.mass_kg) and load.mass_kg >= 0):
+                raise ConfigError(f"model_errors.hand_loads[{i}].mass_kg must be >= 0")
+            if not (math.isfinite(load.time_s) and load.time_s >= 0):
+                raise ConfigError(f"model_errors.hand_loads[{i}].time_s must be >= 0")
+        self.sensors.validate()
+
+
+def _compliant(modulus: float, dissipation: float, margin: float, friction: float,
+               resolution_hint: float) -> ProximityProperties:
+    props = ProximityProperties()
+    AddCompliantHydroelasticProperties(resolution_hint, modulus, props)
+    props.AddProperty("hydroelastic", "hunt_crossley_dissipation", dissipation)
+    props.AddProperty("hydroelastic", "margin", margin)
+    props.AddProperty("material", "coulomb_friction", CoulombFriction(friction, friction))
+    return props
+
+
+class TalosStation:
+    """Builds the station Diagram and keeps handles on its parts.
+
+    Exported ports of ``self.diagram``:
+
+    - inputs: ``desired_state`` (2n: theta_cmd then its rate, joint order of the robot
+      description == actuator order), ``applied_spatial_force`` (external pushes);
+    - sensor outputs: ``wrench_<effector>`` (6 each), ``joint_position``,
+      ``joint_velocity``, ``joint_torque`` (n each), ``imu_angular_velocity`` (3),
+      ``imu_orientation`` (4);
+    - ground truth (evaluation only): ``plant_state``, ``contact_results``, ``body_poses``.
+    """
+
+    def __init__(self, config: StationConfig | None = None, *, meshcat=None,
+                 robot: RobotDescription | None = None):
+        self.config = config or StationConfig()
+        self.robot = robot or load_robot_description(self.config.robot_file or None)
+        self.config.validate(self.robot)
+        robot = self.robot
+        cfg = self.config
+        builder = DiagramBuilder()
+        plant, scene_graph = AddMultibodyPlant(
+            MultibodyPlantConfig(
+                time_step=cfg.time_step,
+                discrete_contact_approximation=cfg.discrete_contact_approximation,
+                contact_model="hydroelastic_with_fallback"),
+            builder)
+        self.plant, self.scene_graph = plant, scene_graph
+        self.instance = add_robot_to_plant(plant, robot, with_visuals=meshcat is not None)
+        add_world(plant, cfg.props, cfg.model_errors.friction)
+        self._add_contact_geometry()
+        self._add_actuators()
+        self._add_loads()
+        plant.Finalize()
+        self._set_default_pose()
+
+        sensors = builder.AddSystem(TalosSensors(plant, robot, config=cfg.sensors,
+                                                 period=cfg.time_step))
+        sensors.set_name("sensors")
+        builder.Connect(plant.get_state_output_port(), sensors.GetInputPort("plant_state"))
+        builder.Connect(plant.get_reaction_forces_output_port(),
+                        sensors.GetInputPort("reaction_forces"))
+        builder.Connect(plant.get_net_actuation_output_port(),
+                        sensors.GetInputPort("net_actuation"))
+        builder.Connect(plant.get_body_poses_output_port(), sensors.GetInputPort("body_poses"))
+        builder.Connect(plant.get_body_spatial_velocities_output_port(),
+                        sensors.GetInputPort("body_spatial_velocities"))
+        self.sensors = sensors
+
+        builder.ExportInput(plant.get_desired_state_input_port(self.instance), "desired_state")
+        builder.ExportInput(plant.get_applied_spatial_force_input_port(),
+                            "applied_spatial_force")
+        for i in range(sensors.num_output_ports()):
+            port = sensors.get_output_port(i)
+            builder.ExportOutput(port, port.get_name())
+        builder.ExportOutput(plant.get_state_output_port(), "plant_state")
+        builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
+        builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
+
+        if meshcat is not None:
+            MeshcatVisualizer.AddToBuilder(
+                builder, scene_graph, meshcat,
+                MeshcatVisualizerParams(role=Role.kIllustration, prefix="visual"))
+            ContactVisualizer.AddToBuilder(
+                builder, plant, meshcat,
+                ContactVisualizerParams(newtons_per_meter=400.0, newton_meters_per_meter=20.0,
+                                        prefix="contact_forces"))
+        self.diagram = builder.Build()
+        self.diagram.set_name("talos_station")
+
+    # -- construction helpers ---------------------------------------------------------
+    def _add_contact_geometry(self):
+        plant, robot, c = self.plant, self.robot, self.robot.contact
+        mu = self.config.model_errors.friction
+        sole = c.sole_size
+        for eff in robot.effectors:
+            body = plant.GetBodyByName(eff.frame, self.instance)
+            if eff.type == "plane":
+                # Box with its bottom face on the sole frame (z up).
+                X_SG = RigidTransform([0.0, 0.0, sole[2] / 2])
+                shape = Box(*sole)
+                props = _compliant(c.hydroelastic_modulus, c.hunt_crossley_dissipation,
+                                   c.margin, mu, resolution_hint=sole[2])
+            else:
+                radius = next(a.ball_radius for a in robot.added_links if a.name == eff.frame)
+                X_SG = RigidTransform()
+                shape = Sphere(radius)
+                props = _compliant(c.hand_hydroelastic_modulus, c.hunt_crossley_dissipation,
+                                   c.margin, mu, resolution_hint=radius / 2)
+            plant.RegisterCollisionGeometry(body, X_SG, shape, f"{eff.name}_contact", props)
+            if plant.geometry_source_is_registered() and eff.type == "plane":
+                plant.RegisterVisualGeometry(body, X_SG, shape, f"{eff.name}_sole_visual",
+                                             np.array([0.2, 0.2, 0.25, 0.6]))
+
+    def _add_actuators(self):
+        plant, robot = self.plant, self.robot
+        scale = self.config.model_errors.stiffness_scale
+        for spec, K, d in zip(robot.joints, robot.K, robot.damping):
+            joint = plant.GetJointByName(spec.name, self.instance)
+            actuator = plant.AddJointActuator(f"{spec.name}_servo", joint,
+                                              effort_limit=spec.effort)
+            actuator.set_controller_gains(PdControllerGains(p=scale * K, d=scale * d))
+
+    def _add_loads(self):
+        plant, e = self.plant, self.config.model_errors
+        torso = plant.GetBodyByName(self.robot.torso_body, self.instance)
+        body = plant.AddRigidBody(
+            "torso_load", self.instance,
+            SpatialInertia.PointMass(e.torso_extra_mass_kg, np.zeros(3))
+            if e.torso_extra_mass_kg > 0 else SpatialInertia.Zero())
+        plant.WeldFrames(torso.body_frame(), body.body_frame(),
+                         RigidTransform(np.asarray(e.torso_mass_offset_m, dtype=float)))
+        self.hand_load_bodies = []
+        for i, load in enumerate(e.hand_loads):
+            eff = self.robot.effector(load.effector)
+            joint = plant.GetJointByName(eff.sensor_joint, self.instance)
+            parent = joint.frame_on_parent()
+            mass0 = load.mass_kg if load.time_s == 0.0 else 0.0
+            body = plant.AddRigidBody(
+                f"{load.effector}_load_{i}", self.instance,
+                SpatialInertia.PointMass(mass0, np.zeros(3)) if mass0 > 0
+                else SpatialInertia.Zero())
+            plant.WeldFrames(parent, body.body_frame(), RigidTransform())
+            self.hand_load_bodies.append((load, body))
+
+    def _set_default_pose(self):
+        """Default posture, soles flat on the ground, feet midpoint at the world origin."""
+        plant, robot = self.plant, self.robot
+        for name, angle in zip(robot.joint_names, robot.default_posture):
+            plant.GetJointByName(name, self.instance).set_default_angle(angle)
+        ctx = plant.CreateDefaultContext()
+        base = plant.GetBodyByName(robot.base_body, self.instance)
+        plant.SetFreeBodyPose(ctx, base, RigidTransform())
+        X_BL = plant.GetBodyByName(robot.effector("left_foot").frame).EvalPoseInWorld(ctx)
+        X_BR = plant.GetBodyByName(robot.effector("right_foot").frame).EvalPoseInWorld(ctx)
+        R_WB = X_BL.rotation().inverse()
+        p_mid_B = 0.5 * (X_BL.translation() + X_BR.translation())
+        X_WB = RigidTransform(R_WB, -R_WB.multiply(p_mid_B))
+        plant.SetDefaultFloatingBaseBodyPose(base, X_WB)
+        self.X_WB_default = X_WB
+
+    # -- run-time helpers ---------------------------------------------------------------
+    def pending_load_events(self) -> list[tuple[float, object, float]]:
+        """(time, body, mass) of the hand loads attached after t = 0."""
+        return sorted([(load.time_s, body, load.mass_kg)
+                       for load, body in self.hand_load_bodies if load.time_s > 0.0],
+                      key=lambda e: e[0])
+
+    def attach_load(self, plant_context, body, mass: float) -> None:
+        """Gives a (welded, massless) load body its mass, during a simulation."""
+        body.SetMass(plant_context, mass)
+
+    def base_height(self, plant_context) -> float:
+        base = self.plant.GetBodyByName(self.robot.base_body, self.instance)
+        return float(base.EvalPoseInWorld(plant_context).translation()[2])
+
+    def base_tilt(self, plant_context) -> float:
+        """Angle (rad) between the base z axis and the world z axis."""
+        base = self.plant.GetBodyByName(self.robot.base_body, self.instance)
+        z = base.EvalPoseInWorld(plant_context).rotation().col(2)
+        return float(math.acos(max(-1.0, min(1.0, z[2]))))
+
+    def default_desired_state(self) -> np.ndarray:
+        return np.concatenate([self.robot.default_posture, np.zeros(self.robot.n)])

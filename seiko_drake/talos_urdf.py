@@ -1,0 +1,189 @@
+"""Talos from the installed example-robot-data package, adapted in memory.
+
+The PAL URDF is CC BY-NC-ND: it is read at run time from the pip-installed package and
+changed only in memory (never written into this repository):
+- ``<transmission>``, ``<gazebo>``, ``<collision>`` and ``<mimic>`` are dropped (Drake makes
+  actuators only from SimpleTransmission; we add ours in code, and all contact geometry is
+  the project's own, see seiko_drake.station);
+- locked joints become fixed joints at their locked angle; removed links go with their
+  whole subtree (the right forearm, replaced by the ball hand);
+- the controlled joints get the limits of the robot description (models/talos.yaml);
+- the project's effector links (hand frames, ball hand) are added;
+- visual STL meshes are converted to cached OBJ files (Meshcat cannot show STL).
+"""
+from __future__ import annotations
+
+import importlib.metadata
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.eigen_geometry import AngleAxis
+from pydrake.math import RollPitchYaw, RotationMatrix
+
+from seiko_drake.errors import ModelError
+from seiko_drake.meshes import stl_to_cached_obj
+from seiko_drake.robot import RobotDescription
+
+_PACKAGE_PREFIX = "package://example-robot-data/"
+
+
+def package_share_dir(package: str = "example-robot-data") -> Path:
+    """The folder of the installed example-robot-data package (a cmeel prefix)."""
+    try:
+        dist = importlib.metadata.distribution(package)
+    except importlib.metadata.PackageNotFoundError as e:
+        raise ModelError(f"the Python package {package!r} is not installed; "
+                         "install the project with pip (see README)") from e
+    share = Path(str(dist.locate_file(f"cmeel.prefix/share/{package}")))
+    if not share.is_dir():
+        raise ModelError(f"{package!r} is installed but {str(share)!r} does not exist")
+    return share
+
+
+def _floats(text: str | None, n: int = 3) -> np.ndarray:
+    if not text:
+        return np.zeros(n)
+    return np.array([float(x) for x in text.split()])
+
+
+def _fmt(v) -> str:
+    return " ".join(f"{x:.12g}" for x in v)
+
+
+def _subtree_links(root: ET.Element, link: str) -> set[str]:
+    children: dict[str, list[str]] = {}
+    for j in root.findall("joint"):
+        children.setdefault(j.find("parent").get("link"), []).append(
+            j.find("child").get("link"))
+    out, stack = set(), [link]
+    while stack:
+        name = stack.pop()
+        if name not in out:
+            out.add(name)
+            stack.extend(children.get(name, []))
+    return out
+
+
+def adapted_urdf(robot: RobotDescription, *, with_visuals: bool = True) -> str:
+    """Returns the adapted URDF text (in memory only)."""
+    share = package_share_dir(robot.urdf_package)
+    urdf_file = share / robot.urdf_path
+    if not urdf_file.is_file():
+        raise ModelError(f"URDF not found in {robot.urdf_package!r}: {str(urdf_file)!r}")
+    root = ET.parse(urdf_file).getroot()
+
+    for tag in ("transmission", "gazebo"):
+        for el in root.findall(tag):
+            root.remove(el)
+    links = {l.get("name"): l for l in root.findall("link")}
+    joints = {j.get("name"): j for j in root.findall("joint")}
+
+    # Removed subtrees.
+    removed: set[str] = set()
+    for name in robot.removed_links:
+        if name not in links:
+            raise ModelError(f"removed_links: no link {name!r} in {urdf_file.name}")
+        removed |= _subtree_links(root, name)
+    for name in removed:
+        root.remove(links.pop(name))
+    for jname, j in list(joints.items()):
+        if j.find("child").get("link") in removed:
+            root.remove(j)
+            del joints[jname]
+
+    # Locked joints -> fixed at their angle (the rotation is baked into the origin).
+    for jname, angle in robot.locked_joints.items():
+        if jname not in joints:
+            raise ModelError(f"locked_joints: no joint {jname!r} in {urdf_file.name}")
+        j = joints[jname]
+        if j.get("type") != "fixed" and angle != 0.0:
+            origin = j.find("origin")
+            axis = _floats(j.find("axis").get("xyz") if j.find("axis") is not None else "1 0 0")
+            R = RotationMatrix(RollPitchYaw(_floats(origin.get("rpy")))).multiply(
+                RotationMatrix(AngleAxis(angle, axis / np.linalg.norm(axis))))
+            origin.set("rpy", _fmt(RollPitchYaw(R).vector()))
+        j.set("type", "fixed")
+
+    for j in joints.values():
+        # <dynamics> (URDF joint friction/damping) is dropped: the PD servo of the station
+        # is the only joint damping, so the controller's spring model stays exact.
+        for tag in ("mimic", "dynamics"):
+            for el in j.findall(tag):
+                j.remove(el)
+        if j.get("type") == "fixed":
+            for tag in ("limit", "axis", "dynamics", "safety_controller"):
+                for el in j.findall(tag):
+                    j.remove(el)
+
+    # Controlled joints: limits of the robot description.
+    for spec in robot.joints:
+        if spec.name not in joints:
+            raise ModelError(f"joints: no joint {spec.name!r} in {urdf_file.name}")
+        j = joints[spec.name]
+        if j.get("type") not in ("revolute", "continuous"):
+            raise ModelError(f"joint {spec.name!r} is {j.get('type')!r}, not revolute")
+        j.set("type", "revolute")
+        for el in j.findall("limit"):
+            j.remove(el)
+        ET.SubElement(j, "limit", lower=repr(spec.lower), upper=repr(spec.upper),
+                      effort=repr(spec.effort), velocity=repr(spec.velocity))
+
+    # Collision geometry is the project's own; visuals converted or dropped.
+    for link in links.values():
+        for c in link.findall("collision"):
+            link.remove(c)
+        for vis in link.findall("visual"):
+            mesh = vis.find("geometry/mesh")
+            if not with_visuals:
+                link.remove(vis)
+            elif mesh is not None:
+                fn = mesh.get("filename")
+                if not fn.startswith(_PACKAGE_PREFIX):
+                    raise ModelError(f"unexpected mesh URI {fn!r}")
+                scale = _floats(mesh.get("scale") or "1 1 1")
+                obj = stl_to_cached_obj(share / fn[len(_PACKAGE_PREFIX):], scale)
+                mesh.set("filename", obj.as_uri())
+                if "scale" in mesh.attrib:
+                    del mesh.attrib["scale"]
+
+    # The project's effector links.
+    for add in robot.added_links:
+        if add.parent not in links:
+            raise ModelError(f"added_links: parent link {add.parent!r} does not exist")
+        link = ET.SubElement(root, "link", name=add.name)
+        if add.mass > 0:
+            inertial = ET.SubElement(link, "inertial")
+            ET.SubElement(inertial, "origin", xyz="0 0 0", rpy="0 0 0")
+            ET.SubElement(inertial, "mass", value=repr(add.mass))
+            I = 0.4 * add.mass * add.ball_radius ** 2  # solid sphere
+            ET.SubElement(inertial, "inertia", ixx=repr(I), iyy=repr(I), izz=repr(I),
+                          ixy="0", ixz="0", iyz="0")
+        if with_visuals:
+            vis = ET.SubElement(link, "visual")
+            ET.SubElement(vis, "origin", xyz="0 0 0", rpy="0 0 0")
+            geo = ET.SubElement(vis, "geometry")
+            ET.SubElement(geo, "sphere", radius=repr(add.ball_radius))
+        joint = ET.SubElement(root, "joint", name=add.joint, type="fixed")
+        ET.SubElement(joint, "parent", link=add.parent)
+        ET.SubElement(joint, "child", link=add.name)
+        ET.SubElement(joint, "origin", xyz=_fmt(add.xyz), rpy="0 0 0")
+        links[add.name] = link
+
+    return ET.tostring(root, encoding="unicode")
+
+
+def add_robot_to_plant(plant, robot: RobotDescription, *, with_visuals: bool = True,
+                       model_name: str | None = None):
+    """Parses the adapted URDF into ``plant`` and returns its model instance.
+
+    No actuators are created (the URDF transmissions are dropped): the simulated station
+    adds its PD-controlled actuators itself; the controller's model needs none.
+    """
+    from pydrake.multibody.parsing import Parser
+
+    parser = Parser(plant, model_name or robot.name)
+    parser.SetAutoRenaming(True)
+    (instance,) = parser.AddModelsFromString(adapted_urdf(robot, with_visuals=with_visuals),
+                                             "urdf")
+    return instance
