@@ -1,0 +1,647 @@
+"""Pure-numpy filters of the SEIKO pipeline (no pydrake systems).
+
+What is here (seiko-reference §4, §5, §6.9, paper eqs. (8), (13), (14)):
+
+* first-order low-pass on vectors and on rotations (slerp), §5 step 4;
+* the time-optimal bang-bang filter on vectors and on rotations, §5 step 5;
+* the reference ("anchor") integration inside the clamp ball, §5 step 2;
+* :class:`CommandProcessor`, the per-effector chain of §5 (eq. 8), and
+  :class:`PushForceFilter`, the push-mode normal-force chain of §4;
+* the complementary wrench filter, eq. (13), and :class:`WrenchDerivative`, §6.9;
+* the effector admittance, eq. (14), end of §5.
+
+State design: **pure functions**, ``(state, input) -> new state``. Filter objects
+(:class:`CommandProcessor`, :class:`PushForceFilter`, :class:`WrenchDerivative`)
+hold parameters only and never mutate themselves; their state is a flat
+``np.ndarray`` (``state_size`` entries) created by ``reset``/``initial_state``,
+passed to ``step`` and returned anew, so a LeafSystem can keep it as numeric
+discrete state. Structured views are given by ``unpack``/``pack``. Rotation
+matrices inside flat states are stored row-major (9 entries) and re-orthonormalised
+on unpack.
+
+Conventions: spatial vectors are [angular; linear] (twists [ω; v], wrenches
+[torque; force]), all in world frame unless stated; poses are 4×4 homogeneous
+matrices X = [[R, p], [0, 1]] (``RigidTransform.GetAsMatrix4()``). Rotation
+increments are applied by left multiplication R ← exp([δ]×) R (seiko-reference §2).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from seiko_drake.errors import ConfigError
+
+# Stacked wrench layout shared by the systems (order of models/talos.yaml effectors):
+# feet are plane contacts ([torque; force], 6), hands point contacts (force, 3).
+EFFECTOR_NAMES: tuple[str, ...] = ("left_foot", "right_foot", "left_hand", "right_hand")
+WRENCH_SIZES: tuple[int, ...] = (6, 6, 3, 3)
+WRENCH_OFFSETS: tuple[int, ...] = (0, 6, 12, 15)
+STACKED_WRENCH_SIZE: int = 18
+
+DT: float = 0.002  # pipeline period Δt, 500 Hz (seiko-reference §1 "Timing")
+
+
+# --------------------------------------------------------------------------- helpers
+def _require(cond: bool, field: str, msg: str, value) -> None:
+    if not cond:
+        raise ConfigError(f"{field} {msg} (got {value!r})")
+
+
+def _positive(obj, *names: str) -> None:
+    cls = type(obj).__name__
+    for name in names:
+        value = getattr(obj, name)
+        _require(
+            isinstance(value, (int, float)) and math.isfinite(value) and value > 0,
+            f"{cls}.{name}", "must be a finite number > 0", value)
+
+
+def _nonnegative(obj, *names: str) -> None:
+    cls = type(obj).__name__
+    for name in names:
+        value = getattr(obj, name)
+        _require(
+            isinstance(value, (int, float)) and math.isfinite(value) and value >= 0,
+            f"{cls}.{name}", "must be a finite number >= 0", value)
+
+
+def skew(w) -> np.ndarray:
+    """[w]×, so that skew(w) @ x == cross(w, x)."""
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def rotvec_exp(w) -> np.ndarray:
+    """exp([w]×) by Rodrigues' formula (Taylor expansion near 0)."""
+    w = np.asarray(w, dtype=float)
+    th2 = float(w @ w)
+    K = skew(w)
+    if th2 < 1e-12:
+        a, b = 1.0 - th2 / 6.0, 0.5 - th2 / 24.0
+    else:
+        th = math.sqrt(th2)
+        a, b = math.sin(th) / th, (1.0 - math.cos(th)) / th2
+    return np.eye(3) + a * K + b * (K @ K)
+
+
+def rotvec_log(R) -> np.ndarray:
+    """log(R)^∨, the rotation vector of R (angle in [0, π]).
+
+    Angle from atan2(|skew part|, (tr R − 1)/2), which is the trace formula of
+    seiko-reference §2 but well conditioned; the axis comes from the skew part,
+    or from the symmetric part near π. Below 1e-6 rad the first-order value
+    (R − Rᵀ)^∨/2 is returned instead of exactly zero, so that the filters converge
+    all the way.
+    """
+    R = np.asarray(R, dtype=float)
+    v = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    s = math.sqrt(float(v @ v))  # sin θ
+    c = max(-1.0, min(1.0, 0.5 * (np.trace(R) - 1.0)))  # cos θ
+    th = math.atan2(s, c)
+    if th < 1e-6:
+        return v
+    if c > -0.9:
+        return (th / s) * v
+    # Near π: (R + Rᵀ)/2 = cos θ I + (1 − cos θ) k kᵀ.
+    B = 0.5 * (R + R.T) - c * np.eye(3)
+    i = int(np.argmax(np.diag(B)))
+    k = B[:, i] / math.sqrt(max(B[i, i], 1e-300) * (1.0 - c))
+    k /= np.linalg.norm(k)
+    if k @ v < 0.0:
+        k = -k
+    return th * k
+
+
+def orthonormalize(R) -> np.ndarray:
+    """Nearest rotation matrix (polar decomposition by SVD)."""
+    U, _, Vt = np.linalg.svd(np.asarray(R, dtype=float))
+    M = U @ Vt
+    if np.linalg.det(M) < 0.0:
+        U[:, -1] = -U[:, -1]
+        M = U @ Vt
+    return M
+
+
+def _renormalize(R) -> np.ndarray:
+    """One Newton step of the polar decomposition, R(3I − RᵀR)/2: removes the
+    rounding drift of a nearly orthonormal R (quadratic convergence)."""
+    return 1.5 * R - 0.5 * R @ (R.T @ R)
+
+
+def pose(R, p) -> np.ndarray:
+    """4×4 homogeneous matrix from R (3×3) and p (3)."""
+    X = np.eye(4)
+    X[:3, :3] = R
+    X[:3, 3] = p
+    return X
+
+
+# --------------------------------------------------------------------------- low-pass
+def lowpass_alpha(cutoff_hz: float, dt: float = DT) -> float:
+    """α = (1 − ωΔt/2)/(1 + ωΔt/2), ω = 2π f_c (seiko-reference §5 step 4).
+
+    At Δt = 0.002 s: 2 Hz → 0.97518, 0.2 Hz → 0.997490, 10 Hz → 0.88177 (§1).
+    """
+    h = math.pi * cutoff_hz * dt  # ωΔt/2
+    return (1.0 - h) / (1.0 + h)
+
+
+def lowpass_step(y, x, alpha: float) -> np.ndarray:
+    """y ← α y + (1 − α) x (first order, §5 step 4). Closed form for constant x:
+    y_k = x + α^k (y_0 − x)."""
+    return alpha * np.asarray(y, dtype=float) + (1.0 - alpha) * np.asarray(x, dtype=float)
+
+
+def slerp(R_a, R_b, fraction: float) -> np.ndarray:
+    """Geodesic interpolation exp(f·log(R_b R_aᵀ)) R_a (= quaternion slerp, shortest arc)."""
+    R_a = np.asarray(R_a, dtype=float)
+    return rotvec_exp(fraction * rotvec_log(np.asarray(R_b) @ R_a.T)) @ R_a
+
+
+def lowpass_rotation_step(R_y, R_x, alpha: float) -> np.ndarray:
+    """Rotation low-pass: slerp from R_y toward R_x with fraction 1 − α (§5 step 4)."""
+    return slerp(R_y, R_x, 1.0 - alpha)
+
+
+# --------------------------------------------------------------------------- bang-bang
+def _bangbang_plan(p0: float, v0: float, target: float, v_max: float, a_max: float):
+    """Minimum-time plan from (p0, v0) to (target, 0), |v| ≤ v_max, |a| ≤ a_max (scalar).
+
+    Works in "s-oriented" coordinates: s = ±1 is the direction of the cruise phase,
+    chosen as the side of the target relative to the immediate-stop point
+    p0 + v0|v0|/(2a). This is equivalent to the reference's "retry with the
+    acceleration sign flipped if a phase time is negative" (overshoot-and-return).
+    Phases: +a (t1) up to vc, cruise at vc (t2, only if vc = v_max), −a (t3) to rest.
+    Peak speed of the 2-phase plan v_p = sqrt((v0² + v1²)/2 + a d), v1 = 0 (§5 step 5).
+    """
+    v0 = min(max(v0, -v_max), v_max)  # §5: clamp the velocity first
+    d = target - p0
+    s = 1.0 if d - v0 * abs(v0) / (2.0 * a_max) >= 0.0 else -1.0
+    D, u0 = s * d, s * v0
+    vc = math.sqrt(max(0.5 * u0 * u0 + a_max * D, 0.0))
+    t2 = 0.0
+    x3 = vc * vc / (2.0 * a_max)
+    x1 = x3 - 0.5 * u0 * u0 / a_max
+    if vc > v_max:  # 3 phases
+        vc = v_max
+        x3 = vc * vc / (2.0 * a_max)
+        x1 = x3 - 0.5 * u0 * u0 / a_max
+        t2 = max(D - x1 - x3, 0.0) / v_max
+    t1 = max((vc - u0) / a_max, 0.0)
+    t3 = vc / a_max
+    return s, D, u0, vc, t1, t2, t3, x1
+
+
+def _bangbang_scalar(p0, v0, target, v_max, a_max, dt):
+    s, D, u0, vc, t1, t2, t3, x1 = _bangbang_plan(p0, v0, target, v_max, a_max)
+    T = t1 + t2 + t3
+    tau = dt
+    if tau >= T - 1e-9 * dt:  # ends within this tick (tolerant to rounding)
+        return target, 0.0
+    if tau <= t1:  # accelerate
+        x, u = u0 * tau + 0.5 * a_max * tau * tau, u0 + a_max * tau
+    elif tau <= t1 + t2:  # cruise
+        x, u = x1 + vc * (tau - t1), vc
+    else:  # decelerate, written from the end: r = time left
+        r = T - tau
+        x, u = D - 0.5 * a_max * r * r, a_max * r
+    return p0 + s * x, s * u
+
+
+def bangbang_min_time(pos, vel, target, v_max: float, a_max: float) -> np.ndarray:
+    """Duration of the minimum-time trajectory of :func:`bangbang_step` (per component)."""
+    pos, vel, target = np.broadcast_arrays(*(np.asarray(a, dtype=float)
+                                             for a in (pos, vel, target)))
+    out = np.empty(pos.shape)
+    for i in np.ndindex(pos.shape):
+        _, _, _, _, t1, t2, t3, _ = _bangbang_plan(
+            float(pos[i]), float(vel[i]), float(target[i]), v_max, a_max)
+        out[i] = t1 + t2 + t3
+    return out
+
+
+def bangbang_step(pos, vel, target, v_max: float, a_max: float, dt: float = DT):
+    """Time-optimal bang-bang filter, per component (seiko-reference §5 step 5).
+
+    Plans the minimum-time trajectory from (pos, vel) to (target, 0) under
+    |v| ≤ v_max, |a| ≤ a_max and returns its (position, velocity) at t = dt.
+    Re-planning every tick from the returned state follows the same optimal
+    trajectory, so the target is reached at the first tick after the minimum time,
+    exactly and at rest. Returns new arrays (pos, vel) of the broadcast shape.
+    """
+    pos, vel, target = np.broadcast_arrays(*(np.asarray(a, dtype=float)
+                                             for a in (pos, vel, target)))
+    new_pos, new_vel = np.empty(pos.shape), np.empty(pos.shape)
+    for i in np.ndindex(pos.shape):
+        new_pos[i], new_vel[i] = _bangbang_scalar(
+            float(pos[i]), float(vel[i]), float(target[i]), v_max, a_max, dt)
+    return new_pos, new_vel
+
+
+def bangbang_rotation_step(R_state, omega, R_in, w_max: float, dw_max: float,
+                           dt: float = DT):
+    """Rotation bang-bang (§5 step 5): the scalar filter runs on each component of
+    Δ* = log(R_in R_stateᵀ) starting from 0 with velocity ω; then
+    R_state ← exp(Δ) R_state. Returns (R_state, ω) new."""
+    R_state = np.asarray(R_state, dtype=float)
+    target = rotvec_log(np.asarray(R_in) @ R_state.T)
+    delta, omega_new = bangbang_step(np.zeros(3), omega, target, w_max, dw_max, dt)
+    return rotvec_exp(delta) @ R_state, omega_new
+
+
+# --------------------------------------------------------------------------- anchor
+def _ball_step(e, delta, radius):
+    """Signed step length along delta/|delta| for the clamp ball of §5 step 2.
+
+    e = anchor − centre. Intersect e + s·u with |·| = radius; step = min(|δ|, s_far).
+    Returns None when there is nothing to do (δ = 0 or no intersection)."""
+    delta = np.asarray(delta, dtype=float)
+    n = math.sqrt(float(delta @ delta))
+    if n <= 0.0:
+        return None, None
+    u = delta / n
+    b = float(u @ e)
+    disc = b * b - (float(e @ e) - radius * radius)
+    if disc < 0.0:
+        return None, None  # line misses the sphere: no move
+    s_far = -b + math.sqrt(disc)
+    return min(n, s_far), u
+
+
+def anchor_step_position(p_anchor, p_center, delta, radius: float) -> np.ndarray:
+    """Anchor position update with the clamp ball (seiko-reference §5 step 2).
+
+    Moves by δ = Δt·v, clipped to the far intersection of the line with the sphere of
+    ``radius`` around the current desired position: a move that would leave the ball
+    stops on it; an anchor outside and moving away is pulled back onto the sphere;
+    no intersection → no move.
+    """
+    p_anchor = np.array(p_anchor, dtype=float)
+    step, u = _ball_step(p_anchor - np.asarray(p_center, dtype=float), delta, radius)
+    if step is None:
+        return p_anchor
+    return p_anchor + step * u
+
+
+def anchor_step_rotation(R_anchor, R_center, delta, radius: float) -> np.ndarray:
+    """Anchor orientation update with the clamp ball (§5 step 2).
+
+    The distance is ‖log(R_anchor R_dᵀ)‖; the line–sphere rule of
+    :func:`anchor_step_position` is applied to e = log(R_anchor R_dᵀ) and the step is
+    applied by left multiplication R ← exp(step·û) R. Since exp(a)exp(e) ≠ exp(a+e)
+    beyond first order, an anchor that started inside the ball and would end slightly
+    outside is put back on the sphere (same direction), so it never leaves the ball.
+    """
+    R_anchor = np.asarray(R_anchor, dtype=float)
+    R_center = np.asarray(R_center, dtype=float)
+    e = rotvec_log(R_anchor @ R_center.T)
+    step, u = _ball_step(e, delta, radius)
+    if step is None:
+        return R_anchor.copy()
+    R_new = rotvec_exp(step * u) @ R_anchor
+    if float(np.linalg.norm(e)) <= radius:
+        e_new = rotvec_log(R_new @ R_center.T)
+        n_new = float(np.linalg.norm(e_new))
+        if n_new > radius:
+            R_new = rotvec_exp(e_new * (radius / n_new)) @ R_center
+    return R_new
+
+
+# --------------------------------------------------------------------------- eq. (8)
+@dataclasses.dataclass(frozen=True)
+class CommandFilterConfig:
+    """Limits of the free-effector command filters — seiko-reference §1/§5."""
+
+    dt: float = DT
+    max_linear_velocity: float = 0.2        # m/s, bang-bang (§1 "Command filters")
+    max_linear_acceleration: float = 2.0    # m/s²
+    max_angular_velocity: float = 1.0       # rad/s
+    max_angular_acceleration: float = 3.0   # rad/s²
+    lowpass_cutoff_hz: float = 2.0          # α = 0.97518 at 500 Hz
+    anchor_radius_position: float = 0.03    # m, ball about the current desired pose X^d
+    anchor_radius_rotation: float = 0.2     # rad
+
+    def __post_init__(self):
+        _positive(self, "dt", "max_linear_velocity", "max_linear_acceleration",
+                  "max_angular_velocity", "max_angular_acceleration",
+                  "lowpass_cutoff_hz", "anchor_radius_position", "anchor_radius_rotation")
+        _require(self.anchor_radius_rotation < math.pi,
+                 "CommandFilterConfig.anchor_radius_rotation", "must be < π",
+                 self.anchor_radius_rotation)
+        _require(math.pi * self.lowpass_cutoff_hz * self.dt < 1.0,
+                 "CommandFilterConfig.lowpass_cutoff_hz", "must be < 1/(π dt)",
+                 self.lowpass_cutoff_hz)
+
+
+class CommandState(NamedTuple):
+    """Structured view of a :class:`CommandProcessor` state (42 entries, this order)."""
+
+    anchor_p: np.ndarray     # 3
+    anchor_R: np.ndarray     # 3×3 (9, row-major)
+    lowpass_p: np.ndarray    # 3
+    lowpass_R: np.ndarray    # 3×3
+    bangbang_p: np.ndarray   # 3, the output position
+    bangbang_v: np.ndarray   # 3
+    bangbang_R: np.ndarray   # 3×3, the output orientation
+    bangbang_w: np.ndarray   # 3, rates of the log components
+
+
+class CommandProcessor:
+    """Per-effector command chain of seiko-reference §5 (paper eq. (8)).
+
+    Each tick for a free effector: ν = ν_op + ν_adm ([ω; v], world) → anchor
+    integration in the clamp ball about X^d (step 2) → 2 Hz low-pass (step 4) →
+    bang-bang (step 5) → X_target. The VR clutch offset (step 3) is identity
+    (velocity-only devices). For enabled contacts call :meth:`reset` with the stored
+    target every tick instead of :meth:`step` (§5, commands are ignored in contact).
+
+    Pure: ``state`` is a flat array of :attr:`state_size`; see :class:`CommandState`.
+    """
+
+    state_size = 42
+
+    def __init__(self, *, config: CommandFilterConfig | None = None):
+        config = CommandFilterConfig() if config is None else config
+        if not isinstance(config, CommandFilterConfig):
+            raise ConfigError(f"config must be a CommandFilterConfig (got {type(config).__name__})")
+        self.config = config
+        self.alpha = lowpass_alpha(config.lowpass_cutoff_hz, config.dt)
+
+    # state packing
+    @staticmethod
+    def pack(s: CommandState) -> np.ndarray:
+        return np.concatenate([
+            s.anchor_p, np.ravel(s.anchor_R), s.lowpass_p, np.ravel(s.lowpass_R),
+            s.bangbang_p, s.bangbang_v, np.ravel(s.bangbang_R), s.bangbang_w]).astype(float)
+
+    @staticmethod
+    def unpack(state) -> CommandState:
+        x = np.asarray(state, dtype=float)
+        if x.shape != (CommandProcessor.state_size,):
+            raise ValueError(f"CommandProcessor state must have shape (42,), got {x.shape}")
+        R = lambda a: _renormalize(x[a:a + 9].reshape(3, 3))  # noqa: E731
+        return CommandState(x[0:3].copy(), R(3), x[12:15].copy(), R(15),
+                            x[24:27].copy(), x[27:30].copy(), R(30), x[39:42].copy())
+
+    def reset(self, X) -> np.ndarray:
+        """State with anchor, low-pass and bang-bang at pose X, zero velocities."""
+        X = np.asarray(X, dtype=float)
+        R, p = X[:3, :3], X[:3, 3]
+        z = np.zeros(3)
+        return self.pack(CommandState(p, R, p, R, p, z, R, z))
+
+    @staticmethod
+    def target(state) -> np.ndarray:
+        """X_target (4×4) held in a state."""
+        s = CommandProcessor.unpack(state)
+        return pose(s.bangbang_R, s.bangbang_p)
+
+    def step(self, state, X_desired, nu_op=None, nu_adm=None):
+        """One tick; returns (new state, X_target 4×4).
+
+        X_desired: current desired pose of the effector in the goal model (ball centre).
+        nu_op, nu_adm: operator and admittance twists [ω; v] in world (None = 0).
+        """
+        c = self.config
+        s = self.unpack(state)
+        nu = np.zeros(6)
+        if nu_op is not None:
+            nu = nu + np.asarray(nu_op, dtype=float)
+        if nu_adm is not None:
+            nu = nu + np.asarray(nu_adm, dtype=float)
+        X_desired = np.asarray(X_desired, dtype=float)
+        R_d, p_d = X_desired[:3, :3], X_desired[:3, 3]
+        # step 2: anchor
+        a_p = anchor_step_position(s.anchor_p, p_d, c.dt * nu[3:], c.anchor_radius_position)
+        a_R = anchor_step_rotation(s.anchor_R, R_d, c.dt * nu[:3], c.anchor_radius_rotation)
+        # step 4: low-pass
+        l_p = lowpass_step(s.lowpass_p, a_p, self.alpha)
+        l_R = lowpass_rotation_step(s.lowpass_R, a_R, self.alpha)
+        # step 5: bang-bang
+        b_p, b_v = bangbang_step(s.bangbang_p, s.bangbang_v, l_p,
+                                 c.max_linear_velocity, c.max_linear_acceleration, c.dt)
+        b_R, b_w = bangbang_rotation_step(s.bangbang_R, s.bangbang_w, l_R,
+                                          c.max_angular_velocity,
+                                          c.max_angular_acceleration, c.dt)
+        new = self.pack(CommandState(a_p, a_R, l_p, l_R, b_p, b_v, b_R, b_w))
+        return new, pose(b_R, b_p)
+
+
+# --------------------------------------------------------------------------- §4 push
+@dataclasses.dataclass(frozen=True)
+class PushForceConfig:
+    """Push-mode normal-force command filter — seiko-reference §1/§4."""
+
+    dt: float = DT
+    clamp: float = 5.0           # N, about the current normal force
+    cutoff_hz: float = 2.0       # low-pass
+    max_rate: float = 10.0       # N/s, bang-bang velocity limit
+    max_rate_change: float = 100.0  # N/s², bang-bang acceleration limit
+
+    def __post_init__(self):
+        _positive(self, "dt", "clamp", "cutoff_hz", "max_rate", "max_rate_change")
+        _require(math.pi * self.cutoff_hz * self.dt < 1.0, "PushForceConfig.cutoff_hz",
+                 "must be < 1/(π dt)", self.cutoff_hz)
+
+
+class PushForceFilter:
+    """Scalar push-force chain of seiko-reference §4.
+
+    λ_cmd ← clip(λ_cmd + Δt·λ̇_op, λ_n − 5, λ_n + 5) (λ_n = current normal force),
+    then 2 Hz low-pass, then bang-bang (10 N/s, 100 N/s²); the output is the
+    bang-bang position. State = [λ_cmd, low-pass, bang-bang position, bang-bang rate].
+    """
+
+    state_size = 4
+
+    def __init__(self, *, config: PushForceConfig | None = None):
+        config = PushForceConfig() if config is None else config
+        if not isinstance(config, PushForceConfig):
+            raise ConfigError(f"config must be a PushForceConfig (got {type(config).__name__})")
+        self.config = config
+        self.alpha = lowpass_alpha(config.cutoff_hz, config.dt)
+
+    def reset(self, normal_force: float) -> np.ndarray:
+        """State at push activation: everything at the current normal force, rate 0."""
+        f = float(normal_force)
+        return np.array([f, f, f, 0.0])
+
+    def step(self, state, rate_op: float, normal_force: float):
+        """One tick; returns (new state, filtered normal-force target)."""
+        c = self.config
+        cmd, lp, bp, bv = (float(v) for v in state)
+        cmd = min(max(cmd + c.dt * float(rate_op), normal_force - c.clamp), normal_force + c.clamp)
+        lp = self.alpha * lp + (1.0 - self.alpha) * cmd
+        bp, bv = bangbang_step(bp, bv, lp, c.max_rate, c.max_rate_change, c.dt)
+        new = np.array([cmd, lp, float(bp), float(bv)])
+        return new, new[2]
+
+
+# --------------------------------------------------------------------------- §6.9
+@dataclasses.dataclass(frozen=True)
+class WrenchFilterConfig:
+    """Measured-wrench estimation — seiko-reference §1 "Estimation" / §6.9."""
+
+    dt: float = DT
+    complementary_cutoff_hz: float = 0.2   # eq. (13): α = 0.997490 at 500 Hz
+    derivative_window: float = 0.05        # s, finite-difference horizon τ
+    derivative_buffer_size: int = 100      # ring-buffer samples
+    derivative_cutoff_hz: float = 10.0     # α = 0.88177 at 500 Hz
+
+    def __post_init__(self):
+        _positive(self, "dt", "complementary_cutoff_hz", "derivative_window",
+                  "derivative_cutoff_hz")
+        for f in ("complementary_cutoff_hz", "derivative_cutoff_hz"):
+            _require(math.pi * getattr(self, f) * self.dt < 1.0, f"WrenchFilterConfig.{f}",
+                     "must be < 1/(π dt)", getattr(self, f))
+        n = self.derivative_buffer_size
+        _require(isinstance(n, int) and not isinstance(n, bool),
+                 "WrenchFilterConfig.derivative_buffer_size", "must be an int", n)
+        lag = derivative_lag(self.derivative_window, self.dt)
+        _require(n > lag, "WrenchFilterConfig.derivative_buffer_size",
+                 f"must exceed derivative_window/dt = {lag} samples", n)
+
+
+def derivative_lag(window: float, dt: float) -> int:
+    """Number of ticks L so that the sample L ticks old is the newest one at least
+    ``window`` old: L = ceil(window/dt) (25 at 0.05 s / 0.002 s), tolerant to rounding."""
+    return max(1, int(math.ceil(window / dt - 1e-9)))
+
+
+def complementary_step(lam_tilde, lam_read, w_prev, active, alpha: float,
+                       dt: float = DT) -> np.ndarray:
+    """Complementary filter, paper eq. (13) / seiko-reference §6.9.
+
+    λ̃ ← α(λ̃ + Δt·w_prev) + (1 − α) λ_read where ``active`` (contact enabled and
+    controller integrating), else λ̃ = λ_read. ``active`` broadcasts per component.
+    Constant λ_read, w_prev = 0: λ̃_k = λ_read + α^k (λ̃_0 − λ_read).
+    """
+    lam_read = np.asarray(lam_read, dtype=float)
+    filt = alpha * (np.asarray(lam_tilde, dtype=float) + dt * np.asarray(w_prev, dtype=float)) \
+        + (1.0 - alpha) * lam_read
+    return np.where(np.asarray(active, dtype=bool), filt, lam_read)
+
+
+class WrenchDerivative:
+    """Measured-wrench derivative of seiko-reference §6.9, for ``size`` components.
+
+    raw = (λ(t) − λ(t−τ))/τ, with t−τ the newest sample at least ``window`` old
+    (L = 25 ticks), or the oldest one available right after a reset (τ = 0 → 0);
+    then a 10 Hz first-order low-pass. Samples are equally spaced by dt (forced Δt,
+    §9), so ages are counted in ticks. State (flat) = [rate (size), head, count,
+    ring buffer (buffer_size × size)]; all zeros = freshly reset.
+    """
+
+    def __init__(self, size: int, *, config: WrenchFilterConfig | None = None):
+        config = WrenchFilterConfig() if config is None else config
+        if not isinstance(config, WrenchFilterConfig):
+            raise ConfigError(f"config must be a WrenchFilterConfig (got {type(config).__name__})")
+        self.size = int(size)
+        self.config = config
+        self.buffer_size = config.derivative_buffer_size
+        self.lag = derivative_lag(config.derivative_window, config.dt)
+        self.alpha = lowpass_alpha(config.derivative_cutoff_hz, config.dt)
+        self.state_size = self.size * (1 + self.buffer_size) + 2
+
+    def initial_state(self) -> np.ndarray:
+        """Empty buffer, zero rate (the reset state)."""
+        return np.zeros(self.state_size)
+
+    def _split(self, state):
+        m = self.size
+        x = np.asarray(state, dtype=float)
+        return x[:m], int(x[m]), int(x[m + 1]), x[m + 2:].reshape(self.buffer_size, m)
+
+    @staticmethod
+    def _raw(head, count, buf, lag, dt):
+        if count < 2:
+            return np.zeros(buf.shape[1])
+        k = min(lag, count - 1)
+        newest = buf[head]
+        old = buf[(head - k) % buf.shape[0]]
+        return (newest - old) / (k * dt)
+
+    def raw_rate(self, state) -> np.ndarray:
+        """Finite difference before the low-pass, for the samples held in ``state``."""
+        _, head, count, buf = self._split(state)
+        return self._raw(head, count, buf, self.lag, self.config.dt)
+
+    def rate(self, state) -> np.ndarray:
+        """Filtered derivative λ̇_read held in ``state``."""
+        return np.array(np.asarray(state, dtype=float)[:self.size])
+
+    def step(self, state, lam_read):
+        """Push one sample; returns (new state, filtered rate)."""
+        rate, head, count, buf = self._split(state)
+        buf = buf.copy()
+        head = (head + 1) % self.buffer_size if count > 0 else 0
+        buf[head] = np.asarray(lam_read, dtype=float)
+        count = min(count + 1, self.buffer_size)
+        raw = self._raw(head, count, buf, self.lag, self.config.dt)
+        rate = self.alpha * rate + (1.0 - self.alpha) * raw
+        new = np.concatenate([rate, [float(head), float(count)], buf.ravel()])
+        return new, rate.copy()
+
+
+# --------------------------------------------------------------------------- eq. (14)
+@dataclasses.dataclass(frozen=True)
+class AdmittanceChannel:
+    """One channel of eq. (14): deadband on the norm, gain, clamp on the output norm."""
+
+    deadband: float
+    gain: float
+    max_norm: float
+
+    def __post_init__(self):
+        _nonnegative(self, "deadband", "gain")
+        _positive(self, "max_norm")
+
+
+@dataclasses.dataclass(frozen=True)
+class AdmittanceConfig:
+    """Effector admittance gains — seiko-reference §1 "Admittance (14)" / §5."""
+
+    hand_force: AdmittanceChannel = AdmittanceChannel(10.0, 0.003, 0.1)    # N, m/(N·s), m/s
+    foot_force: AdmittanceChannel = AdmittanceChannel(50.0, 0.0005, 0.01)  # N, m/(N·s), m/s
+    foot_torque: AdmittanceChannel = AdmittanceChannel(3.0, 0.05, 0.1)     # N·m, rad/(N·m·s), rad/s
+
+    def __post_init__(self):
+        for f in ("hand_force", "foot_force", "foot_torque"):
+            v = getattr(self, f)
+            _require(isinstance(v, AdmittanceChannel), f"AdmittanceConfig.{f}",
+                     "must be an AdmittanceChannel", v)
+
+
+def deadband_gain_clamp(x, channel: AdmittanceChannel) -> np.ndarray:
+    """Eq. (14) on one vector: g·(‖x‖ − d)·x̂ if ‖x‖ > d else 0, norm clamped to max."""
+    x = np.asarray(x, dtype=float)
+    n = float(np.linalg.norm(x))
+    if n <= channel.deadband:
+        return np.zeros_like(x)
+    out = (channel.gain * (n - channel.deadband) / n) * x
+    m = float(np.linalg.norm(out))
+    if m > channel.max_norm:
+        out *= channel.max_norm / m
+    return out
+
+
+def admittance_velocity(wrench_W, config: AdmittanceConfig | None = None) -> np.ndarray:
+    """Admittance twist [ω; v] (6, world) of a free effector, paper eq. (14) / §5.
+
+    ``wrench_W``: wrench applied by the environment on the robot, in world frame —
+    [torque; force] (6) for a foot (both channels), force (3) for a hand (force
+    only, ω = 0). The velocity is along that wrench, so the effector yields.
+    """
+    config = AdmittanceConfig() if config is None else config
+    w = np.asarray(wrench_W, dtype=float)
+    out = np.zeros(6)
+    if w.shape == (6,):
+        out[:3] = deadband_gain_clamp(w[:3], config.foot_torque)
+        out[3:] = deadband_gain_clamp(w[3:], config.foot_force)
+    elif w.shape == (3,):
+        out[3:] = deadband_gain_clamp(w, config.hand_force)
+    else:
+        raise ValueError(f"wrench_W must have 6 (foot) or 3 (hand) entries, got {w.shape}")
+    return out

@@ -1,0 +1,95 @@
+"""Effector admittance (paper eq. (14), seiko-reference §5 end) as a LeafSystem."""
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from seiko_drake.errors import ConfigError
+from seiko_drake.filters import (
+    EFFECTOR_NAMES,
+    WRENCH_SIZES,
+    AdmittanceConfig,
+    admittance_velocity,
+)
+
+
+class EffectorAdmittance(LeafSystem):
+    """Admittance twists of the free effectors from their measured wrenches.
+
+    .. pydrake_system::
+
+        name: EffectorAdmittance
+        input_ports:
+        - wrench_left_foot_W
+        - wrench_right_foot_W
+        - wrench_left_hand_W
+        - wrench_right_hand_W
+        - enabled (optional)
+        output_ports:
+        - admittance_velocity
+
+    Inputs: measured wrenches applied by the environment on the robot, **already
+    rotated to world** (seiko-reference §5: "rotated to world with the read model"):
+    feet 6 = [R_WS τ_S; R_WS f_S] (about the sole origin), hands 3 = C f_C. Doing the
+    rotation upstream keeps this system free of frame bookkeeping (the read model
+    owns R_WS and C). ``enabled`` (4, > 0.5 = in contact); when unconnected all
+    effectors count as enabled, so the output is zero (no spurious motion).
+
+    Output ``admittance_velocity`` (24) = 4 × [ω; v] in world, stacked
+    [left_foot, right_foot, left_hand, right_hand]; per channel (eq. (14)):
+    g·(‖x‖ − d)·x̂ above the deadband d, else 0, norm clamped (hands: force only,
+    10 N, 0.003 m/(N·s), 0.1 m/s; feet: force 50 N, 0.0005, 0.01 m/s and torque
+    3 N·m, 0.05, 0.1 rad/s, §1). Zero for enabled effectors.
+
+    Stateless and direct-feedthrough: the reference computes it in the same tick as
+    the command processing that consumes it (§0 step 2). Put a ZeroOrderHold(0.002)
+    after it if a sampled signal is wanted.
+    """
+
+    def __init__(self, *, config: AdmittanceConfig | None = None):
+        super().__init__()
+        config = AdmittanceConfig() if config is None else config
+        if not isinstance(config, AdmittanceConfig):
+            raise ConfigError(
+                f"config must be an AdmittanceConfig (got {type(config).__name__})")
+        self._config = config
+        self._wrench_ports = [
+            self.DeclareVectorInputPort(f"wrench_{name}_W", size)
+            for name, size in zip(EFFECTOR_NAMES, WRENCH_SIZES)]
+        self._enabled_port = self.DeclareVectorInputPort("enabled", len(EFFECTOR_NAMES))
+        self._velocity_port = self.DeclareVectorOutputPort(
+            "admittance_velocity", BasicVector(6 * len(EFFECTOR_NAMES)), self._calc,
+            prerequisites_of_calc={self.all_input_ports_ticket()})
+
+    @property
+    def config(self) -> AdmittanceConfig:
+        return self._config
+
+    def get_input_port_wrench_left_foot_W(self):
+        return self._wrench_ports[0]
+
+    def get_input_port_wrench_right_foot_W(self):
+        return self._wrench_ports[1]
+
+    def get_input_port_wrench_left_hand_W(self):
+        return self._wrench_ports[2]
+
+    def get_input_port_wrench_right_hand_W(self):
+        return self._wrench_ports[3]
+
+    def get_input_port_enabled(self):
+        return self._enabled_port
+
+    def get_output_port_admittance_velocity(self):
+        return self._velocity_port
+
+    def _calc(self, context, output):
+        if self._enabled_port.HasValue(context):
+            enabled = np.asarray(self._enabled_port.Eval(context)) > 0.5
+        else:
+            enabled = np.ones(len(EFFECTOR_NAMES), dtype=bool)
+        out = np.zeros(6 * len(EFFECTOR_NAMES))
+        for i, port in enumerate(self._wrench_ports):
+            if not enabled[i]:  # free effector only (§5); enabled ports are not read
+                out[6 * i:6 * i + 6] = admittance_velocity(port.Eval(context), self._config)
+        output.SetFromVector(out)
