@@ -1,0 +1,632 @@
+"""SEIKO Retargeting (paper QP (9), seiko-reference §3-§5), pure numpy + the QP layer.
+
+Each 2 ms tick turns operator commands (effector velocities, optional absolute poses,
+contact switch requests, pushing-mode normal-force rates) into a new desired quasi-static
+state (q_d, lambda_d, tau_d) that satisfies, at first order:
+
+- equilibrium of the floating base (9g): g(q) - S tau - J^T lambda has zero base rows;
+- enabled contacts fixed (9h), joint position (9i), velocity (9l), torque (9j) limits,
+  contact stability (9k: unilaterality, friction pyramid, CoP box, yaw torque) and
+  wrench-rate limits (9m), all hard;
+- costs: free-effector poses (9b), posture (9c), torques (9d), wrenches (9e), joint-rate
+  and centroidal-momentum regularisation (seiko-reference §3.2 [DIFF] (9f)).
+
+The decision variables are rates (§2 "rate form"): x = [u; w], u in R^nv the tangent
+velocity of q_d (Drake's v coordinates) and w in R^18 the rate of the stacked wrenches of
+ALL four effectors ([left_foot 6, right_foot 6, left_hand 3, right_hand 3]); a disabled
+effector's w is bounded to zero, so sizes never change. Torques are eliminated through the
+joint rows of the linearised equilibrium (§3.1):
+
+    S tau_next = b + dt (A_q u + A_lambda w),  A_q = D(q, lambda), A_lambda = -J^T,
+    b = g(q) - J^T lambda.
+
+The state is a :class:`RetargetingState` of plain numpy arrays (so a LeafSystem can keep
+it as discrete state, see seiko_drake.systems.retargeting); :meth:`SeikoRetargetingCore.step`
+is a pure function state -> state.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Sequence
+
+import numpy as np
+
+from seiko_drake import se3
+from seiko_drake.contact_cones import ContactConeParams, contact_rows
+from seiko_drake.errors import ConfigError, QpFailure
+from seiko_drake.filters import (
+    CommandFilterConfig, CommandProcessor, PushForceConfig, PushForceFilter,
+)
+from seiko_drake.model import WholeBodyModel
+from seiko_drake.qp import DenseQp, QpDiagnostics, kDiagnosticsSize
+from seiko_drake.static_solve import solve_static_equilibrium
+
+EFFECTORS = ("left_foot", "right_foot", "left_hand", "right_hand")
+
+
+@dataclasses.dataclass
+class RetargetingConfig:
+    """Weights, limits and thresholds; defaults from seiko-reference §1 (Talos)."""
+    dt: float = 0.002                      # §1 pipeline period (500 Hz)
+    solver: str = "daqp"                   # or "clarabel" (reference), "osqp", ...
+    # Costs (§1 "Retargeting joints/effectors", §3.2).
+    momentum_weight: float = 1e-6
+    joint_rate_weight: float = 1000.0
+    posture_weight: float = 10.0
+    posture_clamp_rad: float = math.radians(10.0)
+    foot_position_weight: float = 1e5
+    foot_orientation_weight: float = 1e4
+    hand_position_weight: float = 5e3
+    hand_orientation_weight: float = 1e2
+    pose_clamp_m: float = 0.04
+    pose_clamp_rad: float = math.radians(10.0)
+    arm_torque_weight: float = 5e-3
+    other_torque_weight: float = 2e-5
+    plane_wrench_weights: tuple = (1.0, 1.0, 1.0, 1.0, 1.0, 0.01)
+    point_wrench_weights: tuple = (1.0, 1.0, 0.01)
+    foot_enabled_scale: float = 0.002
+    hand_enabled_scale: float = 0.005
+    disabling_scale: float = 1e4
+    push_scale: float = 1e4
+    # Limits (§1, §3.4).
+    velocity_ratio: float = 0.2            # of the URDF joint velocity
+    torque_ratio: float = 0.65             # of the URDF effort
+    mu: float = 0.6
+    cop_x: float = 0.04
+    cop_y: float = 0.03
+    foot_normal_min: float = 100.0
+    foot_normal_max: float = 1000.0
+    hand_normal_min: float = 10.0
+    hand_normal_max: float = 150.0
+    foot_force_rate: float = 60.0          # N/s per axis
+    foot_torque_rate: float = 2.4          # N m/s per axis (0.04 * 60)
+    hand_force_rate: float = 10.0          # N/s per axis
+    # Timing (§1).
+    startup_ramp_s: float = 2.0
+    lookahead_s: float = 0.006
+    # Contact-removal diagnostics: a disabling contact whose normal force falls slower
+    # than this fraction of its rate limit for longer than stall_time_s is "stalled".
+    stall_rate_fraction: float = 0.25
+    stall_time_s: float = 1.0
+    command: CommandFilterConfig = dataclasses.field(default_factory=CommandFilterConfig)
+    push: PushForceConfig = dataclasses.field(default_factory=PushForceConfig)
+
+    def validate(self) -> None:
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, float) and not (math.isfinite(v) and v >= 0):
+                raise ConfigError(f"RetargetingConfig.{f.name} must be a finite number >= 0, "
+                                  f"got {v!r}")
+        if not self.dt > 0:
+            raise ConfigError(f"RetargetingConfig.dt must be > 0, got {self.dt!r}")
+        if len(self.plane_wrench_weights) != 6 or len(self.point_wrench_weights) != 3:
+            raise ConfigError("RetargetingConfig: plane_wrench_weights needs 6 entries and "
+                              "point_wrench_weights 3")
+
+
+@dataclasses.dataclass
+class RetargetingCommand:
+    """One tick of operator input (all in the world frame of the Retargeting model).
+
+    velocity: (4, 6) effector twists [w; v]; admittance: (4, 6) added for free effectors.
+    pose: (4, 4, 4) absolute target poses, used where pose_active > 0.5.
+    contact_desired: (4,) 1 = wants contact, 0 = wants free, NaN = no request.
+    push: (4,) pushing-mode flags; push_rate: (4,) normal-force rate commands (N/s).
+    """
+    velocity: np.ndarray
+    admittance: np.ndarray
+    pose: np.ndarray
+    pose_active: np.ndarray
+    contact_desired: np.ndarray
+    push: np.ndarray
+    push_rate: np.ndarray
+
+    @staticmethod
+    def zero() -> "RetargetingCommand":
+        return RetargetingCommand(
+            velocity=np.zeros((4, 6)), admittance=np.zeros((4, 6)),
+            pose=np.tile(np.eye(4), (4, 1, 1)), pose_active=np.zeros(4),
+            contact_desired=np.full(4, np.nan), push=np.zeros(4), push_rate=np.zeros(4))
+
+
+# ---- state ---------------------------------------------------------------------------
+_STATE_FIELDS = (
+    ("q", None),             # q_d (nq)
+    ("u", None),             # last tangent rate of q_d (nv), the "model velocity"
+    ("lam", 18),             # lambda_d, stacked, zero for disabled effectors
+    ("w", 18),               # last wrench rate
+    ("tau", None),           # tau_d (n)
+    ("enabled", 4),
+    ("disabling", 4),
+    ("pushing", 4),
+    ("f_min", 4),            # current minimum normal force (raised progressively)
+    ("contact_target", 48),  # per effector, the pose stored at enabling: R (9), p (3)
+    ("push_target", 18),     # lambda target while pushing
+    ("push_filter", 16),     # 4 x PushForceFilter state
+    ("command", 168),        # 4 x CommandProcessor state
+    ("ramp", 1),             # start-up ratio, 0 -> 1 over startup_ramp_s
+    ("stall_time", 4),       # how long a disabling contact has not unloaded
+    ("diagnostics", kDiagnosticsSize),
+)
+
+
+@dataclasses.dataclass
+class RetargetingState:
+    q: np.ndarray
+    u: np.ndarray
+    lam: np.ndarray
+    w: np.ndarray
+    tau: np.ndarray
+    enabled: np.ndarray
+    disabling: np.ndarray
+    pushing: np.ndarray
+    f_min: np.ndarray
+    contact_target: np.ndarray
+    push_target: np.ndarray
+    push_filter: np.ndarray
+    command: np.ndarray
+    ramp: np.ndarray
+    stall_time: np.ndarray
+    diagnostics: np.ndarray
+
+    def copy(self) -> "RetargetingState":
+        return RetargetingState(**{f.name: getattr(self, f.name).copy()
+                                   for f in dataclasses.fields(self)})
+
+
+class StateCodec:
+    """Packs a RetargetingState into one flat vector (for discrete state) and back."""
+
+    def __init__(self, nq: int, nv: int, n: int):
+        sizes = {"q": nq, "u": nv, "tau": n}
+        self.slices = {}
+        start = 0
+        for name, size in _STATE_FIELDS:
+            size = sizes.get(name, size)
+            self.slices[name] = slice(start, start + size)
+            start += size
+        self.size = start
+
+    def pack(self, s: RetargetingState) -> np.ndarray:
+        out = np.empty(self.size)
+        for name, sl in self.slices.items():
+            out[sl] = np.ravel(getattr(s, name))
+        return out
+
+    def unpack(self, x) -> RetargetingState:
+        x = np.asarray(x, dtype=float)
+        return RetargetingState(**{name: x[sl].copy() for name, sl in self.slices.items()})
+
+
+# ---- the core ---------------------------------------------------------------------------
+@dataclasses.dataclass
+class TickInfo:
+    """What one tick did (for outputs, logs and tests)."""
+    success: bool
+    status: str
+    message: str
+    x: np.ndarray               # the applied (clamped, ramped) rates [u; w]
+    base_residual: np.ndarray   # base rows of the equilibrium at the new state (6,)
+    removed: list               # effectors whose contact was removed this tick
+    stalled: np.ndarray         # (4,) disabling contacts that do not unload
+    targets: np.ndarray         # (4, 4, 4) effector target poses used by the costs
+
+
+class SeikoRetargetingCore:
+    """The Retargeting QP and its state machine (seiko-reference §3, §4, §5)."""
+
+    def __init__(self, model: WholeBodyModel | None = None,
+                 config: RetargetingConfig | None = None):
+        self.model = model if model is not None else WholeBodyModel()
+        self.config = config if config is not None else RetargetingConfig()
+        self.config.validate()
+        m, c = self.model, self.config
+        if tuple(m.effector_names) != EFFECTORS:
+            raise ConfigError(f"the robot's effectors must be {EFFECTORS}, got "
+                              f"{m.effector_names}")
+        self.nv, self.nq, self.n = m.nv, m.nq, m.n
+        self.codec = StateCodec(m.nq, m.nv, m.n)
+        self.is_plane = np.array([m.wrench_size(e) == 6 for e in EFFECTORS])
+        self.w_slices = []
+        start = 0
+        for e in EFFECTORS:
+            size = m.wrench_size(e)
+            self.w_slices.append(slice(start, start + size))
+            start += size
+        self.m = start  # 18
+        self.nx = self.nv + self.m
+        self.u_cols = slice(0, self.nv)
+        self.w_cols = slice(self.nv, self.nx)
+        vJ = m.v_index
+        self.vJ = vJ
+        # Per-joint vectors (description order).
+        self.theta_min = m.reduced_lower
+        self.theta_max = m.reduced_upper
+        self.u_max = c.velocity_ratio * m.velocity_limit
+        self.tau_max = c.torque_ratio * m.effort
+        self.w_tau = np.array([c.arm_torque_weight if j.startswith("arm_")
+                               else c.other_torque_weight for j in m.robot.joint_names])
+        # Per-effector constants.
+        self.normal_index = np.array([sl.stop - 1 for sl in self.w_slices])
+        self.rate_limit = np.zeros(self.m)
+        self.nominal_f_min = np.zeros(4)
+        self.f_max = np.zeros(4)
+        self.removal_threshold = np.zeros(4)
+        self.base_weights = []
+        self.enabled_scale = np.zeros(4)
+        for k, e in enumerate(EFFECTORS):
+            sl = self.w_slices[k]
+            if self.is_plane[k]:
+                self.rate_limit[sl] = [c.foot_torque_rate] * 3 + [c.foot_force_rate] * 3
+                self.nominal_f_min[k], self.f_max[k] = c.foot_normal_min, c.foot_normal_max
+                self.removal_threshold[k] = c.dt * c.foot_force_rate  # §1: 0.12 N
+                self.base_weights.append(np.array(c.plane_wrench_weights, dtype=float))
+                self.enabled_scale[k] = c.foot_enabled_scale
+            else:
+                self.rate_limit[sl] = c.hand_force_rate
+                self.nominal_f_min[k], self.f_max[k] = c.hand_normal_min, c.hand_normal_max
+                self.removal_threshold[k] = c.dt * c.hand_force_rate  # §1: 0.02 N
+                self.base_weights.append(np.array(c.point_wrench_weights, dtype=float))
+                self.enabled_scale[k] = c.hand_enabled_scale
+        self.pose_weights = np.array([
+            [c.foot_orientation_weight] * 3 + [c.foot_position_weight] * 3
+            if self.is_plane[k] else
+            [c.hand_orientation_weight] * 3 + [c.hand_position_weight] * 3
+            for k in range(4)])
+        self.commands = CommandProcessor(config=c.command)
+        self.push_filter = PushForceFilter(config=c.push)
+        self.cs = CommandProcessor.state_size
+        self.ps = PushForceFilter.state_size
+        # QP: base 6 + contact equalities up to 18; torque rows n + cone rows 18*2+6*2.
+        self.max_eq = 6 + self.m
+        self.max_in = self.n + 2 * 18 + 2 * 6
+        self.qp = DenseQp(self.nx, self.max_eq, self.max_in, solver=c.solver)
+        self.diagnostics = QpDiagnostics()
+        # Selector of the joint rates in x, and scratch.
+        self._sel_uJ = np.zeros((self.n, self.nx))
+        self._sel_uJ[np.arange(self.n), vJ] = 1.0
+        self._sel_w = np.zeros((self.m, self.nx))
+        self._sel_w[np.arange(self.m), self.nv + np.arange(self.m)] = 1.0
+
+    # ---- initialisation (§3.6) ----------------------------------------------------------
+    def initial_state(self, theta=None, contacts: Sequence[str] = ("left_foot", "right_foot"),
+                      support: str = "left_foot") -> RetargetingState:
+        """Static-ID start: base placed at the support sole, wrenches distributed (§3.6)."""
+        m, c = self.model, self.config
+        for e in contacts:
+            if e not in EFFECTORS:
+                raise ConfigError(f"initial contacts: unknown effector {e!r}")
+        q = m.default_configuration(support, theta)
+        sol = solve_static_equilibrium(m, q, list(contacts))
+        lam = np.zeros(self.m)
+        for e in contacts:
+            lam[self.w_slices[EFFECTORS.index(e)]] = sol.wrench(m, e)
+        enabled = np.array([1.0 if e in contacts else 0.0 for e in EFFECTORS])
+        m.set_configuration(q)
+        targets = np.zeros(48)
+        command = np.zeros(4 * self.cs)
+        for k, e in enumerate(EFFECTORS):
+            R, p = m.effector_pose(e)
+            targets[12 * k:12 * k + 12] = np.concatenate([R.ravel(), p])
+            command[self.cs * k:self.cs * (k + 1)] = self.commands.reset(_pose(R, p))
+        push_filter = np.concatenate([self.push_filter.reset(0.0) for _ in range(4)])
+        return RetargetingState(
+            q=q, u=np.zeros(self.nv), lam=lam, w=np.zeros(self.m), tau=sol.tau.copy(),
+            enabled=enabled, disabling=np.zeros(4), pushing=np.zeros(4),
+            f_min=np.where(enabled > 0, self.nominal_f_min, 0.0),
+            contact_target=targets, push_target=np.zeros(self.m), push_filter=push_filter,
+            command=command, ramp=np.zeros(1), stall_time=np.zeros(4),
+            diagnostics=np.zeros(kDiagnosticsSize))
+
+    # ---- helpers ----------------------------------------------------------------------------
+    def wrench_weights(self, s: RetargetingState, k: int) -> np.ndarray:
+        """§4: enabled scale x vector; disabling 1e4 x vector; pushing 1e4 on all axes."""
+        c = self.config
+        if s.disabling[k] > 0.5:
+            return c.disabling_scale * self.base_weights[k]
+        if s.pushing[k] > 0.5:
+            return np.full(self.base_weights[k].shape, c.push_scale)
+        return self.enabled_scale[k] * self.base_weights[k]
+
+    def contact_target_pose(self, s: RetargetingState, k: int):
+        t = s.contact_target[12 * k:12 * k + 12]
+        return t[:9].reshape(3, 3), t[9:]
+
+    def theta(self, s: RetargetingState) -> np.ndarray:
+        return s.q[self.model.q_index]
+
+    def lookahead_command(self, s: RetargetingState) -> np.ndarray:
+        """theta_d_ahead = theta_d + 0.006 u_J (§3.5), the open-loop joint command."""
+        return self.theta(s) + self.config.lookahead_s * s.u[self.vJ]
+
+    # ---- one tick --------------------------------------------------------------------------
+    def step(self, s: RetargetingState, cmd: RetargetingCommand
+             ) -> tuple[RetargetingState, TickInfo]:
+        m, c, dt = self.model, self.config, self.config.dt
+        s = s.copy()
+        removed = []
+        self._set_configuration(s.q)
+        # The solve counters live in the state (a LeafSystem's context), not here.
+        if s.diagnostics[6] > 0:
+            self.diagnostics.SetFromVector(s.diagnostics)
+        else:
+            self.diagnostics.Reset()
+
+        # 1. Switching requests and pushing mode (§4).
+        for k, e in enumerate(EFFECTORS):
+            want = cmd.contact_desired[k]
+            sl = self.w_slices[k]
+            if want == 0.0 and s.enabled[k] > 0.5 and s.disabling[k] < 0.5:
+                s.disabling[k], s.pushing[k], s.f_min[k] = 1.0, 0.0, 0.0
+                s.stall_time[k] = 0.0
+            elif want == 1.0 and s.enabled[k] < 0.5:
+                R, p = m.effector_pose(e)
+                s.enabled[k], s.disabling[k], s.pushing[k], s.f_min[k] = 1.0, 0.0, 0.0, 0.0
+                s.contact_target[12 * k:12 * k + 12] = np.concatenate([R.ravel(), p])
+                s.lam[sl] = 0.0
+            elif want == 1.0 and s.disabling[k] > 0.5:
+                s.disabling[k] = 0.0   # a cancelled removal: back to an enabled contact
+            active = s.enabled[k] > 0.5 and s.disabling[k] < 0.5
+            if active and cmd.push[k] > 0.5 and s.pushing[k] < 0.5:
+                s.pushing[k] = 1.0
+                s.push_target[sl] = s.lam[sl]
+                if not self.is_plane[k]:
+                    s.push_target[sl][:2] = 0.0   # point: [0; f_n] (§4)
+                s.push_filter[self.ps * k:self.ps * (k + 1)] = self.push_filter.reset(
+                    s.lam[self.normal_index[k]])
+            elif s.pushing[k] > 0.5 and (cmd.push[k] < 0.5 or not active):
+                s.pushing[k] = 0.0
+
+        # 2. Removal when unloaded; progressive minimum-force raise (§4).
+        for k, e in enumerate(EFFECTORS):
+            if s.enabled[k] < 0.5:
+                continue
+            fn = s.lam[self.normal_index[k]]
+            if s.disabling[k] > 0.5:
+                if fn < self.removal_threshold[k]:
+                    s.enabled[k] = s.disabling[k] = 0.0
+                    s.lam[self.w_slices[k]] = 0.0
+                    s.w[self.w_slices[k]] = 0.0
+                    s.stall_time[k] = 0.0
+                    removed.append(e)
+                    R, p = m.effector_pose(e)
+                    s.command[self.cs * k:self.cs * (k + 1)] = self.commands.reset(_pose(R, p))
+            elif s.f_min[k] < self.nominal_f_min[k] and fn > s.f_min[k] + 0.01:
+                s.f_min[k] = min(fn - 0.01, self.nominal_f_min[k])
+
+        # 3. Command processing (§5): free effectors filter their commands; enabled ones
+        #    are reset to their stored target every tick.
+        targets = np.empty((4, 4, 4))
+        for k, e in enumerate(EFFECTORS):
+            cs = slice(self.cs * k, self.cs * (k + 1))
+            if s.enabled[k] > 0.5:
+                R_t, p_t = self.contact_target_pose(s, k)
+                s.command[cs] = self.commands.reset(_pose(R_t, p_t))
+                targets[k] = _pose(R_t, p_t)
+                continue
+            R, p = m.effector_pose(e)
+            X_d = _pose(R, p)
+            nu_op = cmd.velocity[k].copy()
+            if cmd.pose_active[k] > 0.5:
+                # An absolute pose command drags the anchor toward it (inside the ball).
+                X_anchor = CommandProcessor.unpack(s.command[cs])
+                nu_op = nu_op + se3.pose_error(cmd.pose[k], _anchor_pose(X_anchor)) / dt
+            state, X_target = self.commands.step(s.command[cs], X_d, nu_op, cmd.admittance[k])
+            s.command[cs] = state
+            targets[k] = X_target
+
+        # 4. Pushing-mode normal-force targets (§4).
+        for k in range(4):
+            if s.pushing[k] > 0.5:
+                ps = slice(self.ps * k, self.ps * (k + 1))
+                state, fn_target = self.push_filter.step(
+                    s.push_filter[ps], cmd.push_rate[k], s.lam[self.normal_index[k]])
+                s.push_filter[ps] = state
+                s.push_target[self.normal_index[k]] = fn_target
+
+        # 5. The QP.
+        info_targets = targets
+        try:
+            A, b = self._build_qp(s, targets)
+            result = self.qp.Solve()
+        except ConfigError as err:  # non-finite data: reported like a failed solve
+            result = None
+            message = str(err)
+        if result is None:  # the QP data itself was bad: report it as a failed solve
+            from seiko_drake.qp import QpResult
+            result = QpResult(None, "invalid_input", False, -1, 0.0, math.inf, math.inf,
+                              self.qp.solver_name(), message)
+        self.diagnostics.Record(result)
+        if not result.success:
+            status, message = result.status, result.message
+            s.diagnostics = self.diagnostics.CopyToVector()
+            # Hold: the state does not move (rates zero), nothing NaN leaves.
+            s.u[:] = 0.0
+            s.w[:] = 0.0
+            return s, TickInfo(False, status, message, np.zeros(self.nx),
+                               self._base_residual(s), removed, s.stall_time > c.stall_time_s,
+                               info_targets)
+        s.diagnostics = self.diagnostics.CopyToVector()
+
+        # 6. After the solve (§3.5): clamp, start-up ramp, integrate.
+        x = result.x.copy()
+        u, w = x[self.u_cols], x[self.w_cols]
+        u[self.vJ] = np.clip(u[self.vJ], -self.u_max, self.u_max)
+        np.clip(w, -self.rate_limit, self.rate_limit, out=w)
+        ramp = float(s.ramp[0])
+        x *= ramp
+        s.ramp[0] = min(1.0, ramp + dt / c.startup_ramp_s)
+        q_next = se3.integrate(s.q, u, dt)
+        q_next[m.q_index] = np.clip(q_next[m.q_index], self.theta_min, self.theta_max)
+        s.q = q_next
+        s.u = u.copy()
+        s.lam = s.lam + dt * w
+        s.tau = b[self.vJ] + dt * (A[self.vJ] @ x)
+        enabled_axes = np.concatenate([np.full(sl.stop - sl.start, s.enabled[k])
+                                       for k, sl in enumerate(self.w_slices)])
+        s.lam *= enabled_axes
+        s.w = w * enabled_axes
+        self._project_base_equilibrium(s, enabled_axes > 0.5)
+        # Stall detection of removals that the robot cannot balance without.
+        for k in range(4):
+            if s.disabling[k] > 0.5:
+                unloading = -s.w[self.normal_index[k]]
+                limit = self.rate_limit[self.normal_index[k]]
+                if unloading < c.stall_rate_fraction * limit and ramp >= 1.0:
+                    s.stall_time[k] += dt
+                else:
+                    s.stall_time[k] = 0.0
+        info = TickInfo(True, result.status, "", x, self._base_residual(s), removed,
+                        s.stall_time > c.stall_time_s, info_targets)
+        return s, info
+
+    def _set_configuration(self, q) -> None:
+        """One forward-kinematics pass per new q (the model caches per configuration)."""
+        if not np.array_equal(self.model.q, q):
+            self.model.set_configuration(q)
+
+    def _base_residual(self, s: RetargetingState) -> np.ndarray:
+        m = self.model
+        self._set_configuration(s.q)
+        r = m.gravity_vector() - m.contact_generalized_force(EFFECTORS, s.lam)
+        return r[:6]
+
+    def _project_base_equilibrium(self, s: RetargetingState, axes: np.ndarray) -> None:
+        """Minimum-norm change of the enabled wrenches that zeroes the base rows of the
+        equilibrium at the integrated q_d.
+
+        Addition to the reference: the QP enforces the base rows to first order only, so
+        each tick leaves a second-order residual (measured 1.2e-6 N at rest, 1.4e-5 N at
+        0.2 m/s hand speed); the QP's b_B term would remove it on the next tick, this
+        removes it now (residual ~1e-12 N). The change is of the order of that residual,
+        far inside the contact-stability margins.
+        """
+        if not np.any(axes):
+            return
+        m = self.model
+        self._set_configuration(s.q)
+        J_B = m.stacked_contact_jacobian(EFFECTORS)[axes, :6]      # (m_enabled, 6)
+        r_B = m.gravity_vector()[:6] - J_B.T @ s.lam[axes]
+        dlam, *_ = np.linalg.lstsq(J_B.T, r_B, rcond=None)
+        s.lam[axes] += dlam
+
+    def _build_qp(self, s: RetargetingState, targets: np.ndarray):
+        """Fills the QP at (q_d, lambda_d) (seiko-reference §3.1-§3.4); returns (A, b)."""
+        m, c, dt, qp = self.model, self.config, self.config.dt, self.qp
+        nv, vJ = self.nv, self.vJ
+        theta = s.q[m.q_index]
+        lam = s.lam
+        g = m.gravity_vector()
+        J = m.stacked_contact_jacobian(EFFECTORS)                     # (18, nv)
+        D = m.equilibrium_derivative(EFFECTORS, lam)                  # (nv, nv)
+        A = np.empty((nv, self.nx))
+        A[:, :nv] = D
+        A[:, nv:] = -J.T
+        b = g - J.T @ lam
+        A_J, b_J = A[vJ], b[vJ]
+
+        qp.ClearCost()
+        # 1. Centroidal momentum regularisation (1e-6).
+        qp.AddLeastSquaresTerm(m.centroidal_momentum_matrix(), None, c.momentum_weight,
+                               cols=self.u_cols)
+        # 2. Joint-rate regularisation (1000) and 3. posture (10) (9c).
+        qp.AddLeastSquaresTerm(self._sel_uJ, None, c.joint_rate_weight)
+        posture_err = np.clip(m.robot.default_posture - theta, -c.posture_clamp_rad,
+                              c.posture_clamp_rad)
+        qp.AddLeastSquaresTerm(self._sel_uJ, posture_err / dt, c.posture_weight)
+        # 4. Free-effector pose (9b) and 5. enabled point-contact orientation.
+        for k, e in enumerate(EFFECTORS):
+            J_W = m.frame_jacobian(e)
+            R, p = m.effector_pose(e)
+            if s.enabled[k] < 0.5:
+                err = se3.clamped_pose_error(targets[k], (R, p), c.pose_clamp_rad,
+                                             c.pose_clamp_m)
+                qp.AddLeastSquaresTerm(J_W, err / dt, self.pose_weights[k], cols=self.u_cols)
+            elif not self.is_plane[k]:
+                e_R = se3.clamp_norm(se3.rotation_error(targets[k][:3, :3], R),
+                                     c.pose_clamp_rad)
+                qp.AddLeastSquaresTerm(J_W[:3], e_R / dt, c.hand_orientation_weight,
+                                       cols=self.u_cols)
+        # 6. Joint torques (9d), target 0.
+        qp.AddLeastSquaresTerm(A_J, -b_J / dt, self.w_tau)
+        # 7. Contact wrenches (9e); disabled effectors get a unit weight (their w is
+        #    bounded to 0; the weight only keeps the Hessian positive definite).
+        for k in range(4):
+            sl = self.w_slices[k]
+            cols = slice(nv + sl.start, nv + sl.stop)
+            if s.enabled[k] > 0.5:
+                lam_target = s.push_target[sl] if s.pushing[k] > 0.5 else np.zeros(sl.stop - sl.start)
+                qp.AddLeastSquaresTerm(np.eye(sl.stop - sl.start),
+                                       (lam_target - lam[sl]) / dt,
+                                       self.wrench_weights(s, k), cols=cols)
+            else:
+                qp.AddRegularization(1.0, cols=cols)
+
+        # Equalities: base equilibrium (9g), enabled contacts fixed (9h).
+        qp.NeutralizeEqualities()
+        qp.A_eq[:6] = A[:6]
+        qp.b_eq[:6] = -b[:6] / dt
+        row = 6
+        for k, e in enumerate(EFFECTORS):
+            if s.enabled[k] < 0.5:
+                continue
+            J_W = m.frame_jacobian(e)
+            R, p = m.effector_pose(e)
+            R_t, p_t = self.contact_target_pose(s, k)
+            err = se3.pose_error((R_t, p_t), (R, p))
+            if self.is_plane[k]:
+                qp.A_eq[row:row + 6, :nv] = J_W
+                qp.b_eq[row:row + 6] = err / dt
+                row += 6
+            else:
+                qp.A_eq[row:row + 3, :nv] = J_W[3:]
+                qp.b_eq[row:row + 3] = err[3:] / dt
+                row += 3
+
+        # Bounds: joint velocity (9l) and position (9i); wrench rate (9m).
+        qp.ClearBounds()
+        lo = np.maximum(-self.u_max, (self.theta_min - theta) / dt)
+        hi = np.minimum(self.u_max, (self.theta_max - theta) / dt)
+        lo = np.minimum(lo, hi)  # a joint outside its reduced range may only come back
+        qp.x_lb[vJ], qp.x_ub[vJ] = lo, hi
+        for k in range(4):
+            sl = self.w_slices[k]
+            cols = slice(nv + sl.start, nv + sl.stop)
+            if s.enabled[k] > 0.5:
+                qp.x_lb[cols] = -self.rate_limit[sl]
+                qp.x_ub[cols] = self.rate_limit[sl]
+            else:
+                qp.x_lb[cols] = 0.0
+                qp.x_ub[cols] = 0.0
+
+        # Inequalities: joint torque (9j) and contact stability (9k) on lambda + dt w.
+        qp.NeutralizeInequalities()
+        n = self.n
+        qp.A_in[:n] = A_J
+        qp.lb[:n] = (-self.tau_max - b_J) / dt
+        qp.ub[:n] = (self.tau_max - b_J) / dt
+        row = n
+        for k in range(4):
+            if s.enabled[k] < 0.5:
+                continue
+            sl = self.w_slices[k]
+            params = ContactConeParams(mu=c.mu, cop_x=c.cop_x, cop_y=c.cop_y,
+                                       f_min=float(s.f_min[k]), f_max=float(self.f_max[k]))
+            rows = contact_rows("plane" if self.is_plane[k] else "point", params)
+            nr = rows.C.shape[0]
+            qp.A_in[row:row + nr, nv + sl.start:nv + sl.stop] = dt * rows.C
+            qp.lb[row:row + nr] = -(rows.C @ lam[sl] + rows.c)
+            row += nr
+        return A, b
+
+
+def _pose(R, p) -> np.ndarray:
+    X = np.eye(4)
+    X[:3, :3] = R
+    X[:3, 3] = p
+    return X
+
+
+def _anchor_pose(cmd_state) -> np.ndarray:
+    return _pose(np.asarray(cmd_state.anchor_R).reshape(3, 3), cmd_state.anchor_p)

@@ -1,0 +1,196 @@
+"""SEIKO Retargeting as a Drake LeafSystem (paper QP (9); seiko-reference §3-§5)."""
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+
+from seiko_drake import se3
+from seiko_drake.model import WholeBodyModel
+from seiko_drake.qp import kDiagnosticsNames, kDiagnosticsSize
+from seiko_drake.retargeting import (
+    EFFECTORS, RetargetingCommand, RetargetingConfig, SeikoRetargetingCore,
+)
+
+#: Layout of the ``diagnostics`` output port.
+DIAGNOSTICS_NAMES = tuple(f"qp_{name}" for name in kDiagnosticsNames) + (
+    # the state
+    "startup_ramp",
+    "base_residual_norm",
+    # 1.0 while a requested contact removal cannot complete (the robot cannot balance
+    # without that contact), per effector in EFFECTORS order
+    "stalled_left_foot", "stalled_right_foot", "stalled_left_hand", "stalled_right_hand",
+)
+
+
+class SeikoRetargeting(LeafSystem):
+    """Integrates the desired quasi-static state (q_d, lambda_d, tau_d) at 500 Hz.
+
+    .. pydrake_system::
+
+        name: SeikoRetargeting
+        input_ports:
+        - velocity_command (optional)
+        - admittance_velocity (optional)
+        - pose_command (optional)
+        - pose_command_active (optional)
+        - contact_desired (optional)
+        - push_mode (optional)
+        - push_force_rate (optional)
+        output_ports:
+        - q_d
+        - theta_d
+        - theta_d_rate
+        - lambda_d
+        - lambda_d_rate
+        - tau_d
+        - contact_state
+        - desired_state
+        - diagnostics
+
+    Inputs (effectors in the order left_foot, right_foot, left_hand, right_hand; world
+    frame of the Retargeting model, whose origin is the initial left sole):
+
+    - ``velocity_command`` (24): per effector twist [w; v] (hands may leave w = 0);
+    - ``admittance_velocity`` (24): added for free effectors (EffectorAdmittance);
+    - ``pose_command`` (28): per effector [qw qx qy qz x y z], used where
+      ``pose_command_active`` (4) > 0.5;
+    - ``contact_desired`` (4): 1 = enable, 0 = disable, -1 (or unconnected) = no request;
+    - ``push_mode`` (4): > 0.5 = pushing mode; ``push_force_rate`` (4): N/s.
+
+    Outputs (from the discrete state: no direct feedthrough, one-tick delay like
+    hardware): ``q_d`` (nq, Drake order), ``theta_d`` and ``theta_d_rate`` (n),
+    ``lambda_d`` and ``lambda_d_rate`` (18, stacked [6, 6, 3, 3], feet in the sole frame,
+    hands in their fixed contact frames), ``tau_d`` (n), ``contact_state`` (12: enabled,
+    disabling, pushing per effector), ``desired_state`` (2n: the look-ahead joint command
+    theta_d + 0.006 theta_d_rate and its rate, the open-loop servo command) and
+    ``diagnostics`` (:data:`DIAGNOSTICS_NAMES`).
+
+    A failed QP holds the state (zero rates), is counted on ``diagnostics`` and never
+    produces NaN. The system is double-only (it solves a QP).
+    """
+
+    def __init__(self, *, model: WholeBodyModel | None = None,
+                 config: RetargetingConfig | None = None,
+                 initial_contacts=("left_foot", "right_foot"), initial_theta=None):
+        super().__init__()
+        self._core = SeikoRetargetingCore(model, config)
+        core = self._core
+        m = core.model
+        self._n, self._nq = m.n, m.nq
+        s0 = core.initial_state(initial_theta, initial_contacts)
+        self._codec = core.codec
+        self._state_index = self.DeclareDiscreteState(BasicVector(self._codec.pack(s0)))
+        dt = core.config.dt
+        self.DeclarePeriodicDiscreteUpdateEvent(dt, 0.0, self._update)
+
+        self._in = {
+            "velocity_command": self.DeclareVectorInputPort("velocity_command", 24),
+            "admittance_velocity": self.DeclareVectorInputPort("admittance_velocity", 24),
+            "pose_command": self.DeclareVectorInputPort("pose_command", 28),
+            "pose_command_active": self.DeclareVectorInputPort("pose_command_active", 4),
+            "contact_desired": self.DeclareVectorInputPort("contact_desired", 4),
+            "push_mode": self.DeclareVectorInputPort("push_mode", 4),
+            "push_force_rate": self.DeclareVectorInputPort("push_force_rate", 4),
+        }
+        state_only = {self.xd_ticket()}
+        sl = self._codec.slices
+        q_index, vJ = m.q_index, core.vJ
+        look = core.config.lookahead_s
+
+        def out(name, size, fn):
+            self.DeclareVectorOutputPort(
+                name, size, lambda ctx, o: o.SetFromVector(fn(self._x(ctx))),
+                prerequisites_of_calc=state_only)
+
+        out("q_d", m.nq, lambda x: x[sl["q"]])
+        out("theta_d", m.n, lambda x: x[sl["q"]][q_index])
+        out("theta_d_rate", m.n, lambda x: x[sl["u"]][vJ])
+        out("lambda_d", 18, lambda x: x[sl["lam"]])
+        out("lambda_d_rate", 18, lambda x: x[sl["w"]])
+        out("tau_d", m.n, lambda x: x[sl["tau"]])
+        out("contact_state", 12, lambda x: np.concatenate(
+            [x[sl["enabled"]], x[sl["disabling"]], x[sl["pushing"]]]))
+        out("desired_state", 2 * m.n, lambda x: np.concatenate(
+            [x[sl["q"]][q_index] + look * x[sl["u"]][vJ], x[sl["u"]][vJ]]))
+        out("diagnostics", len(DIAGNOSTICS_NAMES), self._diagnostics)
+        self._last_info = None
+
+    # -- accessors ---------------------------------------------------------------------
+    @property
+    def core(self) -> SeikoRetargetingCore:
+        return self._core
+
+    def get_input_port_velocity_command(self):
+        return self._in["velocity_command"]
+
+    def get_input_port_contact_desired(self):
+        return self._in["contact_desired"]
+
+    def get_input_port_push_mode(self):
+        return self._in["push_mode"]
+
+    def get_input_port_push_force_rate(self):
+        return self._in["push_force_rate"]
+
+    def get_input_port_admittance_velocity(self):
+        return self._in["admittance_velocity"]
+
+    def get_output_port_desired_state(self):
+        return self.GetOutputPort("desired_state")
+
+    def state_of(self, context):
+        """The RetargetingState stored in a context of this system."""
+        return self._codec.unpack(self._x(context))
+
+    def set_state(self, context, state) -> None:
+        context.SetDiscreteState(self._state_index, self._codec.pack(state))
+
+    # -- internals ----------------------------------------------------------------------
+    def _x(self, context) -> np.ndarray:
+        return context.get_discrete_state(self._state_index).get_value()
+
+    def _read(self, context, name, default):
+        port = self._in[name]
+        return port.Eval(context) if port.HasValue(context) else default
+
+    def _command(self, context) -> RetargetingCommand:
+        cmd = RetargetingCommand.zero()
+        cmd.velocity = self._read(context, "velocity_command", np.zeros(24)).reshape(4, 6)
+        cmd.admittance = self._read(context, "admittance_velocity", np.zeros(24)).reshape(4, 6)
+        active = self._read(context, "pose_command_active", np.zeros(4))
+        cmd.pose_active = active
+        if np.any(active > 0.5):
+            poses = self._read(context, "pose_command", np.zeros(28)).reshape(4, 7)
+            for k in range(4):
+                if active[k] > 0.5:
+                    X = np.eye(4)
+                    X[:3, :3] = se3.quat_to_rotation(poses[k, :4])
+                    X[:3, 3] = poses[k, 4:]
+                    cmd.pose[k] = X
+        desired = self._read(context, "contact_desired", np.full(4, -1.0))
+        cmd.contact_desired = np.where(desired > 0.5, 1.0,
+                                       np.where(desired > -0.5, 0.0, np.nan))
+        cmd.push = self._read(context, "push_mode", np.zeros(4))
+        cmd.push_rate = self._read(context, "push_force_rate", np.zeros(4))
+        for name, v in (("velocity_command", cmd.velocity), ("push_force_rate", cmd.push_rate),
+                        ("admittance_velocity", cmd.admittance)):
+            if not np.all(np.isfinite(v)):
+                raise ValueError(f"SeikoRetargeting: input {name!r} is not finite: {v!r}")
+        return cmd
+
+    def _update(self, context, discrete_state):
+        s = self._codec.unpack(self._x(context))
+        s_next, info = self._core.step(s, self._command(context))
+        self._last_info = info
+        discrete_state.set_value(self._state_index, self._codec.pack(s_next))
+        return EventStatus.Succeeded()
+
+    def _diagnostics(self, x) -> np.ndarray:
+        s = self._codec.unpack(x)
+        core = self._core
+        out = np.zeros(len(DIAGNOSTICS_NAMES))
+        out[:kDiagnosticsSize] = s.diagnostics
+        out[kDiagnosticsSize] = s.ramp[0]
+        out[kDiagnosticsSize + 1] = np.linalg.norm(core._base_residual(s))
+        out[kDiagnosticsSize + 2:] = (s.stall_time > core.config.stall_time_s).astype(float)
+        return out

@@ -1,0 +1,214 @@
+"""SEIKO Retargeting: open-loop behaviour of the QP (9) state machine (issue acceptance)."""
+import numpy as np
+import pytest
+
+from seiko_drake.contact_cones import ContactConeParams, contact_rows
+from seiko_drake.retargeting import (
+    EFFECTORS, RetargetingCommand, RetargetingConfig, SeikoRetargetingCore,
+)
+
+LF, RF, LH, RH = range(4)
+
+
+@pytest.fixture(scope="module")
+def core():
+    return SeikoRetargetingCore()
+
+
+def check_limits(core, s, info, tol=1e-6):
+    """Every hard constraint of §3.4 on the integrated state, checked every tick."""
+    m, c = core.model, core.config
+    theta = s.q[m.q_index]
+    assert np.all(theta >= core.theta_min - 1e-12) and np.all(theta <= core.theta_max + 1e-12)
+    uJ = s.u[core.vJ]
+    assert np.all(np.abs(uJ) <= core.u_max * (1 + 1e-9))
+    assert np.all(np.abs(s.tau) <= core.tau_max + tol), np.max(np.abs(s.tau) / core.tau_max)
+    assert np.all(np.abs(s.w) <= core.rate_limit * (1 + 1e-9))
+    for k in range(4):
+        if s.enabled[k] < 0.5:
+            assert np.all(s.lam[core.w_slices[k]] == 0.0)
+            continue
+        params = ContactConeParams(mu=c.mu, cop_x=c.cop_x, cop_y=c.cop_y,
+                                   f_min=float(s.f_min[k]), f_max=float(core.f_max[k]))
+        rows = contact_rows("plane" if core.is_plane[k] else "point", params)
+        margins = rows.margins(s.lam[core.w_slices[k]])
+        assert np.all(margins >= -tol), (EFFECTORS[k], margins.min())
+    # Base rows of the equilibrium (9g) at the new state.
+    assert np.max(np.abs(info.base_residual)) <= 1e-6
+    assert np.all(np.isfinite(s.q)) and np.all(np.isfinite(s.lam))
+
+
+def run(core, s, cmd_fn, ticks, check=True):
+    infos = []
+    for i in range(ticks):
+        s, info = core.step(s, cmd_fn(i))
+        assert info.success, (i, info.status, info.message)
+        if check:
+            check_limits(core, s, info)
+        infos.append(info)
+    return s, infos
+
+
+def test_initial_state_is_static_equilibrium(core):
+    s = core.initial_state()
+    weight = core.model.total_mass * 9.81
+    assert s.lam[5] + s.lam[11] == pytest.approx(weight, rel=1e-6)
+    assert np.max(np.abs(core._base_residual(s))) < 1e-8
+    assert s.ramp[0] == 0.0
+
+
+def test_hand_velocity_command_moves_the_hand(core):
+    s = core.initial_state()
+    _, p0 = core.model.effector_pose("left_hand", s.q)
+    v = np.array([0.0, 0.0, 0.0, 0.05, 0.0, 0.03])
+    cmd = RetargetingCommand.zero()
+    cmd.velocity[LH] = v
+
+    s, infos = run(core, s, lambda i: cmd, 1500)   # 3 s: 2 s ramp + 1 s
+    _, p1 = core.model.effector_pose("left_hand", s.q)
+    d = p1 - p0
+    # It moved along the command, and at the commanded speed once the ramp is over.
+    assert np.dot(d, v[3:]) / np.linalg.norm(v[3:]) > 0.06
+    assert np.linalg.norm(np.cross(d, v[3:])) / np.linalg.norm(v[3:]) < 0.01
+    s2, _ = run(core, s, lambda i: cmd, 250)
+    _, p2 = core.model.effector_pose("left_hand", s2.q)
+    speed = np.linalg.norm(p2 - p1) / 0.5
+    assert speed == pytest.approx(np.linalg.norm(v[3:]), rel=0.1)
+    # The feet did not move (enabled contacts fixed, 9h).
+    for e in ("left_foot", "right_foot"):
+        R0, f0 = core.model.effector_pose(e, core.initial_state().q)
+        R1, f1 = core.model.effector_pose(e, s2.q)
+        assert np.linalg.norm(f1 - f0) < 1e-6
+
+
+def test_unreachable_target_saturates_smoothly(core):
+    s = core.initial_state()
+    s.ramp[0] = 1.0
+    cmd = RetargetingCommand.zero()
+    cmd.velocity[LH] = [0, 0, 0, 0.2, 0.0, 0.0]    # far forward, faster than feasible
+    s, infos = run(core, s, lambda i: cmd, 5000)   # 10 s: 2 m asked for
+    _, p_end = core.model.effector_pose("left_hand", s.q)
+    s_more, _ = run(core, s, lambda i: cmd, 250)
+    _, p_more = core.model.effector_pose("left_hand", s_more.q)
+    # Stopped at the feasibility boundary (< 1 mm/s), far short of the 2 m asked.
+    assert np.linalg.norm(p_more - p_end) / 0.5 < 1e-3
+    _, p0 = core.model.effector_pose("left_hand", core.initial_state().q)
+    assert 0.1 < p_end[0] - p0[0] < 1.0
+
+
+def test_disabling_a_foot_transfers_its_load_at_the_rate_limit():
+    core = SeikoRetargetingCore()
+    s = core.initial_state(contacts=("left_foot", "right_foot", "right_hand"))
+    s.ramp[0] = 1.0
+    assert s.enabled[RH] == 1.0
+    cmd = RetargetingCommand.zero()
+    cmd.contact_desired[RF] = 0.0
+    normal = [s.lam[11]]
+    removed_at = None
+    for i in range(6000):
+        s, info = core.step(s, cmd)
+        assert info.success, (i, info.status, info.message)
+        check_limits(core, s, info)
+        normal.append(s.lam[11])
+        if "right_foot" in info.removed:
+            removed_at = i
+            break
+    assert removed_at is not None, "the right foot was never removed"
+    rates = -np.diff(normal) / core.config.dt
+    # §1 feet force-rate limit; the tolerance covers the post-solve base-equilibrium
+    # projection (changes of ~1e-7 N per tick, i.e. < 1e-4 N/s).
+    assert np.max(np.abs(rates)) <= 60.0 + 1e-3
+    # It unloaded close to the limit on average (load / 60 N/s is the minimum time).
+    assert removed_at * core.config.dt < 1.5 * normal[0] / 60.0
+    assert s.enabled[RF] == 0.0 and np.all(s.lam[core.w_slices[RF]] == 0.0)
+    # The load went to the left foot and the right hand.
+    weight = core.model.total_mass * 9.81
+    assert s.lam[5] > 0.7 * weight and s.lam[17] > 10.0
+
+
+def test_removal_the_robot_cannot_balance_without_never_completes():
+    core = SeikoRetargetingCore()
+    s = core.initial_state()
+    s.ramp[0] = 1.0
+    cmd = RetargetingCommand.zero()
+    cmd.contact_desired[[LF, RF]] = 0.0       # both supporting feet at once
+    s, infos = run(core, s, lambda i: cmd, 1500)
+    assert s.enabled[LF] == 1.0 and s.enabled[RF] == 1.0
+    assert not any(info.removed for info in infos)
+    weight = core.model.total_mass * 9.81
+    assert s.lam[5] + s.lam[11] == pytest.approx(weight, rel=1e-3)
+    assert infos[-1].stalled[LF] or infos[-1].stalled[RF]
+
+
+def test_pushing_mode_reaches_the_commanded_normal_force():
+    core = SeikoRetargetingCore()
+    s = core.initial_state()
+    s.ramp[0] = 1.0
+    cmd = RetargetingCommand.zero()
+    cmd.contact_desired[LH] = 1.0
+    s, _ = run(core, s, lambda i: cmd, 10)
+    assert s.enabled[LH] == 1.0
+    cmd.contact_desired[LH] = -1
+    cmd.contact_desired[:] = np.nan
+    cmd.push[LH] = 1.0
+    target = 75.0
+    fn = []
+
+    def push_cmd(i):
+        # The operator ramps the target at 10 N/s until 75 N (§11.1), then holds it.
+        cmd.push_rate[LH] = 10.0 if i * core.config.dt < target / 10.0 else 0.0
+        return cmd
+
+    for i in range(5000):
+        s, info = core.step(s, push_cmd(i))
+        assert info.success, (i, info.status, info.message)
+        check_limits(core, s, info)
+        fn.append(s.lam[17 - 3])
+    fn = np.array(fn)
+    assert abs(fn[-1] - target) <= 1.0
+    assert np.max(np.abs(np.diff(fn))) / core.config.dt <= 10.0 + 1e-3
+    # The wall pushes the hand back (-x); the feet's sagittal tangential forces balance
+    # it (§11.1; the soles are flat, so sole x = world x).
+    assert s.lam[3] + s.lam[9] == pytest.approx(target, rel=0.02)
+
+
+# Clarabel as the reference needs tighter-than-default gaps here: while a contact is being
+# disabled its wrench term (weight 1e4, target -lambda/dt, seiko-reference §4) makes the
+# objective ~1e9, and a 1e-12 relative gap still leaves ~2e-5 relative error in x.
+CLARABEL_TIGHT = {"tol_gap_abs": 1e-14, "tol_gap_rel": 1e-14, "tol_feas": 1e-13,
+                  "tol_ktratio": 1e-12}
+
+
+@pytest.mark.parametrize("disable_foot", [False, True], ids=["hand_motion", "foot_disabling"])
+def test_daqp_and_clarabel_agree_on_recorded_ticks(disable_foot):
+    core = SeikoRetargetingCore()
+    core.qp.SetSolverOptions("clarabel", CLARABEL_TIGHT)
+    s = core.initial_state(contacts=("left_foot", "right_foot", "right_hand"))
+    s.ramp[0] = 1.0
+    cmd = RetargetingCommand.zero()
+    cmd.velocity[LH] = [0, 0, 0.1, 0.05, 0.02, 0.02]
+    if disable_foot:
+        cmd.contact_desired[RF] = 0.0
+    worst = 0.0
+    for i in range(300):
+        s, info = core.step(s, cmd)
+        assert info.success
+        if i % 20 == 0:   # the QP of this tick, solved again by both paths
+            x_daqp = core.qp.Solve("daqp").x
+            x_ref = core.qp.Solve("clarabel").x
+            assert x_daqp is not None and x_ref is not None
+            worst = max(worst, np.max(np.abs(x_daqp - x_ref)) / max(1.0, np.linalg.norm(x_ref)))
+    assert worst <= 1e-6, worst
+
+
+def test_failed_solve_holds_the_state_and_is_counted():
+    core = SeikoRetargetingCore()
+    s = core.initial_state()
+    s.ramp[0] = 1.0
+    s.f_min[LF] = s.f_min[RF] = 900.0   # both feet asked for >= 900 N: infeasible
+    s_next, info = core.step(s, RetargetingCommand.zero())
+    assert not info.success
+    np.testing.assert_array_equal(s_next.q, s.q)
+    np.testing.assert_array_equal(s_next.lam, s.lam)
+    assert s_next.diagnostics[7] == 1.0 and np.all(s_next.u == 0.0)
+    assert np.all(np.isfinite(s_next.q))
