@@ -39,7 +39,7 @@ from seiko_drake.filters import (
     CommandFilterConfig, CommandProcessor, PushForceConfig, PushForceFilter,
 )
 from seiko_drake.model import WholeBodyModel
-from seiko_drake.qp import DenseQp, QpDiagnostics, kDiagnosticsSize
+from seiko_drake.qp import DenseQp, InitialQpDiagnostics, QpDiagnostics, kDiagnosticsSize
 from seiko_drake.static_solve import solve_static_equilibrium
 
 EFFECTORS = ("left_foot", "right_foot", "left_hand", "right_hand")
@@ -100,6 +100,9 @@ class RetargetingConfig:
                                   f"got {v!r}")
         if not self.dt > 0:
             raise ConfigError(f"RetargetingConfig.dt must be > 0, got {self.dt!r}")
+        if self.command.dt != self.dt or self.push.dt != self.dt:
+            raise ConfigError(f"RetargetingConfig: command.dt ({self.command.dt}) and push.dt "
+                              f"({self.push.dt}) must equal dt ({self.dt})")
         if len(self.plane_wrench_weights) != 6 or len(self.point_wrench_weights) != 3:
             raise ConfigError("RetargetingConfig: plane_wrench_weights needs 6 entries and "
                               "point_wrench_weights 3")
@@ -145,7 +148,9 @@ _STATE_FIELDS = (
     ("push_target", 18),     # lambda target while pushing
     ("push_filter", 16),     # 4 x PushForceFilter state
     ("command", 168),        # 4 x CommandProcessor state
+    ("posture_target", None),  # theta_target: the joint posture at reset (§3.2)
     ("ramp", 1),             # start-up ratio, 0 -> 1 over startup_ramp_s
+    ("projection", 1),       # |dlambda| of the last base-equilibrium projection
     ("stall_time", 4),       # how long a disabling contact has not unloaded
     ("diagnostics", kDiagnosticsSize),
 )
@@ -166,7 +171,9 @@ class RetargetingState:
     push_target: np.ndarray
     push_filter: np.ndarray
     command: np.ndarray
+    posture_target: np.ndarray
     ramp: np.ndarray
+    projection: np.ndarray
     stall_time: np.ndarray
     diagnostics: np.ndarray
 
@@ -179,7 +186,7 @@ class StateCodec:
     """Packs a RetargetingState into one flat vector (for discrete state) and back."""
 
     def __init__(self, nq: int, nv: int, n: int):
-        sizes = {"q": nq, "u": nv, "tau": n}
+        sizes = {"q": nq, "u": nv, "tau": n, "posture_target": n}
         self.slices = {}
         start = 0
         for name, size in _STATE_FIELDS:
@@ -298,7 +305,15 @@ class SeikoRetargetingCore:
             if e not in EFFECTORS:
                 raise ConfigError(f"initial contacts: unknown effector {e!r}")
         q = m.default_configuration(support, theta)
-        sol = solve_static_equilibrium(m, q, list(contacts))
+        cone = {e: ContactConeParams(
+            mu=c.mu, cop_x=c.cop_x, cop_y=c.cop_y,
+            f_min=self.nominal_f_min[EFFECTORS.index(e)],
+            f_max=self.f_max[EFFECTORS.index(e)]) for e in contacts}
+        weights = np.concatenate([self.enabled_scale[EFFECTORS.index(e)]
+                                  * self.base_weights[EFFECTORS.index(e)] for e in contacts])
+        sol = solve_static_equilibrium(m, q, list(contacts), cone_params=cone,
+                                       torque_weights=self.w_tau, wrench_weights=weights,
+                                       torque_limit_ratio=c.torque_ratio)
         lam = np.zeros(self.m)
         for e in contacts:
             lam[self.w_slices[EFFECTORS.index(e)]] = sol.wrench(m, e)
@@ -316,8 +331,9 @@ class SeikoRetargetingCore:
             enabled=enabled, disabling=np.zeros(4), pushing=np.zeros(4),
             f_min=np.where(enabled > 0, self.nominal_f_min, 0.0),
             contact_target=targets, push_target=np.zeros(self.m), push_filter=push_filter,
-            command=command, ramp=np.zeros(1), stall_time=np.zeros(4),
-            diagnostics=np.zeros(kDiagnosticsSize))
+            command=command, posture_target=q[m.q_index].copy(), ramp=np.zeros(1),
+            projection=np.zeros(1), stall_time=np.zeros(4),
+            diagnostics=InitialQpDiagnostics())
 
     # ---- helpers ----------------------------------------------------------------------------
     def wrench_weights(self, s: RetargetingState, k: int) -> np.ndarray:
@@ -344,6 +360,8 @@ class SeikoRetargetingCore:
     def step(self, s: RetargetingState, cmd: RetargetingCommand
              ) -> tuple[RetargetingState, TickInfo]:
         m, c, dt = self.model, self.config, self.config.dt
+        _check_command(cmd)
+        s_in = s
         s = s.copy()
         removed = []
         self._set_configuration(s.q)
@@ -354,6 +372,7 @@ class SeikoRetargetingCore:
             self.diagnostics.Reset()
 
         # 1. Switching requests and pushing mode (§4).
+        just_enabled = [False] * 4
         for k, e in enumerate(EFFECTORS):
             want = cmd.contact_desired[k]
             sl = self.w_slices[k]
@@ -361,18 +380,25 @@ class SeikoRetargetingCore:
                 s.disabling[k], s.pushing[k], s.f_min[k] = 1.0, 0.0, 0.0
                 s.stall_time[k] = 0.0
             elif want == 1.0 and s.enabled[k] < 0.5:
+                just_enabled[k] = True
+                # The stored target is the current pose; for a point contact (§4:
+                # "position only") we also keep the orientation, used by the soft
+                # enabled-hand orientation term (5) instead of the last command target.
                 R, p = m.effector_pose(e)
                 s.enabled[k], s.disabling[k], s.pushing[k], s.f_min[k] = 1.0, 0.0, 0.0, 0.0
                 s.contact_target[12 * k:12 * k + 12] = np.concatenate([R.ravel(), p])
                 s.lam[sl] = 0.0
             elif want == 1.0 and s.disabling[k] > 0.5:
-                s.disabling[k] = 0.0   # a cancelled removal: back to an enabled contact
-            active = s.enabled[k] > 0.5 and s.disabling[k] < 0.5
+                # Addition to §4 (which ignores it): an enable request during a removal
+                # cancels the removal; the contact keeps its (reduced) load.
+                s.disabling[k] = 0.0
+            active = (s.enabled[k] > 0.5 and s.disabling[k] < 0.5
+                      and not just_enabled[k])   # §4: enabling turns push off
             if active and cmd.push[k] > 0.5 and s.pushing[k] < 0.5:
                 s.pushing[k] = 1.0
+                # §4: the target is the current wrench ([tau; f] for planes, f for
+                # points); only its normal component is then commanded.
                 s.push_target[sl] = s.lam[sl]
-                if not self.is_plane[k]:
-                    s.push_target[sl][:2] = 0.0   # point: [0; f_n] (§4)
                 s.push_filter[self.ps * k:self.ps * (k + 1)] = self.push_filter.reset(
                     s.lam[self.normal_index[k]])
             elif s.pushing[k] > 0.5 and (cmd.push[k] < 0.5 or not active):
@@ -409,7 +435,10 @@ class SeikoRetargetingCore:
             X_d = _pose(R, p)
             nu_op = cmd.velocity[k].copy()
             if cmd.pose_active[k] > 0.5:
-                # An absolute pose command drags the anchor toward it (inside the ball).
+                # An absolute pose command drags the anchor toward it, inside the clamp
+                # ball around X_d (our reading of §5 step 3 for absolute poses: the
+                # reference's VR "clutch offset" is not clamped; ours is, so an absolute
+                # target far away is approached at the filters' limits, never jumped to).
                 X_anchor = CommandProcessor.unpack(s.command[cs])
                 nu_op = nu_op + se3.pose_error(cmd.pose[k], _anchor_pose(X_anchor)) / dt
             state, X_target = self.commands.step(s.command[cs], X_d, nu_op, cmd.admittance[k])
@@ -440,8 +469,9 @@ class SeikoRetargetingCore:
         self.diagnostics.Record(result)
         if not result.success:
             status, message = result.status, result.message
+            # Hold: the state of the previous tick, rates zero, nothing NaN leaves.
+            s = s_in.copy()
             s.diagnostics = self.diagnostics.CopyToVector()
-            # Hold: the state does not move (rates zero), nothing NaN leaves.
             s.u[:] = 0.0
             s.w[:] = 0.0
             return s, TickInfo(False, status, message, np.zeros(self.nx),
@@ -510,6 +540,7 @@ class SeikoRetargetingCore:
         r_B = m.gravity_vector()[:6] - J_B.T @ s.lam[axes]
         dlam, *_ = np.linalg.lstsq(J_B.T, r_B, rcond=None)
         s.lam[axes] += dlam
+        s.projection[0] = float(np.linalg.norm(dlam))
 
     def _build_qp(self, s: RetargetingState, targets: np.ndarray):
         """Fills the QP at (q_d, lambda_d) (seiko-reference §3.1-§3.4); returns (A, b)."""
@@ -532,7 +563,7 @@ class SeikoRetargetingCore:
                                cols=self.u_cols)
         # 2. Joint-rate regularisation (1000) and 3. posture (10) (9c).
         qp.AddLeastSquaresTerm(self._sel_uJ, None, c.joint_rate_weight)
-        posture_err = np.clip(m.robot.default_posture - theta, -c.posture_clamp_rad,
+        posture_err = np.clip(s.posture_target - theta, -c.posture_clamp_rad,
                               c.posture_clamp_rad)
         qp.AddLeastSquaresTerm(self._sel_uJ, posture_err / dt, c.posture_weight)
         # 4. Free-effector pose (9b) and 5. enabled point-contact orientation.
@@ -630,3 +661,11 @@ def _pose(R, p) -> np.ndarray:
 
 def _anchor_pose(cmd_state) -> np.ndarray:
     return _pose(np.asarray(cmd_state.anchor_R).reshape(3, 3), cmd_state.anchor_p)
+
+
+def _check_command(cmd: RetargetingCommand) -> None:
+    """Non-finite operator input is refused before it can reach any filter state."""
+    for name in ("velocity", "admittance", "pose", "pose_active", "push", "push_rate"):
+        v = np.asarray(getattr(cmd, name), dtype=float)
+        if not np.all(np.isfinite(v)):
+            raise ConfigError(f"RetargetingCommand.{name} is not finite: {v!r}")

@@ -212,3 +212,41 @@ def test_failed_solve_holds_the_state_and_is_counted():
     np.testing.assert_array_equal(s_next.lam, s.lam)
     assert s_next.diagnostics[7] == 1.0 and np.all(s_next.u == 0.0)
     assert np.all(np.isfinite(s_next.q))
+
+
+def test_pushing_a_hand_keeps_its_tangential_force():
+    """§4: the push target is the current wrench; only the normal part is commanded."""
+    core = SeikoRetargetingCore()
+    s = core.initial_state(contacts=("left_foot", "right_foot", "right_hand"))
+    s.ramp[0] = 1.0
+    f0 = s.lam[core.w_slices[RH]].copy()
+    assert np.linalg.norm(f0[:2]) > 1.0
+    cmd = RetargetingCommand.zero()
+    cmd.push[RH] = 1.0
+    s, _ = run(core, s, lambda i: cmd, 500)
+    assert s.pushing[RH] == 1.0
+    np.testing.assert_allclose(s.lam[core.w_slices[RH]][:2], f0[:2], atol=0.05)
+
+
+def test_non_finite_command_is_refused_and_changes_nothing(core):
+    from seiko_drake.errors import ConfigError
+    s = core.initial_state()
+    cmd = RetargetingCommand.zero()
+    cmd.velocity[LH, 3] = np.nan
+    with pytest.raises(ConfigError, match="velocity"):
+        core.step(s, cmd)
+    s2, info = core.step(s, RetargetingCommand.zero())
+    assert info.success and np.all(np.isfinite(s2.command))
+
+
+def test_posture_target_is_the_posture_at_reset():
+    core = SeikoRetargetingCore()
+    theta = core.model.robot.default_posture.copy()
+    theta[core.model.joint_names.index("arm_left_4_joint")] = -1.2
+    s = core.initial_state(theta)
+    s.ramp[0] = 1.0
+    s, _ = run(core, s, lambda i: RetargetingCommand.zero(), 500)
+    j = core.model.joint_names.index("arm_left_4_joint")
+    # It stays (the torque cost (9d) alone moves it by a few mrad), instead of drifting
+    # 0.2 rad to the default posture (-1.4169).
+    assert s.q[core.model.q_index][j] == pytest.approx(-1.2, abs=0.02)

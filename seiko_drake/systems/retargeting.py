@@ -15,7 +15,8 @@ from seiko_drake.retargeting import (
 DIAGNOSTICS_NAMES = tuple(f"qp_{name}" for name in kDiagnosticsNames) + (
     # the state
     "startup_ramp",
-    "base_residual_norm",
+    "base_residual_norm",      # after the post-solve projection (~1e-12 N)
+    "base_projection_norm",    # |dlambda| that projection applied (the QP's 2nd-order error)
     # 1.0 while a requested contact removal cannot complete (the robot cannot balance
     # without that contact), per effector in EFFECTORS order
     "stalled_left_foot", "stalled_right_foot", "stalled_left_hand", "stalled_right_hand",
@@ -113,7 +114,6 @@ class SeikoRetargeting(LeafSystem):
         out("desired_state", 2 * m.n, lambda x: np.concatenate(
             [x[sl["q"]][q_index] + look * x[sl["u"]][vJ], x[sl["u"]][vJ]]))
         out("diagnostics", len(DIAGNOSTICS_NAMES), self._diagnostics)
-        self._last_info = None
 
     # -- accessors ---------------------------------------------------------------------
     @property
@@ -158,6 +158,8 @@ class SeikoRetargeting(LeafSystem):
         cmd.velocity = self._read(context, "velocity_command", np.zeros(24)).reshape(4, 6)
         cmd.admittance = self._read(context, "admittance_velocity", np.zeros(24)).reshape(4, 6)
         active = self._read(context, "pose_command_active", np.zeros(4))
+        if not self._in["pose_command"].HasValue(context):
+            active = np.zeros(4)   # no pose to follow
         cmd.pose_active = active
         if np.any(active > 0.5):
             poses = self._read(context, "pose_command", np.zeros(28)).reshape(4, 7)
@@ -180,8 +182,7 @@ class SeikoRetargeting(LeafSystem):
 
     def _update(self, context, discrete_state):
         s = self._codec.unpack(self._x(context))
-        s_next, info = self._core.step(s, self._command(context))
-        self._last_info = info
+        s_next, _ = self._core.step(s, self._command(context))
         discrete_state.set_value(self._state_index, self._codec.pack(s_next))
         return EventStatus.Succeeded()
 
@@ -192,5 +193,6 @@ class SeikoRetargeting(LeafSystem):
         out[:kDiagnosticsSize] = s.diagnostics
         out[kDiagnosticsSize] = s.ramp[0]
         out[kDiagnosticsSize + 1] = np.linalg.norm(core._base_residual(s))
-        out[kDiagnosticsSize + 2:] = (s.stall_time > core.config.stall_time_s).astype(float)
+        out[kDiagnosticsSize + 2] = s.projection[0]
+        out[kDiagnosticsSize + 3:] = (s.stall_time > core.config.stall_time_s).astype(float)
         return out
