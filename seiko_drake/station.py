@@ -105,6 +105,13 @@ def _compliant(modulus: float, dissipation: float, margin: float, friction: floa
     return props
 
 
+def _load_inertia(mass: float) -> SpatialInertia:
+    """A compact load (a 5 cm solid sphere) of the given mass; zero for no load."""
+    if mass <= 0.0:
+        return SpatialInertia.Zero()
+    return SpatialInertia.SolidSphereWithMass(mass, 0.05)
+
+
 class TalosStation:
     """Builds the station Diagram and keeps handles on its parts.
 
@@ -213,8 +220,7 @@ class TalosStation:
         torso = plant.GetBodyByName(self.robot.torso_body, self.instance)
         body = plant.AddRigidBody(
             "torso_load", self.instance,
-            SpatialInertia.PointMass(e.torso_extra_mass_kg, np.zeros(3))
-            if e.torso_extra_mass_kg > 0 else SpatialInertia.Zero())
+            _load_inertia(e.torso_extra_mass_kg))
         plant.WeldFrames(torso.body_frame(), body.body_frame(),
                          RigidTransform(np.asarray(e.torso_mass_offset_m, dtype=float)))
         self.hand_load_bodies = []
@@ -225,8 +231,7 @@ class TalosStation:
             mass0 = load.mass_kg if load.time_s == 0.0 else 0.0
             body = plant.AddRigidBody(
                 f"{load.effector}_load_{i}", self.instance,
-                SpatialInertia.PointMass(mass0, np.zeros(3)) if mass0 > 0
-                else SpatialInertia.Zero())
+                _load_inertia(mass0))
             plant.WeldFrames(parent, body.body_frame(), RigidTransform())
             self.hand_load_bodies.append((load, body))
 
@@ -255,7 +260,7 @@ class TalosStation:
 
     def attach_load(self, plant_context, body, mass: float) -> None:
         """Gives a (welded, massless) load body its mass, during a simulation."""
-        body.SetMass(plant_context, mass)
+        body.SetSpatialInertiaInBodyFrame(plant_context, _load_inertia(mass))
 
     def base_height(self, plant_context) -> float:
         base = self.plant.GetBodyByName(self.robot.base_body, self.instance)

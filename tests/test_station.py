@@ -165,6 +165,14 @@ def test_hand_load_attached_at_time(robot):
     assert station.plant.CalcTotalMass(ctx) == pytest.approx(m0 + 9.0)
 
 
+def test_torso_extra_mass(robot):
+    base = TalosStation()
+    heavy = TalosStation(StationConfig(model_errors=ModelErrors(torso_extra_mass_kg=6.3)))
+    m0 = base.plant.CalcTotalMass(base.plant.CreateDefaultContext())
+    m1 = heavy.plant.CalcTotalMass(heavy.plant.CreateDefaultContext())
+    assert m1 == pytest.approx(m0 + 6.3)
+
+
 def test_bad_station_config_names_the_field():
     with pytest.raises(ConfigError, match="time_step"):
         TalosStation(StationConfig(time_step=-1.0))

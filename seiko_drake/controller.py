@@ -1,0 +1,513 @@
+"""SEIKO Controller (paper QP (11), eqs. (5), (7), (10), (12); seiko-reference §6).
+
+The Controller keeps a *flexible* model of the robot: the predicted deflected posture
+q_flex and wrenches lambda_flex under the joint springs tau = K (theta_cmd - theta)
+(paper eq. (4)), and a joint command offset o = theta_cmd - theta_d. Each 2 ms tick:
+
+1. the feedback law (10) turns the wrench error into effort rates
+   lambda_dot_eff = lambda_dot_d + Kp (lambda_d - lambda_read~) + Kd lambda_dot_read;
+2. the adaptive torque limits (12) lower tau~_max on joints whose measured torque
+   ratio passes the trigger and let it recover slowly otherwise;
+3. QP (11) over x = [u; w] (rates of q_flex and lambda_flex) tracks the effort rates
+   through the differentiated flexible equilibrium (5)
+       S K dtheta_cmd = T [dq; dlambda] + t,   T = [D + S K S^T | -J^T]
+   (the "+ S K S^T" is derived in WholeBodyModel.flexible_equilibrium), with the base
+   rows as equality (11f), enabled contacts fixed (11g), command limits (11h) and torque
+   limits (11i); the offset change follows from (7): o_dot = K^-1 (T_J x + t_J / dt);
+4. integration of q_flex, lambda_flex and o.
+
+The robot gets theta_cmd = theta_d_ahead + o (theta_d_ahead = theta_d + 0.006 theta_dot_d),
+crossfaded for 2 s after a reset or a contact switch.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from seiko_drake import se3
+from seiko_drake.errors import ConfigError
+from seiko_drake.model import WholeBodyModel
+from seiko_drake.qp import (
+    DenseQp, InitialQpDiagnostics, QpDiagnostics, QpResult, kDiagnosticsSize,
+)
+from seiko_drake.retargeting import EFFECTORS, StateCodec
+
+_FIELDS = (
+    ("q", None),              # q_flex (nq)
+    ("lam", 18),              # lambda_flex, stacked like the Retargeting's
+    ("w", 18),                # last wrench rate of lambda_flex (for the filter, eq. 13)
+    ("o", None),              # command offset (n)
+    ("o_dot", None),          # last offset rate (n)
+    ("o_hold", None),         # offset frozen at the last crossfade start (n)
+    ("crossfade", 1),         # 0 -> 1 over crossfade_s after a reset / contact switch
+    ("tau_max", None),        # adaptive torque limits tau~_max (n), eq. (12)
+    ("tau_read_filtered", None),  # 2 Hz low-pass of the measured torques (n)
+    ("tau_f", None),          # tau_flex = K (theta_cmd - theta_flex) (n)
+    ("enabled", 4),
+    ("contact_target", 48),   # flex-model pose of each contact at its switch: R 9, p 3
+    ("initialized", 1),
+    ("diagnostics", kDiagnosticsSize),
+)
+
+
+@dataclasses.dataclass
+class ControllerConfig:
+    """Weights, gains and limits; defaults from seiko-reference §1 unless said."""
+    dt: float = 0.002
+    solver: str = "daqp"
+    enabled: bool = True               # False: theta_cmd = theta_d (Retargeting only)
+    torque_limits: bool = True         # False: drop (11i) and law (12) (robustness grid)
+    # Feedback law (10), rate form (§6.8): Kp in 1/s, Kd dimensionless.
+    # Reference (§1): 0.2 1/s (RhIO default, a 5 s time constant). Changed to 1.0: on the
+    # simulated Talos with a 6.3 kg unmodelled torso mass 0.1 m to the left, the foot
+    # load-distribution error (30 N open loop) fell only to 6.8 N after 8 s with 0.2,
+    # to 1.1 N after 3 s (0.5 N steady) with 1.0, and oscillated by +-8 N with 2.0.
+    Kp: float = 1.0
+    Kd: float = 0.02                   # paper experiments value (§1: RhIO default 0.005)
+    # +1 = the authors' implementation (+Kd lambda_dot_read), -1 = the paper's printed
+    # sign. Chosen by the damping experiment (seiko-reference §6.8, §11.3).
+    damping_sign: float = 1.0
+    # Costs (§6.4).
+    base_weight: float = 1e-6
+    foot_effort_weight: float = 0.1
+    hand_effort_weight: float = 10.0
+    command_rate_weight: float = 1e3   # (11e) on o_dot
+    command_offset_weight: float = 1e2  # (11d) on o + dt o_dot (radians)
+    foot_position_weight: float = 200.0
+    foot_orientation_weight: float = 20.0
+    hand_position_weight: float = 20.0
+    enabled_hand_orientation_weight: float = 100.0
+    # Limits (§6.5, §1).
+    offset_max: float = 0.5            # rad
+    # Torque law (12) (§6.10).
+    torque_ratio: float = 0.75         # trigger r (0.6 in the far-reach experiment)
+    torque_eps1: float = 1.0           # N m
+    torque_eps2_rate: float = 10.0     # N m/s (0.02 N m per tick)
+    torque_eps3_ratio: float = 0.1     # x tau_URDF (ratio band)
+    torque_filter_hz: float = 2.0      # measured torque low-pass (§1 low-level)
+    # Switching (§4 "Controller side", §6.7).
+    run_init_iterations: int = 3
+    run_init_elastic_weight: float = 1.0  # x k_i
+    crossfade_s: float = 2.0
+    lookahead_s: float = 0.006
+
+    def validate(self) -> None:
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, float) and not math.isfinite(v):
+                raise ConfigError(f"ControllerConfig.{f.name} must be finite, got {v!r}")
+        for name in ("dt", "crossfade_s", "offset_max", "torque_filter_hz"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"ControllerConfig.{name} must be > 0, got {getattr(self, name)!r}")
+        for name in ("Kp", "Kd", "torque_ratio"):
+            if getattr(self, name) < 0:
+                raise ConfigError(f"ControllerConfig.{name} must be >= 0, got {getattr(self, name)!r}")
+        if self.damping_sign not in (1.0, -1.0):
+            raise ConfigError(f"ControllerConfig.damping_sign must be +1 or -1, got "
+                              f"{self.damping_sign!r}")
+        if self.run_init_iterations < 1:
+            raise ConfigError("ControllerConfig.run_init_iterations must be >= 1")
+
+
+@dataclasses.dataclass
+class ControllerInput:
+    """One tick of Controller input (stacked wrenches as in the Retargeting)."""
+    q_d: np.ndarray
+    theta_d_rate: np.ndarray
+    lambda_d: np.ndarray
+    lambda_d_rate: np.ndarray
+    enabled: np.ndarray          # (4,) the Retargeting's contact set
+    lambda_read: np.ndarray      # (18,) filtered measured wrenches (eq. 13)
+    lambda_read_rate: np.ndarray  # (18,) their derivative
+    tau_read: np.ndarray         # (n,) measured joint torques
+
+
+@dataclasses.dataclass
+class ControllerState:
+    q: np.ndarray
+    lam: np.ndarray
+    w: np.ndarray
+    o: np.ndarray
+    o_dot: np.ndarray
+    o_hold: np.ndarray
+    crossfade: np.ndarray
+    tau_max: np.ndarray
+    tau_read_filtered: np.ndarray
+    tau_f: np.ndarray
+    enabled: np.ndarray
+    contact_target: np.ndarray
+    initialized: np.ndarray
+    diagnostics: np.ndarray
+
+    def copy(self) -> "ControllerState":
+        return ControllerState(**{f.name: getattr(self, f.name).copy()
+                                  for f in dataclasses.fields(self)})
+
+
+class _Codec(StateCodec):
+    def __init__(self, nq, n):
+        sizes = {"q": nq, "o": n, "o_dot": n, "o_hold": n, "tau_max": n,
+                 "tau_read_filtered": n, "tau_f": n}
+        self.slices = {}
+        start = 0
+        for name, size in _FIELDS:
+            size = sizes.get(name, size)
+            self.slices[name] = slice(start, start + size)
+            start += size
+        self.size = start
+
+    def unpack(self, x) -> ControllerState:
+        x = np.asarray(x, dtype=float)
+        return ControllerState(**{name: x[sl].copy() for name, sl in self.slices.items()})
+
+
+@dataclasses.dataclass
+class ControllerTick:
+    success: bool
+    status: str
+    message: str
+    effort_rate: np.ndarray      # lambda_dot_eff (18,)
+    switched: bool
+
+
+class SeikoControllerCore:
+    """QP (11) and its state (seiko-reference §6)."""
+
+    def __init__(self, model: WholeBodyModel | None = None,
+                 config: ControllerConfig | None = None):
+        self.model = model if model is not None else WholeBodyModel()
+        self.config = config if config is not None else ControllerConfig()
+        self.config.validate()
+        m, c = self.model, self.config
+        if tuple(m.effector_names) != EFFECTORS:
+            raise ConfigError(f"the robot's effectors must be {EFFECTORS}")
+        self.n, self.nq, self.nv = m.n, m.nq, m.nv
+        self.codec = _Codec(m.nq, m.n)
+        self.is_plane = np.array([m.wrench_size(e) == 6 for e in EFFECTORS])
+        self.w_slices, start = [], 0
+        for e in EFFECTORS:
+            size = m.wrench_size(e)
+            self.w_slices.append(slice(start, start + size))
+            start += size
+        self.m = start
+        self.nx = self.nv + self.m
+        self.vJ = m.v_index
+        self.K = m.K
+        self.K_inv = 1.0 / m.K
+        self.theta_min, self.theta_max = m.reduced_lower, m.reduced_upper
+        self.tau_urdf = m.effort
+        self.effort_weights = np.concatenate([
+            np.full(6, c.foot_effort_weight) if self.is_plane[k]
+            else np.full(3, c.hand_effort_weight) for k in range(4)])
+        # QP: base 6 + contacts 18 equalities; command rows n + torque rows n.
+        self.qp = DenseQp(self.nx, 6 + self.m, 2 * self.n, solver=c.solver)
+        self.diagnostics = QpDiagnostics()
+        self._sel_uJ = np.zeros((self.n, self.nx))
+        self._sel_uJ[np.arange(self.n), self.vJ] = 1.0
+        self._alpha_tau = _lowpass_alpha(c.torque_filter_hz, c.dt)
+
+    # ---- state ---------------------------------------------------------------------
+    def initial_state(self, inp: ControllerInput) -> ControllerState:
+        """Reset (§6.7): q_flex = q_d, o = 0, lambda_flex = lambda_d, then runInit x3."""
+        m = self.model
+        s = ControllerState(
+            q=np.array(inp.q_d, dtype=float), lam=np.array(inp.lambda_d, dtype=float) *
+            self._axes(inp.enabled), w=np.zeros(self.m), o=np.zeros(self.n),
+            o_dot=np.zeros(self.n), o_hold=np.zeros(self.n), crossfade=np.zeros(1),
+            tau_max=self.tau_urdf.copy(), tau_read_filtered=np.abs(inp.tau_read).copy(),
+            tau_f=np.zeros(self.n), enabled=np.array(inp.enabled, dtype=float),
+            contact_target=np.zeros(48), initialized=np.ones(1),
+            diagnostics=InitialQpDiagnostics())
+        m.set_configuration(s.q)
+        for k, e in enumerate(EFFECTORS):
+            R, p = m.effector_pose(e)
+            s.contact_target[12 * k:12 * k + 12] = np.concatenate([R.ravel(), p])
+        theta_cmd = inp.q_d[m.q_index] + s.o
+        for _ in range(self.config.run_init_iterations):
+            self.run_init(s, theta_cmd)
+        s.tau_f = self.K * (theta_cmd - s.q[m.q_index])
+        if not self.config.enabled:
+            s.crossfade[0] = 1.0
+        return s
+
+    def _axes(self, enabled) -> np.ndarray:
+        return np.concatenate([np.full(sl.stop - sl.start, 1.0 if enabled[k] > 0.5 else 0.0)
+                               for k, sl in enumerate(self.w_slices)])
+
+    # ---- the flexible-equilibrium Newton step (§6.7) ------------------------------------
+    def run_init(self, s: ControllerState, theta_cmd: np.ndarray) -> None:
+        """One Newton step towards the flexible equilibrium under theta_cmd, in place.
+
+        min 1e-6 |dq_B|^2 + sum_j w k_j (theta_j + dtheta_j - theta_cmd_j)^2
+            + sum_c W_c |lambda_c + dlambda_c|^2
+        s.t. enabled contacts fixed (J_W dq = e) and the FULL equilibrium T d + t = 0.
+        Equality-constrained: solved by its KKT system over the enabled wrenches only.
+        """
+        m, c = self.model, self.config
+        m.set_configuration(s.q)
+        axes = self._axes(s.enabled) > 0.5
+        T, t = m.flexible_equilibrium(theta_cmd, EFFECTORS, s.lam * axes)
+        cols = np.concatenate([np.arange(self.nv), self.nv + np.flatnonzero(axes)])
+        T = T[:, cols]
+        nd = cols.size
+        H = np.zeros((nd, nd))
+        g = np.zeros(nd)
+        H[np.arange(6), np.arange(6)] = 1e-6
+        theta = s.q[m.q_index]
+        kw = c.run_init_elastic_weight * self.K
+        H[self.vJ, self.vJ] += kw
+        g[self.vJ] += kw * (theta - theta_cmd)
+        W = self.effort_weights[axes]
+        idx = np.arange(self.nv, nd)
+        H[idx, idx] += W
+        g[idx] += W * s.lam[axes]
+        rows_A, rows_b = [T], [-t]
+        for k, e in enumerate(EFFECTORS):
+            if s.enabled[k] < 0.5:
+                continue
+            J_W = m.frame_jacobian(e)
+            R, p = m.effector_pose(e)
+            R_t, p_t = self._target(s, k)
+            err = se3.pose_error((R_t, p_t), (R, p))
+            A = np.zeros((6 if self.is_plane[k] else 3, nd))
+            if self.is_plane[k]:
+                A[:, :self.nv] = J_W
+                rows_A.append(A)
+                rows_b.append(err)
+            else:
+                A[:, :self.nv] = J_W[3:]
+                rows_A.append(A)
+                rows_b.append(err[3:])
+        A = np.vstack(rows_A)
+        b = np.concatenate(rows_b)
+        KKT = np.zeros((nd + A.shape[0], nd + A.shape[0]))
+        KKT[:nd, :nd] = H
+        KKT[:nd, nd:] = A.T
+        KKT[nd:, :nd] = A
+        rhs = np.concatenate([-g, b])
+        try:
+            sol = np.linalg.solve(KKT, rhs)
+        except np.linalg.LinAlgError:  # degenerate contact set: least-squares step
+            sol, *_ = np.linalg.lstsq(KKT, rhs, rcond=None)
+        delta = sol[:nd]
+        if not np.all(np.isfinite(delta)):
+            return
+        s.q = se3.integrate(s.q, delta[:self.nv], 1.0)
+        s.lam[axes] += delta[self.nv:]
+
+    def _target(self, s: ControllerState, k: int):
+        tgt = s.contact_target[12 * k:12 * k + 12]
+        return tgt[:9].reshape(3, 3), tgt[9:]
+
+    # ---- commands --------------------------------------------------------------------
+    def theta_cmd(self, s: ControllerState, theta_d: np.ndarray,
+                  theta_d_rate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(theta_cmd, its rate) sent to the servos: theta_d_ahead + crossfaded offset."""
+        c = self.config
+        ahead = theta_d + c.lookahead_s * theta_d_rate
+        if not c.enabled:
+            return ahead, np.array(theta_d_rate, dtype=float)
+        r = float(s.crossfade[0])
+        o = s.o_hold + r * (s.o - s.o_hold)
+        return ahead + o, theta_d_rate + r * s.o_dot
+
+    def effort_rate(self, inp: ControllerInput) -> np.ndarray:
+        """Feedback law (10) in rate form (§6.8)."""
+        c = self.config
+        return (inp.lambda_d_rate + c.Kp * (inp.lambda_d - inp.lambda_read)
+                + c.damping_sign * c.Kd * inp.lambda_read_rate)
+
+    # ---- one tick ---------------------------------------------------------------------
+    def step(self, s: ControllerState, inp: ControllerInput
+             ) -> tuple[ControllerState, ControllerTick]:
+        m, c, dt = self.model, self.config, self.config.dt
+        for name in ("q_d", "theta_d_rate", "lambda_d", "lambda_d_rate", "lambda_read",
+                     "lambda_read_rate", "tau_read"):
+            if not np.all(np.isfinite(getattr(inp, name))):
+                raise ConfigError(f"SeikoController: input {name!r} is not finite")
+        if s.initialized[0] < 0.5:
+            s = self.initial_state(inp)
+        else:
+            s = s.copy()
+        if s.diagnostics[6] > 0:
+            self.diagnostics.SetFromVector(s.diagnostics)
+        else:
+            self.diagnostics.Reset()
+        theta_d = inp.q_d[m.q_index]
+        s.crossfade[0] = min(1.0, s.crossfade[0] + dt / c.crossfade_s)
+
+        # Contact-set synchronisation with the Retargeting (§4 "Controller side").
+        switched = False
+        for k, e in enumerate(EFFECTORS):
+            want = inp.enabled[k] > 0.5
+            if want and s.enabled[k] < 0.5:
+                m.set_configuration(s.q)
+                R, p = m.effector_pose(e)
+                s.contact_target[12 * k:12 * k + 12] = np.concatenate([R.ravel(), p])
+                s.enabled[k] = 1.0
+                s.lam[self.w_slices[k]] = 0.0
+                switched = True
+            elif not want and s.enabled[k] > 0.5:
+                s.enabled[k] = 0.0
+                s.lam[self.w_slices[k]] = 0.0
+                switched = True
+        if switched:
+            theta_cmd_now = theta_d + s.o
+            for _ in range(c.run_init_iterations):
+                self.run_init(s, theta_cmd_now)
+            r = float(s.crossfade[0])
+            s.o_hold = s.o_hold + r * (s.o - s.o_hold)   # the offset being sent now
+            s.crossfade[0] = 0.0
+
+        # Torque law (12) (§6.10), with a 2 Hz filtered measurement.
+        a = self._alpha_tau
+        s.tau_read_filtered = a * s.tau_read_filtered + (1 - a) * np.abs(inp.tau_read)
+        if c.torque_limits:
+            rho = s.tau_read_filtered / self.tau_urdf
+            tighten = (rho > c.torque_ratio) & (np.abs(s.tau_f) + c.torque_eps1 < s.tau_max)
+            relax = (~tighten & (rho < c.torque_ratio - c.torque_eps3_ratio)
+                     & (s.tau_max < self.tau_urdf))
+            s.tau_max = np.where(tighten, np.abs(s.tau_f) + c.torque_eps1, s.tau_max)
+            s.tau_max = np.where(relax, s.tau_max + c.torque_eps2_rate * dt, s.tau_max)
+
+        effort = self.effort_rate(inp) * self._axes(s.enabled)
+        if not c.enabled:
+            # Retargeting only: the flex model follows the unchanged (zero) offset.
+            self.run_init(s, theta_d + s.o)
+            s.tau_f = self.K * (theta_d + s.o - s.q[m.q_index])
+            s.w[:] = 0.0
+            return s, ControllerTick(True, "disabled", "", effort, switched)
+
+        theta_cmd = theta_d + s.o
+        try:
+            A_T, t = self._build_qp(s, inp, theta_cmd, effort)
+            result = self.qp.Solve()
+        except ConfigError as err:
+            result = QpResult(None, "invalid_input", False, -1, 0.0, math.inf, math.inf,
+                              self.qp.solver_name(), str(err))
+        self.diagnostics.Record(result)
+        s.diagnostics = self.diagnostics.CopyToVector()
+        if not result.success:
+            # Hold: offset and flex state unchanged, nothing NaN leaves.
+            s.o_dot[:] = 0.0
+            s.w[:] = 0.0
+            return s, ControllerTick(False, result.status, result.message, effort, switched)
+
+        x = result.x
+        u, w = x[:self.nv], x[self.nv:]
+        T_J, t_J = A_T[self.vJ], t[self.vJ]
+        o_dot = self.K_inv * (T_J @ x + t_J / dt)
+        s.q = se3.integrate(s.q, u, dt)
+        axes = self._axes(s.enabled)
+        s.lam = (s.lam + dt * w) * axes
+        s.w = w * axes
+        o_new = s.o + dt * o_dot
+        o_new = np.clip(o_new, -c.offset_max, c.offset_max)
+        o_new = np.clip(o_new, self.theta_min - theta_d, self.theta_max - theta_d)
+        s.o_dot = (o_new - s.o) / dt
+        s.o = o_new
+        s.tau_f = self.K * (theta_d + s.o - s.q[m.q_index])
+        return s, ControllerTick(True, result.status, "", effort, switched)
+
+    def _build_qp(self, s: ControllerState, inp: ControllerInput, theta_cmd, effort):
+        """Fills QP (11) on the flex model (seiko-reference §6.2-§6.5)."""
+        m, c, dt, qp = self.model, self.config, self.config.dt, self.qp
+        nv, vJ, n = self.nv, self.vJ, self.n
+        m.set_configuration(s.q)
+        axes = self._axes(s.enabled)
+        T, t = m.flexible_equilibrium(theta_cmd, EFFECTORS, s.lam * axes)
+        T_J, t_J = T[vJ], t[vJ]
+        Kinv = self.K_inv[:, None]
+        O = Kinv * T_J                         # o_dot = O x + o0
+        o0 = self.K_inv * t_J / dt
+
+        qp.ClearCost()
+        qp.AddRegularization(c.base_weight, cols=slice(0, 6))
+        # (11b) effort tracking; disabled wrenches: unit weight, bounded to 0 below.
+        for k in range(4):
+            sl = self.w_slices[k]
+            cols = slice(nv + sl.start, nv + sl.stop)
+            if s.enabled[k] > 0.5:
+                size = sl.stop - sl.start
+                qp.AddLeastSquaresTerm(np.eye(size), effort[sl],
+                                       self.effort_weights[sl], cols=cols)
+            else:
+                qp.AddRegularization(1.0, cols=cols)
+        # (11e) command change and (11d) command offset.
+        qp.AddLeastSquaresTerm(O, -o0, c.command_rate_weight)
+        qp.AddLeastSquaresTerm(dt * O, -(s.o + dt * o0), c.command_offset_weight)
+        # (11c) free effectors follow their pose in q_d; enabled hands their orientation.
+        X_d = {}
+        q_d = inp.q_d
+        for k, e in enumerate(EFFECTORS):
+            X_d[e] = m.effector_pose(e, q_d)
+        m.set_configuration(s.q)
+        for k, e in enumerate(EFFECTORS):
+            J_W = m.frame_jacobian(e)
+            R, p = m.effector_pose(e)
+            R_t, p_t = X_d[e]
+            err = se3.pose_error((R_t, p_t), (R, p))
+            if s.enabled[k] < 0.5:
+                if self.is_plane[k]:
+                    wts = np.array([c.foot_orientation_weight] * 3 + [c.foot_position_weight] * 3)
+                    qp.AddLeastSquaresTerm(J_W, err / dt, wts, cols=slice(0, nv))
+                else:
+                    qp.AddLeastSquaresTerm(J_W[3:], err[3:] / dt, c.hand_position_weight,
+                                           cols=slice(0, nv))
+            elif not self.is_plane[k]:
+                qp.AddLeastSquaresTerm(J_W[:3], err[:3] / dt,
+                                       c.enabled_hand_orientation_weight, cols=slice(0, nv))
+        # Equalities: base rows (11f), enabled contacts fixed at their switch pose (11g).
+        qp.NeutralizeEqualities()
+        qp.A_eq[:6] = T[:6]
+        qp.b_eq[:6] = -t[:6] / dt
+        row = 6
+        for k, e in enumerate(EFFECTORS):
+            if s.enabled[k] < 0.5:
+                continue
+            J_W = m.frame_jacobian(e)
+            R, p = m.effector_pose(e)
+            R_t, p_t = self._target(s, k)
+            err = se3.pose_error((R_t, p_t), (R, p))
+            if self.is_plane[k]:
+                qp.A_eq[row:row + 6, :nv] = J_W
+                qp.b_eq[row:row + 6] = err / dt
+                row += 6
+            else:
+                qp.A_eq[row:row + 3, :nv] = J_W[3:]
+                qp.b_eq[row:row + 3] = err[3:] / dt
+                row += 3
+        # Bounds: wrenches of disabled contacts fixed at zero.
+        qp.ClearBounds()
+        for k in range(4):
+            if s.enabled[k] < 0.5:
+                sl = self.w_slices[k]
+                qp.x_lb[nv + sl.start:nv + sl.stop] = 0.0
+                qp.x_ub[nv + sl.start:nv + sl.stop] = 0.0
+        # Inequalities: (11h) theta_min <= theta_cmd + dt o_dot <= theta_max together with
+        # |o + dt o_dot| <= 0.5 (the same rows dt O x), and (11i) torque limits.
+        qp.NeutralizeInequalities()
+        base = dt * o0
+        lo = np.maximum(self.theta_min - theta_cmd, -c.offset_max - s.o) - base
+        hi = np.minimum(self.theta_max - theta_cmd, c.offset_max - s.o) - base
+        lo = np.minimum(lo, hi)   # already outside: only moving back is allowed
+        qp.A_in[:n] = dt * O
+        qp.lb[:n], qp.ub[:n] = lo, hi
+        if c.torque_limits:
+            # tau_f + dtau_f, dtau_f = dt T_J x + t_J - dt K u_J (§6.2).
+            tau_f = self.K * (theta_cmd - s.q[m.q_index])
+            A_tau = dt * (T_J - self.K[:, None] * self._sel_uJ)
+            off = tau_f + t_J
+            lo_t = -s.tau_max - off
+            hi_t = s.tau_max - off
+            lo_t = np.minimum(lo_t, hi_t)
+            qp.A_in[n:2 * n] = A_tau
+            qp.lb[n:2 * n], qp.ub[n:2 * n] = lo_t, hi_t
+        return T, t
+
+
+def _lowpass_alpha(cutoff_hz: float, dt: float) -> float:
+    w = 2 * math.pi * cutoff_hz
+    return (1 - w * dt / 2) / (1 + w * dt / 2)

@@ -1,0 +1,87 @@
+"""Wires the SEIKO pipeline around the simulated station (design.md data flow).
+
+    commands -> SeikoRetargeting -(q_d, theta_d, lambda_d, ...)-> SeikoController
+                     ^  admittance                                     | desired_state
+                     |                                                 v
+    EffectorAdmittance <- ReadModel <- raw F/T, encoders <- TalosStation (plant + servos)
+                                  \\-> ComplementaryWrenchFilter -> SeikoController
+
+Every SEIKO system runs at 500 Hz as a periodic discrete update; the plant steps at 1 kHz.
+The systems only see sensor ports of the station (never the plant's true state).
+"""
+from __future__ import annotations
+
+import dataclasses
+
+from pydrake.systems.primitives import ZeroOrderHold
+
+from seiko_drake.controller import ControllerConfig
+from seiko_drake.filters import AdmittanceConfig, WrenchFilterConfig
+from seiko_drake.model import WholeBodyModel
+from seiko_drake.retargeting import EFFECTORS, RetargetingConfig
+from seiko_drake.systems.admittance import EffectorAdmittance
+from seiko_drake.systems.controller import SeikoController
+from seiko_drake.systems.read_model import ReadModel
+from seiko_drake.systems.retargeting import SeikoRetargeting
+from seiko_drake.systems.wrench_filter import ComplementaryWrenchFilter
+
+
+@dataclasses.dataclass
+class SeikoPipeline:
+    """Handles on the systems of one wired pipeline."""
+    retargeting: SeikoRetargeting
+    controller: SeikoController
+    read_model: ReadModel
+    wrench_filter: ComplementaryWrenchFilter
+    admittance: EffectorAdmittance | None
+
+
+def add_seiko_pipeline(builder, station_system, *, robot=None,
+                       retargeting: RetargetingConfig | None = None,
+                       controller: ControllerConfig | None = None,
+                       wrench_filter: WrenchFilterConfig | None = None,
+                       admittance: AdmittanceConfig | None = None,
+                       use_admittance: bool = True,
+                       initial_contacts=("left_foot", "right_foot")) -> SeikoPipeline:
+    """Adds and connects the SEIKO systems; ``station_system`` is the TalosStation diagram
+    added to ``builder``. Command inputs of the Retargeting are left for the caller."""
+    rt = builder.AddSystem(SeikoRetargeting(model=WholeBodyModel(robot), config=retargeting,
+                                            initial_contacts=initial_contacts))
+    rt.set_name("seiko_retargeting")
+    ctrl = builder.AddSystem(SeikoController(model=WholeBodyModel(robot), config=controller))
+    ctrl.set_name("seiko_controller")
+    read = builder.AddSystem(ReadModel(model=WholeBodyModel(robot)))
+    read.set_name("read_model")
+    filt = builder.AddSystem(ComplementaryWrenchFilter(config=wrench_filter))
+    filt.set_name("wrench_filter")
+
+    st = station_system
+    builder.Connect(st.GetOutputPort("joint_position"), read.GetInputPort("joint_position"))
+    builder.Connect(rt.GetOutputPort("q_d"), read.GetInputPort("q_d"))
+    builder.Connect(rt.GetOutputPort("contact_state"), read.GetInputPort("contact_state"))
+    for e in EFFECTORS:
+        builder.Connect(st.GetOutputPort(f"wrench_{e}"), read.GetInputPort(f"wrench_{e}"))
+        builder.Connect(read.GetOutputPort(f"wrench_{e}"), filt.GetInputPort(f"wrench_{e}"))
+    builder.Connect(ctrl.GetOutputPort("wrench_rate"), filt.GetInputPort("controller_wrench_rate"))
+    builder.Connect(ctrl.GetOutputPort("enabled"), filt.GetInputPort("enabled"))
+    builder.Connect(ctrl.GetOutputPort("integrating"), filt.GetInputPort("controller_integrating"))
+
+    for name in ("q_d", "theta_d_rate", "lambda_d", "lambda_d_rate", "contact_state"):
+        builder.Connect(rt.GetOutputPort(name), ctrl.GetInputPort(name))
+    builder.Connect(filt.GetOutputPort("lambda_filtered"), ctrl.GetInputPort("lambda_filtered"))
+    builder.Connect(filt.GetOutputPort("lambda_read_rate"), ctrl.GetInputPort("lambda_read_rate"))
+    builder.Connect(st.GetOutputPort("joint_torque"), ctrl.GetInputPort("joint_torque"))
+    builder.Connect(ctrl.GetOutputPort("desired_state"), st.GetInputPort("desired_state"))
+
+    adm = None
+    if use_admittance:
+        adm = builder.AddSystem(EffectorAdmittance(config=admittance))
+        adm.set_name("admittance")
+        for e in EFFECTORS:
+            builder.Connect(read.GetOutputPort(f"wrench_{e}_W"), adm.GetInputPort(f"wrench_{e}_W"))
+        builder.Connect(ctrl.GetOutputPort("enabled"), adm.GetInputPort("enabled"))
+        # Sampled like the rest of the 500 Hz pipeline.
+        zoh = builder.AddSystem(ZeroOrderHold(rt.core.config.dt, 24))
+        builder.Connect(adm.GetOutputPort("admittance_velocity"), zoh.get_input_port())
+        builder.Connect(zoh.get_output_port(), rt.GetInputPort("admittance_velocity"))
+    return SeikoPipeline(rt, ctrl, read, filt, adm)

@@ -1,0 +1,140 @@
+"""SEIKO Controller as a Drake LeafSystem (paper QP (11); seiko-reference §6)."""
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+
+from seiko_drake.controller import ControllerConfig, ControllerInput, SeikoControllerCore
+from seiko_drake.model import WholeBodyModel
+from seiko_drake.qp import kDiagnosticsNames, kDiagnosticsSize
+
+DIAGNOSTICS_NAMES = tuple(f"qp_{name}" for name in kDiagnosticsNames) + (
+    "crossfade", "max_abs_offset", "min_torque_limit_ratio")
+
+
+class SeikoController(LeafSystem):
+    """Turns the desired wrenches into joint position commands for the PD servos.
+
+    .. pydrake_system::
+
+        name: SeikoController
+        input_ports:
+        - q_d
+        - theta_d_rate
+        - lambda_d
+        - lambda_d_rate
+        - contact_state
+        - lambda_filtered
+        - lambda_read_rate
+        - joint_torque
+        output_ports:
+        - desired_state
+        - lambda_flex
+        - tau_flex
+        - wrench_rate
+        - enabled
+        - integrating
+        - diagnostics
+
+    Inputs: the Retargeting's q_d (nq), theta_d_rate (n), lambda_d and lambda_d_rate (18),
+    contact_state (12); the complementary filter's lambda_filtered and lambda_read_rate
+    (18, eq. (13)); the measured joint torques (n).
+
+    Control law (seiko-reference §6): feedback (10) -> effort rates; adaptive torque
+    limits (12); QP (11) on the flexible model (eq. (5), + S K S^T); offset rate from (7).
+
+    Outputs: ``desired_state`` (2n) = [theta_cmd; theta_cmd rate] for the plant's PD
+    servos, theta_cmd = theta_d + 0.006 theta_d_rate + crossfaded offset o; it reads
+    theta_d from the q_d input (this tick's Retargeting output) and o from the state.
+    ``lambda_flex``, ``tau_flex`` (the flexible model's prediction), ``wrench_rate`` (the
+    lambda_flex rate, w_prev of the complementary filter), ``enabled`` (4) and
+    ``integrating`` (1) for the filter, ``diagnostics`` (:data:`DIAGNOSTICS_NAMES`).
+
+    A failed QP holds the offset and the flex state and is counted on ``diagnostics``;
+    nothing NaN leaves. With ``config.enabled = False`` the command is theta_d_ahead (the
+    Retargeting-only variant); with ``config.torque_limits = False`` (11i) and (12) are
+    dropped.
+    """
+
+    def __init__(self, *, model: WholeBodyModel | None = None,
+                 config: ControllerConfig | None = None):
+        super().__init__()
+        self._core = SeikoControllerCore(model, config)
+        core = self._core
+        m = core.model
+        n, nq = m.n, m.nq
+        self._codec = core.codec
+        x0 = np.zeros(self._codec.size)   # "initialized" = 0: reset on the first tick
+        self._state_index = self.DeclareDiscreteState(BasicVector(x0))
+        self.DeclarePeriodicDiscreteUpdateEvent(core.config.dt, 0.0, self._update)
+        self._ports = {name: self.DeclareVectorInputPort(name, size) for name, size in (
+            ("q_d", nq), ("theta_d_rate", n), ("lambda_d", 18), ("lambda_d_rate", 18),
+            ("contact_state", 12), ("lambda_filtered", 18), ("lambda_read_rate", 18),
+            ("joint_torque", n))}
+        sl = self._codec.slices
+        state_only = {self.xd_ticket()}
+        self.DeclareVectorOutputPort(
+            "desired_state", 2 * n, self._calc_desired_state,
+            prerequisites_of_calc={self.xd_ticket(), self._ports["q_d"].ticket(),
+                                   self._ports["theta_d_rate"].ticket()})
+
+        def out(name, size, fn):
+            self.DeclareVectorOutputPort(
+                name, size, lambda ctx, o: o.SetFromVector(fn(self._x(ctx))),
+                prerequisites_of_calc=state_only)
+
+        integrating = 1.0 if core.config.enabled else 0.0
+        out("lambda_flex", 18, lambda x: x[sl["lam"]])
+        out("tau_flex", n, lambda x: x[sl["tau_f"]])
+        out("wrench_rate", 18, lambda x: x[sl["w"]])
+        out("enabled", 4, lambda x: x[sl["enabled"]])
+        out("integrating", 1, lambda x: np.array([integrating * x[sl["initialized"]][0]]))
+        out("diagnostics", len(DIAGNOSTICS_NAMES), self._diagnostics)
+
+    @property
+    def core(self) -> SeikoControllerCore:
+        return self._core
+
+    def get_output_port_desired_state(self):
+        return self.GetOutputPort("desired_state")
+
+    def state_of(self, context):
+        return self._codec.unpack(self._x(context))
+
+    def _x(self, context):
+        return context.get_discrete_state(self._state_index).get_value()
+
+    def _input(self, context) -> ControllerInput:
+        p = {name: port.Eval(context) for name, port in self._ports.items()}
+        return ControllerInput(
+            q_d=p["q_d"], theta_d_rate=p["theta_d_rate"], lambda_d=p["lambda_d"],
+            lambda_d_rate=p["lambda_d_rate"], enabled=p["contact_state"][:4],
+            lambda_read=p["lambda_filtered"], lambda_read_rate=p["lambda_read_rate"],
+            tau_read=p["joint_torque"])
+
+    def _update(self, context, discrete_state):
+        s = self._codec.unpack(self._x(context))
+        s_next, _ = self._core.step(s, self._input(context))
+        discrete_state.set_value(self._state_index, self._codec.pack(s_next))
+        return EventStatus.Succeeded()
+
+    def _calc_desired_state(self, context, output):
+        m = self._core.model
+        s = self._codec.unpack(self._x(context))
+        q_d = self._ports["q_d"].Eval(context)
+        rate = self._ports["theta_d_rate"].Eval(context)
+        theta, theta_rate = self._core.theta_cmd(s, q_d[m.q_index], rate)
+        cmd = np.concatenate([theta, theta_rate])
+        if not np.all(np.isfinite(cmd)):   # never send NaN to the servos
+            cmd = np.concatenate([q_d[m.q_index], np.zeros(m.n)])
+        output.SetFromVector(cmd)
+
+    def _diagnostics(self, x):
+        s = self._codec.unpack(x)
+        out = np.zeros(len(DIAGNOSTICS_NAMES))
+        out[:kDiagnosticsSize] = s.diagnostics
+        out[kDiagnosticsSize] = s.crossfade[0]
+        out[kDiagnosticsSize + 1] = np.max(np.abs(s.o))
+        out[kDiagnosticsSize + 2] = np.min(s.tau_max / self._core.tau_urdf) \
+            if s.initialized[0] > 0.5 else 1.0
+        return out

@@ -1,0 +1,96 @@
+"""The "read" model (seiko-reference §0, §6.11): raw sensor readings -> contact wrenches.
+
+The F/T sensors give [torque; force] at each effector frame, in that frame. SEIKO wants
+plane-contact wrenches in the sole frame (unchanged) and point-contact forces in the fixed
+contact frame C (f_C = R_WC^T R_WE f_E), plus world-frame wrenches for the admittance of
+free effectors. The effector rotations come from a model posed with the *measured* joint
+angles, its floating base placed so that the support sole (left if enabled, else right)
+coincides with that sole in the goal model q_d (seiko-reference §8, "read model").
+"""
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from seiko_drake import se3
+from seiko_drake.model import WholeBodyModel
+from seiko_drake.retargeting import EFFECTORS
+
+
+class ReadModel(LeafSystem):
+    """Converts the raw F/T readings into the wrenches SEIKO's systems consume.
+
+    .. pydrake_system::
+
+        name: ReadModel
+        input_ports:
+        - joint_position
+        - q_d
+        - contact_state
+        - wrench_left_foot
+        - wrench_right_foot
+        - wrench_left_hand
+        - wrench_right_hand
+        output_ports:
+        - wrench_left_foot
+        - wrench_right_foot
+        - wrench_left_hand
+        - wrench_right_hand
+        - wrench_left_foot_W
+        - wrench_right_foot_W
+        - wrench_left_hand_W
+        - wrench_right_hand_W
+
+    Inputs: measured joint angles (n), the Retargeting's q_d (nq) and contact_state (12),
+    the raw 6-D F/T readings of the four effectors. Outputs: feet [torque; force] in the
+    sole frame (6), hand forces in their contact frames (3), and the same in world
+    orientation (``_W``; feet: torque about the sole origin). Stateless.
+    """
+
+    def __init__(self, *, model: WholeBodyModel | None = None):
+        super().__init__()
+        self._model = model if model is not None else WholeBodyModel()
+        m = self._model
+        self._q_port = self.DeclareVectorInputPort("joint_position", m.n)
+        self._qd_port = self.DeclareVectorInputPort("q_d", m.nq)
+        self._cs_port = self.DeclareVectorInputPort("contact_state", 12)
+        self._raw = [self.DeclareVectorInputPort(f"wrench_{e}", 6) for e in EFFECTORS]
+        self._is_plane = [m.wrench_size(e) == 6 for e in EFFECTORS]
+        self._R_WC = [None if p else m.contact_frame_rotation(e)
+                      for e, p in zip(EFFECTORS, self._is_plane)]
+        for k, e in enumerate(EFFECTORS):
+            size = 6 if self._is_plane[k] else 3
+            self.DeclareVectorOutputPort(f"wrench_{e}", size,
+                                         lambda ctx, out, k=k: self._calc(ctx, out, k, False))
+            self.DeclareVectorOutputPort(f"wrench_{e}_W", size,
+                                         lambda ctx, out, k=k: self._calc(ctx, out, k, True))
+
+    def read_configuration(self, theta, q_d, enabled) -> np.ndarray:
+        """q_read: measured joints, base placed at the support sole of q_d."""
+        m = self._model
+        support = "left_foot" if enabled[0] > 0.5 or enabled[1] < 0.5 else "right_foot"
+        R_WS, p_WS = m.effector_pose(support, q_d)
+        q = np.array(q_d, dtype=float)
+        q[m.q_index] = theta
+        q[0:4] = [1.0, 0.0, 0.0, 0.0]
+        q[4:7] = 0.0
+        R_BS, p_BS = m.effector_pose(support, q)
+        R_WB = R_WS @ R_BS.T
+        q[0:4] = se3.rotation_to_quat(R_WB)
+        q[4:7] = p_WS - R_WB @ p_BS
+        return q
+
+    def _calc(self, ctx, out, k, world):
+        raw = self._raw[k].Eval(ctx)
+        if self._is_plane[k] and not world:
+            out.SetFromVector(raw)
+            return
+        m = self._model
+        q = self.read_configuration(self._q_port.Eval(ctx), self._qd_port.Eval(ctx),
+                                    self._cs_port.Eval(ctx)[:4])
+        R_WE, _ = m.effector_pose(EFFECTORS[k], q)
+        if self._is_plane[k]:
+            out.SetFromVector(np.concatenate([R_WE @ raw[:3], R_WE @ raw[3:]]))
+        else:
+            f_W = R_WE @ raw[3:]
+            out.SetFromVector(f_W if world else self._R_WC[k].T @ f_W)
