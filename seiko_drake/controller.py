@@ -19,7 +19,6 @@ q_flex and wrenches lambda_flex under the joint springs tau = K (theta_cmd - the
 The robot gets theta_cmd = theta_d_ahead + o (theta_d_ahead = theta_d + 0.006 theta_dot_d),
 crossfaded for 2 s after a reset or a contact switch.
 """
-from __future__ import annotations
 
 import dataclasses
 import math

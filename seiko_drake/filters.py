@@ -24,7 +24,6 @@ Conventions: spatial vectors are [angular; linear] (twists [ω; v], wrenches
 matrices X = [[R, p], [0, 1]] (``RigidTransform.GetAsMatrix4()``). Rotation
 increments are applied by left multiplication R ← exp([δ]×) R (seiko-reference §2).
 """
-from __future__ import annotations
 
 import dataclasses
 import math
@@ -310,7 +309,7 @@ def anchor_step_rotation(R_anchor, R_center, delta, radius: float) -> np.ndarray
 
 
 # --------------------------------------------------------------------------- eq. (8)
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass
 class CommandFilterConfig:
     """Limits of the free-effector command filters — seiko-reference §1/§5."""
 
@@ -430,7 +429,7 @@ class CommandProcessor:
 
 
 # --------------------------------------------------------------------------- §4 push
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass
 class PushForceConfig:
     """Push-mode normal-force command filter — seiko-reference §1/§4."""
 
@@ -480,7 +479,7 @@ class PushForceFilter:
 
 
 # --------------------------------------------------------------------------- §6.9
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass
 class WrenchFilterConfig:
     """Measured-wrench estimation — seiko-reference §1 "Estimation" / §6.9."""
 
@@ -586,26 +585,29 @@ class WrenchDerivative:
 
 
 # --------------------------------------------------------------------------- eq. (14)
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass
 class AdmittanceChannel:
     """One channel of eq. (14): deadband on the norm, gain, clamp on the output norm."""
 
-    deadband: float
-    gain: float
-    max_norm: float
+    deadband: float = 0.0
+    gain: float = 0.0
+    max_norm: float = 1.0
 
     def __post_init__(self):
         _nonnegative(self, "deadband", "gain")
         _positive(self, "max_norm")
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass
 class AdmittanceConfig:
     """Effector admittance gains — seiko-reference §1 "Admittance (14)" / §5."""
 
-    hand_force: AdmittanceChannel = AdmittanceChannel(10.0, 0.003, 0.1)    # N, m/(N·s), m/s
-    foot_force: AdmittanceChannel = AdmittanceChannel(50.0, 0.0005, 0.01)  # N, m/(N·s), m/s
-    foot_torque: AdmittanceChannel = AdmittanceChannel(3.0, 0.05, 0.1)     # N·m, rad/(N·m·s), rad/s
+    hand_force: AdmittanceChannel = dataclasses.field(       # N, m/(N·s), m/s
+        default_factory=lambda: AdmittanceChannel(10.0, 0.003, 0.1))
+    foot_force: AdmittanceChannel = dataclasses.field(       # N, m/(N·s), m/s
+        default_factory=lambda: AdmittanceChannel(50.0, 0.0005, 0.01))
+    foot_torque: AdmittanceChannel = dataclasses.field(      # N·m, rad/(N·m·s), rad/s
+        default_factory=lambda: AdmittanceChannel(3.0, 0.05, 0.1))
 
     def __post_init__(self):
         for f in ("hand_force", "foot_force", "foot_torque"):

@@ -24,10 +24,10 @@ The state is a :class:`RetargetingState` of plain numpy arrays (so a LeafSystem 
 it as discrete state, see seiko_drake.systems.retargeting); :meth:`SeikoRetargetingCore.step`
 is a pure function state -> state.
 """
-from __future__ import annotations
 
 import dataclasses
 import math
+import typing
 from typing import Sequence
 
 import numpy as np
@@ -63,8 +63,10 @@ class RetargetingConfig:
     pose_clamp_rad: float = math.radians(10.0)
     arm_torque_weight: float = 5e-3
     other_torque_weight: float = 2e-5
-    plane_wrench_weights: tuple = (1.0, 1.0, 1.0, 1.0, 1.0, 0.01)
-    point_wrench_weights: tuple = (1.0, 1.0, 0.01)
+    plane_wrench_weights: typing.List[float] = dataclasses.field(
+        default_factory=lambda: [1.0, 1.0, 1.0, 1.0, 1.0, 0.01])   # (tau, f); normal / 100
+    point_wrench_weights: typing.List[float] = dataclasses.field(
+        default_factory=lambda: [1.0, 1.0, 0.01])
     foot_enabled_scale: float = 0.002
     hand_enabled_scale: float = 0.005
     disabling_scale: float = 1e4
