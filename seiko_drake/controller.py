@@ -47,8 +47,13 @@ _FIELDS = (
     ("enabled", 4),
     ("contact_target", 48),   # flex-model pose of each contact at its switch: R 9, p 3
     ("initialized", 1),
+    ("ticks", 1),             # updates since reset (capped), see ControllerCore.step
     ("diagnostics", kDiagnosticsSize),
 )
+
+
+#: Ticks after a reset before the wrench feedback and the filter's integration start.
+STARTUP_TICKS = 2
 
 
 @dataclasses.dataclass
@@ -91,12 +96,20 @@ class ControllerConfig:
     run_init_elastic_weight: float = 1.0  # x k_i
     crossfade_s: float = 2.0
     lookahead_s: float = 0.006
+    # The Controller resets (and its feedback starts) at this time; before it the robot
+    # is posture-controlled by theta_d_ahead. The reference starts SEIKO on a robot that
+    # already stands (§3.6, §9 start-up); our simulation starts at touchdown, and a
+    # complementary filter (0.2 Hz) seeded during the ~0.1 s touchdown transient would
+    # carry a ~200 N bias for seconds.
+    start_time_s: float = 0.5
 
     def validate(self) -> None:
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
             if isinstance(v, float) and not math.isfinite(v):
                 raise ConfigError(f"ControllerConfig.{f.name} must be finite, got {v!r}")
+        if not self.start_time_s >= 0:
+            raise ConfigError(f"ControllerConfig.start_time_s must be >= 0, got {self.start_time_s!r}")
         for name in ("dt", "crossfade_s", "offset_max", "torque_filter_hz"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"ControllerConfig.{name} must be > 0, got {getattr(self, name)!r}")
@@ -138,6 +151,7 @@ class ControllerState:
     enabled: np.ndarray
     contact_target: np.ndarray
     initialized: np.ndarray
+    ticks: np.ndarray
     diagnostics: np.ndarray
 
     def copy(self) -> "ControllerState":
@@ -217,7 +231,7 @@ class SeikoControllerCore:
             o_dot=np.zeros(self.n), o_hold=np.zeros(self.n), crossfade=np.zeros(1),
             tau_max=self.tau_urdf.copy(), tau_read_filtered=np.abs(inp.tau_read).copy(),
             tau_f=np.zeros(self.n), enabled=np.array(inp.enabled, dtype=float),
-            contact_target=np.zeros(48), initialized=np.ones(1),
+            contact_target=np.zeros(48), initialized=np.ones(1), ticks=np.zeros(1),
             diagnostics=InitialQpDiagnostics())
         m.set_configuration(s.q)
         for k, e in enumerate(EFFECTORS):
@@ -371,7 +385,21 @@ class SeikoControllerCore:
             s.tau_max = np.where(tighten, np.abs(s.tau_f) + c.torque_eps1, s.tau_max)
             s.tau_max = np.where(relax, s.tau_max + c.torque_eps2_rate * dt, s.tau_max)
 
-        effort = self.effort_rate(inp) * self._axes(s.enabled)
+        # The measured-wrench feedback starts once the filter holds a real measurement:
+        # the plant's sampled sensor ports read zero before its first step (t = 0), so
+        # the first ticks after a reset use the feed-forward lambda_dot_d only (and the
+        # filter passes the measurement through while `integrating` is 0).
+        s.ticks[0] = min(s.ticks[0] + 1.0, 1e6)
+        if s.ticks[0] > STARTUP_TICKS:
+            # Addition: the feedback part of (10) ramps in with the output crossfade.
+            # Only the crossfaded share r of the offset reaches the robot, so full-gain
+            # feedback would wind the offset up and overshoot when r reaches 1 (measured:
+            # -11.6 N after a +30 N load-distribution error with Kp = 1).
+            r = float(s.crossfade[0])
+            effort = (inp.lambda_d_rate + r * (self.effort_rate(inp) - inp.lambda_d_rate)) \
+                * self._axes(s.enabled)
+        else:
+            effort = inp.lambda_d_rate * self._axes(s.enabled)
         if not c.enabled:
             # Retargeting only: the flex model follows the unchanged (zero) offset.
             self.run_init(s, theta_d + s.o)

@@ -196,9 +196,11 @@ def _closed_loop(enabled, duration, sample_dt=0.1):
 
 @pytest.mark.slow
 def test_closed_loop_tracks_the_load_distribution_with_unmodelled_mass():
-    t, err = _closed_loop(True, 4.0)
+    start = ControllerConfig().start_time_s      # the Controller resets at 0.5 s
+    t, err = _closed_loop(True, start + 4.0)
     t_ol, err_ol = _closed_loop(False, 2.0)
     print("with controller", np.round(err, 1))
     print("open loop", np.round(err_ol, 1))
     assert np.all(np.abs(err_ol[t_ol >= 1.0]) > 20.0)     # open loop: off by the error
-    assert np.all(np.abs(err[t >= 3.0]) <= 5.0)            # converged within 5 N in 3 s
+    # Converged within 5 N in 3 s of the Controller's start, and stays there.
+    assert np.all(np.abs(err[t >= start + 3.0]) <= 5.0)

@@ -4,7 +4,9 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
-from seiko_drake.controller import ControllerConfig, ControllerInput, SeikoControllerCore
+from seiko_drake.controller import (
+    STARTUP_TICKS, ControllerConfig, ControllerInput, SeikoControllerCore,
+)
 from seiko_drake.model import WholeBodyModel
 from seiko_drake.qp import kDiagnosticsNames, kDiagnosticsSize
 
@@ -88,7 +90,8 @@ class SeikoController(LeafSystem):
         out("tau_flex", n, lambda x: x[sl["tau_f"]])
         out("wrench_rate", 18, lambda x: x[sl["w"]])
         out("enabled", 4, lambda x: x[sl["enabled"]])
-        out("integrating", 1, lambda x: np.array([integrating * x[sl["initialized"]][0]]))
+        out("integrating", 1, lambda x: np.array(
+            [integrating if x[sl["ticks"]][0] >= STARTUP_TICKS else 0.0]))
         out("diagnostics", len(DIAGNOSTICS_NAMES), self._diagnostics)
 
     @property
@@ -113,6 +116,8 @@ class SeikoController(LeafSystem):
             tau_read=p["joint_torque"])
 
     def _update(self, context, discrete_state):
+        if context.get_time() < self._core.config.start_time_s - 1e-9:
+            return EventStatus.DidNothing()   # posture control until the start time
         s = self._codec.unpack(self._x(context))
         s_next, _ = self._core.step(s, self._input(context))
         discrete_state.set_value(self._state_index, self._codec.pack(s_next))
