@@ -22,6 +22,7 @@ crossfaded for 2 s after a reset or a contact switch.
 
 import dataclasses
 import math
+import time
 
 import numpy as np
 
@@ -61,6 +62,7 @@ class ControllerConfig:
     """Weights, gains and limits; defaults from seiko-reference §1 unless said."""
     dt: float = 0.002
     solver: str = "daqp"
+    derivative: str = "closed_form"    # or "autodiff" (the slow reference path)
     enabled: bool = True               # False: theta_cmd = theta_d (Retargeting only)
     torque_limits: bool = True         # False: drop (11i) and law (12) (robustness grid)
     # Feedback law (10), rate form (§6.8): Kp in 1/s, Kd dimensionless.
@@ -116,6 +118,9 @@ class ControllerConfig:
         for name in ("Kp", "Kd", "torque_ratio"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"ControllerConfig.{name} must be >= 0, got {getattr(self, name)!r}")
+        if self.derivative not in ("closed_form", "autodiff"):
+            raise ConfigError(f"ControllerConfig.derivative must be 'closed_form' or "
+                              f"'autodiff', got {self.derivative!r}")
         if self.damping_sign not in (1.0, -1.0):
             raise ConfigError(f"ControllerConfig.damping_sign must be +1 or -1, got "
                               f"{self.damping_sign!r}")
@@ -196,6 +201,9 @@ class SeikoControllerCore:
         m, c = self.model, self.config
         if tuple(m.effector_names) != EFFECTORS:
             raise ConfigError(f"the robot's effectors must be {EFFECTORS}")
+        # The goal model q_d gives the free-effector targets; its own instance keeps the
+        # flex model's forward-kinematics cache intact.
+        self._goal = WholeBodyModel(m.robot)
         self.n, self.nq, self.nv = m.n, m.nq, m.nv
         self.codec = _Codec(m.nq, m.n)
         self.is_plane = np.array([m.wrench_size(e) == 6 for e in EFFECTORS])
@@ -217,6 +225,8 @@ class SeikoControllerCore:
         # QP: base 6 + contacts 18 equalities; command rows n + torque rows n.
         self.qp = DenseQp(self.nx, 6 + self.m, 2 * self.n, solver=c.solver)
         self.diagnostics = QpDiagnostics()
+        #: Wall time (s) of the phases of the last tick (see SeikoRetargetingCore.timing).
+        self.timing = {"model": 0.0, "assembly": 0.0, "solve": 0.0, "integration": 0.0}
         self._sel_uJ = np.zeros((self.n, self.nx))
         self._sel_uJ[np.arange(self.n), self.vJ] = 1.0
         self._alpha_tau = _lowpass_alpha(c.torque_filter_hz, c.dt)
@@ -261,7 +271,7 @@ class SeikoControllerCore:
         m, c = self.model, self.config
         m.set_configuration(s.q)
         axes = self._axes(s.enabled) > 0.5
-        T, t = m.flexible_equilibrium(theta_cmd, EFFECTORS, s.lam * axes)
+        T, t = self._flexible_equilibrium(theta_cmd, s.lam * axes)
         cols = np.concatenate([np.arange(self.nv), self.nv + np.flatnonzero(axes)])
         T = T[:, cols]
         nd = cols.size
@@ -309,6 +319,16 @@ class SeikoControllerCore:
             return
         s.q = se3.integrate(s.q, delta[:self.nv], 1.0)
         s.lam[axes] += delta[self.nv:]
+
+    def _flexible_equilibrium(self, theta_cmd, lam):
+        """T, t of eq. (5) at the model's configuration (closed form, or the AutoDiffXd
+        reference derivative when config.derivative == "autodiff")."""
+        m = self.model
+        T, t = m.flexible_equilibrium(theta_cmd, EFFECTORS, lam)
+        if self.config.derivative == "autodiff":
+            T[:, :self.nv] = m.equilibrium_derivative_autodiff(EFFECTORS, lam)
+            T[self.vJ, self.vJ] += self.K
+        return T, t
 
     def _target(self, s: ControllerState, k: int):
         tgt = s.contact_target[12 * k:12 * k + 12]
@@ -410,7 +430,9 @@ class SeikoControllerCore:
         theta_cmd = theta_d + s.o
         try:
             A_T, t = self._build_qp(s, inp, theta_cmd, effort)
+            t_solve = time.perf_counter()
             result = self.qp.Solve()
+            self.timing["solve"] = time.perf_counter() - t_solve
         except ConfigError as err:
             result = QpResult(None, "invalid_input", False, -1, 0.0, math.inf, math.inf,
                               self.qp.solver_name(), str(err))
@@ -422,6 +444,7 @@ class SeikoControllerCore:
             s.w[:] = 0.0
             return s, ControllerTick(False, result.status, result.message, effort, switched)
 
+        t_int = time.perf_counter()
         x = result.x
         u, w = x[:self.nv], x[self.nv:]
         T_J, t_J = A_T[self.vJ], t[self.vJ]
@@ -436,15 +459,19 @@ class SeikoControllerCore:
         s.o_dot = (o_new - s.o) / dt
         s.o = o_new
         s.tau_f = self.K * (theta_d + s.o - s.q[m.q_index])
+        self.timing["integration"] = time.perf_counter() - t_int
         return s, ControllerTick(True, result.status, "", effort, switched)
 
     def _build_qp(self, s: ControllerState, inp: ControllerInput, theta_cmd, effort):
         """Fills QP (11) on the flex model (seiko-reference §6.2-§6.5)."""
         m, c, dt, qp = self.model, self.config, self.config.dt, self.qp
         nv, vJ, n = self.nv, self.vJ, self.n
+        t0 = time.perf_counter()
         m.set_configuration(s.q)
         axes = self._axes(s.enabled)
-        T, t = m.flexible_equilibrium(theta_cmd, EFFECTORS, s.lam * axes)
+        T, t = self._flexible_equilibrium(theta_cmd, s.lam * axes)
+        self.timing["model"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
         T_J, t_J = T[vJ], t[vJ]
         Kinv = self.K_inv[:, None]
         O = Kinv * T_J                         # o_dot = O x + o0
@@ -466,11 +493,9 @@ class SeikoControllerCore:
         qp.AddLeastSquaresTerm(O, -o0, c.command_rate_weight)
         qp.AddLeastSquaresTerm(dt * O, -(s.o + dt * o0), c.command_offset_weight)
         # (11c) free effectors follow their pose in q_d; enabled hands their orientation.
-        X_d = {}
-        q_d = inp.q_d
-        for k, e in enumerate(EFFECTORS):
-            X_d[e] = m.effector_pose(e, q_d)
-        m.set_configuration(s.q)
+        goal = self._goal
+        goal.set_configuration(inp.q_d)          # cached while q_d does not change
+        X_d = {e: goal.effector_pose(e) for e in EFFECTORS}
         for k, e in enumerate(EFFECTORS):
             J_W = m.frame_jacobian(e)
             R, p = m.effector_pose(e)
@@ -532,6 +557,7 @@ class SeikoControllerCore:
             lo_t = np.minimum(lo_t, hi_t)
             qp.A_in[n:2 * n] = A_tau
             qp.lb[n:2 * n], qp.ub[n:2 * n] = lo_t, hi_t
+        self.timing["assembly"] = time.perf_counter() - t0
         return T, t
 
 

@@ -126,6 +126,7 @@ class WholeBodyModel:
         # Lazily built AutoDiff reference.
         self._plant_ad = None
         self._q = None
+        self._q_in = None
         self.default_q = self.default_configuration()
         self.set_configuration(self.default_q)
 
@@ -469,7 +470,13 @@ class WholeBodyModel:
 
         q must have a (nearly) unit base quaternion; it is renormalised.
         """
-        q = self._vec(q, self.nq, "q").copy()
+        q = self._vec(q, self.nq, "q")
+        # Same q as last time (exactly): everything cached is still valid. This makes the
+        # many `q=` arguments of the accessors cheap when callers pass the same state.
+        if self._q_in is not None and np.array_equal(q, self._q_in):
+            return
+        self._q_in = q.copy()
+        q = q.copy()
         n2 = float(q[0:4] @ q[0:4])
         if abs(n2 - 1.0) > 2e-3:
             raise ConfigError(f"q: base quaternion norm {math.sqrt(n2)!r} is not 1 "

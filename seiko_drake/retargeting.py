@@ -27,6 +27,7 @@ is a pure function state -> state.
 
 import dataclasses
 import math
+import time
 import typing
 from typing import Sequence
 
@@ -50,6 +51,7 @@ class RetargetingConfig:
     """Weights, limits and thresholds; defaults from seiko-reference §1 (Talos)."""
     dt: float = 0.002                      # §1 pipeline period (500 Hz)
     solver: str = "daqp"                   # or "clarabel" (reference), "osqp", ...
+    derivative: str = "closed_form"        # or "autodiff" (the slow reference path)
     # Costs (§1 "Retargeting joints/effectors", §3.2).
     momentum_weight: float = 1e-6
     joint_rate_weight: float = 1000.0
@@ -102,6 +104,9 @@ class RetargetingConfig:
                                   f"got {v!r}")
         if not self.dt > 0:
             raise ConfigError(f"RetargetingConfig.dt must be > 0, got {self.dt!r}")
+        if self.derivative not in ("closed_form", "autodiff"):
+            raise ConfigError(f"RetargetingConfig.derivative must be 'closed_form' or "
+                              f"'autodiff', got {self.derivative!r}")
         if self.command.dt != self.dt or self.push.dt != self.dt:
             raise ConfigError(f"RetargetingConfig: command.dt ({self.command.dt}) and push.dt "
                               f"({self.push.dt}) must equal dt ({self.dt})")
@@ -292,6 +297,10 @@ class SeikoRetargetingCore:
         self.max_in = self.n + 2 * 18 + 2 * 6
         self.qp = DenseQp(self.nx, self.max_eq, self.max_in, solver=c.solver)
         self.diagnostics = QpDiagnostics()
+        #: Wall time (s) of the phases of the last tick: model (kinematics and the
+        #: equilibrium derivative), assembly, solve, integration. For benchmarks.
+        self.timing = {"model": 0.0, "assembly": 0.0, "solve": 0.0, "integration": 0.0}
+        self._t0 = 0.0
         # Selector of the joint rates in x, and scratch.
         self._sel_uJ = np.zeros((self.n, self.nx))
         self._sel_uJ[np.arange(self.n), vJ] = 1.0
@@ -458,9 +467,13 @@ class SeikoRetargetingCore:
 
         # 5. The QP.
         info_targets = targets
+        self._t0 = time.perf_counter()
         try:
             A, b = self._build_qp(s, targets)
+            self.timing["assembly"] = time.perf_counter() - self._t0
+            t_solve = time.perf_counter()
             result = self.qp.Solve()
+            self.timing["solve"] = time.perf_counter() - t_solve
         except ConfigError as err:  # non-finite data: reported like a failed solve
             result = None
             message = str(err)
@@ -482,6 +495,7 @@ class SeikoRetargetingCore:
         s.diagnostics = self.diagnostics.CopyToVector()
 
         # 6. After the solve (§3.5): clamp, start-up ramp, integrate.
+        t_int = time.perf_counter()
         x = result.x.copy()
         u, w = x[self.u_cols], x[self.w_cols]
         u[self.vJ] = np.clip(u[self.vJ], -self.u_max, self.u_max)
@@ -509,6 +523,7 @@ class SeikoRetargetingCore:
                     s.stall_time[k] += dt
                 else:
                     s.stall_time[k] = 0.0
+        self.timing["integration"] = time.perf_counter() - t_int
         info = TickInfo(True, result.status, "", x, self._base_residual(s), removed,
                         s.stall_time > c.stall_time_s, info_targets)
         return s, info
@@ -552,7 +567,12 @@ class SeikoRetargetingCore:
         lam = s.lam
         g = m.gravity_vector()
         J = m.stacked_contact_jacobian(EFFECTORS)                     # (18, nv)
-        D = m.equilibrium_derivative(EFFECTORS, lam)                  # (nv, nv)
+        if c.derivative == "autodiff":
+            D = m.equilibrium_derivative_autodiff(EFFECTORS, lam)
+        else:
+            D = m.equilibrium_derivative(EFFECTORS, lam)              # (nv, nv)
+        self.timing["model"] = time.perf_counter() - self._t0
+        self._t0 = time.perf_counter()
         A = np.empty((nv, self.nx))
         A[:, :nv] = D
         A[:, nv:] = -J.T

@@ -204,3 +204,48 @@ def test_closed_loop_tracks_the_load_distribution_with_unmodelled_mass():
     assert np.all(np.abs(err_ol[t_ol >= 1.0]) > 20.0)     # open loop: off by the error
     # Converged within 5 N in 3 s of the Controller's start, and stays there.
     assert np.all(np.abs(err[t >= start + 3.0]) <= 5.0)
+
+
+def _reach_with_load(torque_limits, duration):
+    """Right ball hand driven forward at 5 cm/s with an unmodelled 9 kg load (the far-reach
+    set-up of seiko-reference §11.4), trigger ratio 0.6; measured torque ratios every 0.1 s."""
+    from pydrake.systems.primitives import TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    from seiko_drake.pipeline import add_seiko_pipeline
+    from seiko_drake.station import HandLoad, ModelErrors, StationConfig, TalosStation
+    station = TalosStation(StationConfig(model_errors=ModelErrors(
+        hand_loads=[HandLoad(effector="right_hand", mass_kg=9.0, time_s=0.0)])))
+    builder = DiagramBuilder()
+    st = builder.AddSystem(station.diagram)
+    p = add_seiko_pipeline(builder, st, controller=ControllerConfig(
+        torque_limits=torque_limits, torque_ratio=0.6))
+    v = np.zeros((24, 3))
+    v[18 + 3, 1] = 0.05
+    src = builder.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold([0, 2.5, 99], v)))
+    builder.Connect(src.get_output_port(), p.retargeting.GetInputPort("velocity_command"))
+    sim = Simulator(builder.Build())
+    ratios = []
+    for k in range(1, int(round(duration / 0.1)) + 1):
+        sim.AdvanceTo(0.1 * k)
+        sc = st.GetMyContextFromRoot(sim.get_context())
+        ratios.append(np.abs(st.GetOutputPort("joint_torque").Eval(sc)) / station.robot.effort)
+    return np.arange(1, len(ratios) + 1) * 0.1, np.array(ratios), station
+
+
+@pytest.mark.slow
+def test_torque_limit_law_brings_the_measured_ratio_back():
+    t, ratio, station = _reach_with_load(True, 14.0)
+    _, ratio_off, _ = _reach_with_load(False, 14.0)
+    # Smooth over 0.5 s as the law's own 2 Hz filter does.
+    kernel = np.ones(5) / 5
+    smooth = np.array([np.convolve(r, kernel, mode="same") for r in ratio.T]).T
+    smooth_off = np.array([np.convolve(r, kernel, mode="same") for r in ratio_off.T]).T
+    crossed = np.argwhere(smooth[:, :] > 0.6)
+    assert crossed.size, "the reach never drove a joint past the 0.6 trigger"
+    k0, j = crossed[0]
+    print("trigger", station.robot.joint_names[j], "at", t[k0])
+    after = t >= t[k0] + 2.0
+    assert np.max(smooth[after & (t <= 13.5), j]) <= 0.6 + 0.05
+    # Without (11i) and (12) the same joint goes further past the trigger.
+    assert np.max(smooth_off[after & (t <= 13.5)]) > 0.6 + 0.05

@@ -51,6 +51,7 @@ class ReadModel(LeafSystem):
         super().__init__()
         self._model = model if model is not None else WholeBodyModel()
         m = self._model
+        self._goal = WholeBodyModel(m.robot)   # kinematics of q_d (its own FK cache)
         self._q_port = self.DeclareVectorInputPort("joint_position", m.n)
         self._qd_port = self.DeclareVectorInputPort("q_d", m.nq)
         self._cs_port = self.DeclareVectorInputPort("contact_state", 12)
@@ -58,6 +59,7 @@ class ReadModel(LeafSystem):
         self._is_plane = [m.wrench_size(e) == 6 for e in EFFECTORS]
         self._R_WC = [None if p else m.contact_frame_rotation(e)
                       for e, p in zip(EFFECTORS, self._is_plane)]
+        self._memo_key, self._memo = None, None
         for k, e in enumerate(EFFECTORS):
             size = 6 if self._is_plane[k] else 3
             self.DeclareVectorOutputPort(f"wrench_{e}", size,
@@ -65,30 +67,52 @@ class ReadModel(LeafSystem):
             self.DeclareVectorOutputPort(f"wrench_{e}_W", size,
                                          lambda ctx, out, k=k: self._calc(ctx, out, k, True))
 
+    @staticmethod
+    def support(enabled) -> str:
+        return "left_foot" if enabled[0] > 0.5 or enabled[1] < 0.5 else "right_foot"
+
     def read_configuration(self, theta, q_d, enabled) -> np.ndarray:
-        """q_read: measured joints, base placed at the support sole of q_d."""
-        m = self._model
-        support = "left_foot" if enabled[0] > 0.5 or enabled[1] < 0.5 else "right_foot"
-        R_WS, p_WS = m.effector_pose(support, q_d)
+        """q_read: measured joints, base placed so the support sole is where it is in q_d."""
+        m, support = self._model, self.support(enabled)
+        R_WS, p_WS = self._goal.effector_pose(support, q_d)
         q = np.array(q_d, dtype=float)
         q[m.q_index] = theta
-        q[0:4] = [1.0, 0.0, 0.0, 0.0]
-        q[4:7] = 0.0
-        R_BS, p_BS = m.effector_pose(support, q)
-        R_WB = R_WS @ R_BS.T
+        R_WSt, p_WSt = m.effector_pose(support, q)   # with q_d's base
+        R_c = R_WS @ R_WSt.T                          # rigid correction of the whole body
+        R_WB = R_c @ se3.quat_to_rotation(q_d[0:4])
         q[0:4] = se3.rotation_to_quat(R_WB)
-        q[4:7] = p_WS - R_WB @ p_BS
+        q[4:7] = p_WS + R_c @ (q_d[4:7] - p_WSt)
         return q
+
+    def _read_rotations(self, theta, q_d, enabled) -> np.ndarray:
+        """R_WE of the effectors in the read model from ONE forward-kinematics pass (the
+        goal model's is cached while q_d does not change)."""
+        m, support = self._model, self.support(enabled)
+        R_WS, _ = self._goal.effector_pose(support, q_d)
+        q = np.array(q_d, dtype=float)
+        q[m.q_index] = theta
+        m.set_configuration(q)
+        R_c = R_WS @ m.effector_pose(support)[0].T
+        return np.array([R_c @ m.effector_pose(e)[0] for e in EFFECTORS])
+
+    def _rotations(self, ctx) -> np.ndarray:
+        """R_WE of the four effectors in the read model (memoised on the input values:
+        the eight output ports of one tick share one forward-kinematics pass)."""
+        theta = self._q_port.Eval(ctx)
+        q_d = self._qd_port.Eval(ctx)
+        enabled = self._cs_port.Eval(ctx)[:4]
+        key = (theta.tobytes(), q_d.tobytes(), enabled.tobytes())
+        if self._memo_key != key:
+            self._memo = self._read_rotations(theta, q_d, enabled)
+            self._memo_key = key
+        return self._memo
 
     def _calc(self, ctx, out, k, world):
         raw = self._raw[k].Eval(ctx)
         if self._is_plane[k] and not world:
             out.SetFromVector(raw)
             return
-        m = self._model
-        q = self.read_configuration(self._q_port.Eval(ctx), self._qd_port.Eval(ctx),
-                                    self._cs_port.Eval(ctx)[:4])
-        R_WE, _ = m.effector_pose(EFFECTORS[k], q)
+        R_WE = self._rotations(ctx)[k]
         if self._is_plane[k]:
             out.SetFromVector(np.concatenate([R_WE @ raw[:3], R_WE @ raw[3:]]))
         else:
