@@ -73,7 +73,14 @@ class ControllerConfig:
     Kp: float = 1.0
     Kd: float = 0.02                   # paper experiments value (§1: RhIO default 0.005)
     # +1 = the authors' implementation (+Kd lambda_dot_read), -1 = the paper's printed
-    # sign. Chosen by the damping experiment (seiko-reference §6.8, §11.3).
+    # sign (seiko-reference §6.8). Decided by the damping experiment (§11.3: 40 N x 0.1 s
+    # sagittal torso pushes, pelvis-IMU pitch rate, log decrement delta over the first
+    # peaks; servo damping 0.005 K): Kp 0.2, Kd 0 -> delta 0.712 (period 0.78 s);
+    # Kd 0.05 with +: delta 0.668, period 0.93 s (softer, stable); with -: a 3.2 Hz yaw
+    # limit cycle appears (unstable); Kd 0.01 with -: 0.686, period 0.74 s. With Kp 1.0:
+    # Kd 0 -> 0.47, Kd 0.05 (+) -> 0.31 (stable), (-) -> unstable. Neither sign adds
+    # damping to this plant, whose sway is already damped (0.755 open loop); + is the
+    # only stable one, so + is kept. See the issue notes.
     damping_sign: float = 1.0
     # Costs (§6.4).
     base_weight: float = 1e-6
