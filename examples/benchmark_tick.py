@@ -1,0 +1,161 @@
+"""Per-tick cost of the SEIKO Retargeting and Controller, fast path vs reference path.
+
+1. Records a closed-loop sequence on the simulated Talos (both feet in contact, the left
+   hand moving forward then up, the right hand forward; SEIKO Controller on): at every
+   500 Hz tick the state and inputs of both systems.
+2. Replays the recorded ticks through
+   - the fast path: closed-form equilibrium derivative + daqp (the defaults), and
+   - the reference path: Drake AutoDiffXd derivative + MathematicalProgram/Clarabel,
+   interleaved tick by tick, and prints median / p95 / max of the whole tick and of its
+   phases (model update + derivative, QP assembly, solve, integration), the ratio, and
+   the largest difference between the two paths' next states (they must agree).
+
+    python examples/benchmark_tick.py [--seconds 3] [--json FILE]
+
+Speed is measured here, never asserted in tests.
+"""
+import argparse
+import json
+import platform
+import sys
+import time
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
+
+from seiko_drake.controller import ControllerConfig, SeikoControllerCore
+from seiko_drake.pipeline import add_seiko_pipeline
+from seiko_drake.qp import kClarabelReferenceOptions
+from seiko_drake.retargeting import RetargetingConfig, SeikoRetargetingCore
+from seiko_drake.station import TalosStation
+
+PHASES = ("model", "assembly", "solve", "integration")
+
+
+def record(seconds: float):
+    """Closed-loop run; returns per-tick (state, command) of both systems and the rtf."""
+    station = TalosStation()
+    builder = DiagramBuilder()
+    st = builder.AddSystem(station.diagram)
+    p = add_seiko_pipeline(builder, st)
+    v = np.zeros((24, 4))
+    v[12 + 3, 1] = 0.05          # left hand forward from 1.0 s
+    v[12 + 5, 2] = 0.05          # then up
+    v[18 + 3, 1:3] = 0.03        # right hand forward
+    times = [0.0, 1.0, 1.0 + seconds / 2, 99.0]
+    src = builder.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, v)))
+    builder.Connect(src.get_output_port(), p.retargeting.GetInputPort("velocity_command"))
+    sim = Simulator(builder.Build())
+    root = sim.get_mutable_context()
+    rt, ctrl = p.retargeting, p.controller
+    start = ControllerConfig().start_time_s
+    sim.AdvanceTo(start + 0.01)   # past the Controller's reset
+    ticks = []
+    dt = rt.core.config.dt
+    t = sim.get_context().get_time()
+    wall0 = time.perf_counter()
+    n = int(round(seconds / dt))
+    for k in range(n):
+        rc = rt.GetMyContextFromRoot(root)
+        cc = ctrl.GetMyContextFromRoot(root)
+        ticks.append((rt.state_of(rc), rt._command(rc), ctrl.state_of(cc), ctrl._input(cc)))
+        t += dt
+        sim.AdvanceTo(t)
+    wall = time.perf_counter() - wall0
+    # The recording itself reads every port each tick; time a plain run for the rtf.
+    sim2 = Simulator(sim.get_system())
+    sim2.AdvanceTo(start + 0.01)
+    w0 = time.perf_counter()
+    sim2.AdvanceTo(start + 0.01 + seconds)
+    rtf = seconds / (time.perf_counter() - w0)
+    return ticks, rtf, wall
+
+
+def replay(ticks, fast_rt, ref_rt, fast_c, ref_c):
+    out = {name: {"total": [], **{ph: [] for ph in PHASES}} for name in
+           ("retargeting", "reference_retargeting", "controller", "reference_controller")}
+    diff_rt, diff_c = 0.0, 0.0
+    for s_rt, cmd, s_c, inp in ticks:
+        results = {}
+        for name, core, state, arg in (
+                ("retargeting", fast_rt, s_rt, cmd), ("reference_retargeting", ref_rt, s_rt, cmd),
+                ("controller", fast_c, s_c, inp), ("reference_controller", ref_c, s_c, inp)):
+            t0 = time.perf_counter()
+            nxt, _ = core.step(state, arg)
+            out[name]["total"].append(time.perf_counter() - t0)
+            for ph in PHASES:
+                out[name][ph].append(core.timing[ph])
+            results[name] = nxt
+        diff_rt = max(diff_rt, np.max(np.abs(results["retargeting"].q
+                                             - results["reference_retargeting"].q)),
+                      np.max(np.abs(results["retargeting"].lam
+                                    - results["reference_retargeting"].lam)) * 1e-3)
+        diff_c = max(diff_c, np.max(np.abs(results["controller"].o
+                                           - results["reference_controller"].o)),
+                     np.max(np.abs(results["controller"].lam
+                                   - results["reference_controller"].lam)) * 1e-3)
+    return out, diff_rt, diff_c
+
+
+def _stats(x):
+    x = 1e3 * np.asarray(x)
+    return np.median(x), np.percentile(x, 95), np.max(x)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--seconds", type=float, default=3.0, help="recorded seconds")
+    parser.add_argument("--json", metavar="FILE")
+    args = parser.parse_args(argv)
+
+    ticks, rtf, _ = record(args.seconds)
+    fast_rt = SeikoRetargetingCore()
+    ref_rt = SeikoRetargetingCore(config=RetargetingConfig(solver="clarabel",
+                                                           derivative="autodiff"))
+    ref_rt.qp.SetSolverOptions("clarabel", {**kClarabelReferenceOptions,
+                                            "tol_gap_abs": 1e-14, "tol_gap_rel": 1e-14})
+    fast_c = SeikoControllerCore()
+    ref_c = SeikoControllerCore(config=ControllerConfig(solver="clarabel",
+                                                        derivative="autodiff"))
+    ref_c.qp.SetSolverOptions("clarabel", kClarabelReferenceOptions)
+    out, diff_rt, diff_c = replay(ticks, fast_rt, ref_rt, fast_c, ref_c)
+
+    print(f"{len(ticks)} recorded ticks; machine: {platform.processor() or platform.machine()}, "
+          f"Python {sys.version.split()[0]}")
+    print(f"{'system':24s} {'phase':12s} {'median ms':>10s} {'p95 ms':>8s} {'max ms':>8s}")
+    for name, data in out.items():
+        for ph in ("total",) + PHASES:
+            med, p95, mx = _stats(data[ph])
+            print(f"{name:24s} {ph:12s} {med:10.3f} {p95:8.3f} {mx:8.3f}")
+    r_rt = np.median(out["reference_retargeting"]["total"]) / np.median(out["retargeting"]["total"])
+    r_c = np.median(out["reference_controller"]["total"]) / np.median(out["controller"]["total"])
+    print(f"reference / fast: retargeting {r_rt:.1f}x, controller {r_c:.1f}x")
+    print(f"max |fast - reference| of the next state: retargeting {diff_rt:.2e}, "
+          f"controller {diff_c:.2e} (q/offset in rad or m; wrenches in kN)")
+    print(f"closed-loop realtime factor (station + pipeline): {rtf:.2f}")
+    result = {
+        "retargeting_ms_median": _stats(out["retargeting"]["total"])[0],
+        "retargeting_ms_p95": _stats(out["retargeting"]["total"])[1],
+        "controller_ms_median": _stats(out["controller"]["total"])[0],
+        "controller_ms_p95": _stats(out["controller"]["total"])[1],
+        "reference_retargeting_ms_median": _stats(out["reference_retargeting"]["total"])[0],
+        "reference_controller_ms_median": _stats(out["reference_controller"]["total"])[0],
+        "realtime_factor_wall_push": rtf,
+        "max_state_difference_retargeting": diff_rt,
+        "max_state_difference_controller": diff_c,
+        "phases_ms_median": {name: {ph: _stats(d[ph])[0] for ph in PHASES}
+                             for name, d in out.items()},
+        "ticks": len(ticks),
+    }
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(result, f, indent=2)
+    return result
+
+
+if __name__ == "__main__":
+    main()
