@@ -13,7 +13,14 @@ from seiko_drake.errors import SeikoError
 
 def _load(args):
     from seiko_drake.scenario import load_scenario
-    return load_scenario(args.scenario, overrides=args.set)
+    scenario = load_scenario(args.scenario, overrides=args.set)
+    if getattr(args, "no_controller", False):
+        # The open-loop counterpart: the Retargeting's command goes to the servos as is.
+        scenario.pipeline.controller.enabled = False
+        if not scenario.pipeline.enabled:
+            print("seiko-drake: note: --no-controller has no effect, the scenario has "
+                  "pipeline.enabled: false", file=sys.stderr)
+    return scenario
 
 
 def _cmd_run(args) -> int:
@@ -31,6 +38,9 @@ def _cmd_run(args) -> int:
         print(f"wrote {Path(args.record) / 'replay.html'} and the logs, plots, metrics")
     if args.meshcat and not args.quiet:
         input("Simulation done; press Enter to close the Meshcat server.")
+    if metrics.get("error"):
+        print(f"seiko-drake: error: the simulation stopped: {metrics['error']}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -51,7 +61,7 @@ def _cmd_graph(args) -> int:
     return 0
 
 
-def main(argv=None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="seiko-drake", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="simulate a scenario")
@@ -61,14 +71,21 @@ def main(argv=None) -> int:
                      help="write replay.html, metrics.json, config.yaml, logs and plots")
     run.add_argument("--duration", type=float, help="override the scenario's duration (s)")
     run.add_argument("--set", metavar="YAML", help="inline YAML overriding scenario fields")
+    run.add_argument("--no-controller", action="store_true",
+                     help="SEIKO Retargeting only: sets pipeline.controller.enabled = false")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_cmd_run)
     graph = sub.add_parser("graph", help="write the GraphViz picture of the Diagram")
     graph.add_argument("scenario")
     graph.add_argument("-o", "--output", required=True, help="FILE.dot, FILE.svg, FILE.png")
     graph.add_argument("--set", metavar="YAML")
+    graph.add_argument("--no-controller", action="store_true")
     graph.set_defaults(func=_cmd_graph)
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
     try:
         return args.func(args)
     except SeikoError as e:

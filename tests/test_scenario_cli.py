@@ -14,12 +14,101 @@ ROOT = Path(__file__).resolve().parents[1]
 DIAGRAMS = sorted((ROOT / "diagrams").glob("*.yaml"))
 
 
+EXPERIMENTS = ("wall_push", "contact_switch", "damping", "far_reach")
+
+
+def test_the_experiment_scenarios_exist():
+    names = {p.stem for p in DIAGRAMS}
+    assert {"stand", "stand_props", *EXPERIMENTS} <= names
+
+
 @pytest.mark.parametrize("path", DIAGRAMS, ids=[p.stem for p in DIAGRAMS])
 def test_every_scenario_loads_and_builds(path):
     scenario = load_scenario(path)
+    assert scenario.name == path.stem
     built = build_scenario(scenario)
     assert built.diagram.HasInputPort("desired_state") is False  # wired inside
     assert built.station_system.GetInputPort("desired_state").size() == 2 * 25
+    if scenario.pipeline.enabled:
+        p = built.pipeline
+        assert p is not None and built.timeline is not None
+        assert p.retargeting.core.config == scenario.pipeline.retargeting
+        assert p.controller.core.config == scenario.pipeline.controller
+        for name in ("lambda_d", "lambda_read", "lambda_flex", "contact_state",
+                     "retargeting_diagnostics", "controller_diagnostics", "joint_torque"):
+            assert name in built.loggers or name == "lambda_read"
+        assert all(f"lambda_read_{e}" in built.loggers
+                   for e in ("left_foot", "right_foot", "left_hand", "right_hand"))
+    else:
+        assert built.pipeline is None
+    if any(type(e).__name__ == "ExternalPush" for e in scenario.timeline):
+        ctx = built.diagram.CreateDefaultContext()
+        port = built.station_system.GetInputPort("applied_spatial_force")
+        assert port.HasValue(built.station_system.GetMyContextFromRoot(ctx))
+
+
+def test_experiment_settings():
+    wall = load_scenario(ROOT / "diagrams" / "wall_push.yaml")
+    assert type(wall.station.props[0]).__name__ == "Wall"
+    assert max(e.target_n for e in wall.timeline if type(e).__name__ == "PushTo") == 75.0
+    switch = load_scenario(ROOT / "diagrams" / "contact_switch.yaml")
+    assert switch.pipeline.initial_contacts == ["left_foot", "right_foot", "right_hand"]
+    far = load_scenario(ROOT / "diagrams" / "far_reach.yaml")
+    assert far.pipeline.controller.torque_ratio == 0.6
+    assert far.station.model_errors.hand_loads[0].mass_kg == 9.0
+    damping = load_scenario(ROOT / "diagrams" / "damping.yaml")
+    assert sum(type(e).__name__ == "ExternalPush" for e in damping.timeline) >= 10
+
+
+@pytest.mark.parametrize("text, match", [
+    # unknown key inside a tagged event
+    ("pipeline: {enabled: true}\ntimeline:\n  - !Velocity {efector: left_hand}\n", "efector"),
+    # unknown event type
+    ("pipeline: {enabled: true}\ntimeline:\n  - !Velcity {effector: left_hand}\n", "Velcity"),
+    # bad values, named with the entry and the field
+    ("pipeline: {enabled: true}\ntimeline:\n  - !Velocity {effector: left_hnd}\n",
+     r"timeline\[0\] \(!Velocity\)\.effector"),
+    ("pipeline: {enabled: true}\ntimeline:\n  - !Contact {effector: left_hand, time_s: 1}\n"
+     "  - !Velocity {effector: left_hand, start_s: 3, end_s: 2}\n",
+     r"timeline\[1\] \(!Velocity\)\.end_s"),
+    ("pipeline: {enabled: true}\ntimeline:\n  - !Velocity {twist: [0, 0, 1]}\n",
+     r"\(!Velocity\)\.twist"),
+    ("pipeline: {enabled: true}\ntimeline:\n  - !PushTo {start_s: 1, end_s: 2, target_n: -3}\n",
+     r"\(!PushTo\)\.target_n"),
+    ("timeline:\n  - !ExternalPush {force: [1, 2]}\n", r"\(!ExternalPush\)\.force"),
+    ("timeline:\n  - !ExternalPush {duration_s: -0.1}\n", r"\(!ExternalPush\)\.duration_s"),
+    # Retargeting commands without the pipeline
+    ("timeline:\n  - !Contact {effector: left_hand, time_s: 1}\n", "pipeline.enabled"),
+    # pipeline configs
+    ("pipeline: {initial_contacts: [left_foot, rigth_foot]}\n", "initial_contacts"),
+    ("pipeline: {controller: {Kp: -1.0}}\n", "Kp"),
+    ("pipeline: {controller: {Kpp: 1.0}}\n", "Kpp"),
+    ("pipeline: {wrench_filter: {complementary_cutoff_hz: 0.0}}\n", "complementary_cutoff_hz"),
+    ("pipeline: {retargeting: {mu: -0.6}}\n", "mu"),
+    ("pipeline: {controller: {dt: 0.001}}\n", "dt"),
+])
+def test_bad_timeline_and_pipeline_entries_are_named(tmp_path, text, match):
+    p = tmp_path / "bad.yaml"
+    p.write_text("name: x\n" + text)
+    with pytest.raises(ConfigError, match=match):
+        load_scenario(p)
+
+
+def test_unknown_external_push_body_is_named():
+    s = load_scenario(overrides="timeline:\n  - !ExternalPush {body: torso_3_link}\n")
+    with pytest.raises(ConfigError, match="torso_3_link"):
+        build_scenario(s)
+
+
+def test_no_controller_flag_reaches_the_controller_config():
+    from seiko_drake.cli import _load, build_parser
+    path = str(ROOT / "diagrams" / "wall_push.yaml")
+    assert _load(build_parser().parse_args(["run", path])).pipeline.controller.enabled
+    s = _load(build_parser().parse_args(["run", path, "--no-controller"]))
+    assert s.pipeline.controller.enabled is False
+    assert s.pipeline.controller.torque_ratio == 0.75   # the rest unchanged
+    built = build_scenario(s)
+    assert built.pipeline.controller.core.config.enabled is False
 
 
 def test_unknown_key_is_named(tmp_path):
