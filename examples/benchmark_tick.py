@@ -78,26 +78,32 @@ def replay(ticks, fast_rt, ref_rt, fast_c, ref_c):
     out = {name: {"total": [], **{ph: [] for ph in PHASES}} for name in
            ("retargeting", "reference_retargeting", "controller", "reference_controller")}
     diff_rt, diff_c = 0.0, 0.0
+    failures = {name: 0 for name in out}
     for s_rt, cmd, s_c, inp in ticks:
-        results = {}
+        results, ok = {}, {}
         for name, core, state, arg in (
                 ("retargeting", fast_rt, s_rt, cmd), ("reference_retargeting", ref_rt, s_rt, cmd),
                 ("controller", fast_c, s_c, inp), ("reference_controller", ref_c, s_c, inp)):
             t0 = time.perf_counter()
-            nxt, _ = core.step(state, arg)
+            nxt, info = core.step(state, arg)
             out[name]["total"].append(time.perf_counter() - t0)
+            failures[name] += not info.success
+            ok[name] = info.success
             for ph in PHASES:
                 out[name][ph].append(core.timing[ph])
             results[name] = nxt
-        diff_rt = max(diff_rt, np.max(np.abs(results["retargeting"].q
-                                             - results["reference_retargeting"].q)),
-                      np.max(np.abs(results["retargeting"].lam
-                                    - results["reference_retargeting"].lam)) * 1e-3)
-        diff_c = max(diff_c, np.max(np.abs(results["controller"].o
-                                           - results["reference_controller"].o)),
-                     np.max(np.abs(results["controller"].lam
-                                   - results["reference_controller"].lam)) * 1e-3)
-    return out, diff_rt, diff_c
+        # Compared where both paths solved (a failed tick holds its state; counted below).
+        if ok["retargeting"] and ok["reference_retargeting"]:
+            diff_rt = max(diff_rt, np.max(np.abs(results["retargeting"].q
+                                                 - results["reference_retargeting"].q)),
+                          np.max(np.abs(results["retargeting"].lam
+                                        - results["reference_retargeting"].lam)) * 1e-3)
+        if ok["controller"] and ok["reference_controller"]:
+            diff_c = max(diff_c, np.max(np.abs(results["controller"].o
+                                               - results["reference_controller"].o)),
+                         np.max(np.abs(results["controller"].lam
+                                       - results["reference_controller"].lam)) * 1e-3)
+    return out, diff_rt, diff_c, failures
 
 
 def _stats(x):
@@ -121,8 +127,13 @@ def main(argv=None):
     fast_c = SeikoControllerCore()
     ref_c = SeikoControllerCore(config=ControllerConfig(solver="clarabel",
                                                         derivative="autodiff"))
-    ref_c.qp.SetSolverOptions("clarabel", kClarabelReferenceOptions)
-    out, diff_rt, diff_c = replay(ticks, fast_rt, ref_rt, fast_c, ref_c)
+    # kClarabelReferenceOptions (1e-12) stall on most Controller ticks (Clarabel
+    # "InsufficientProgress", the tick then holds its state and the comparison below would
+    # be against a held state); at 1e-10 it solves them (measured 249/250) and agrees with
+    # daqp to ~5e-11.
+    ref_c.qp.SetSolverOptions("clarabel", {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10,
+                                           "tol_feas": 1e-10, "tol_ktratio": 1e-8})
+    out, diff_rt, diff_c, failures = replay(ticks, fast_rt, ref_rt, fast_c, ref_c)
 
     print(f"{len(ticks)} recorded ticks; machine: {platform.processor() or platform.machine()}, "
           f"Python {sys.version.split()[0]}")
@@ -134,8 +145,13 @@ def main(argv=None):
     r_rt = np.median(out["reference_retargeting"]["total"]) / np.median(out["retargeting"]["total"])
     r_c = np.median(out["reference_controller"]["total"]) / np.median(out["controller"]["total"])
     print(f"reference / fast: retargeting {r_rt:.1f}x, controller {r_c:.1f}x")
-    print(f"max |fast - reference| of the next state: retargeting {diff_rt:.2e}, "
+    print(f"max |fast - reference| of the next state (ticks both solved): "
+          f"retargeting {diff_rt:.2e}, "
           f"controller {diff_c:.2e} (q/offset in rad or m; wrenches in kN)")
+    # A failed solve holds the state (the phases after the solve are not timed), so a
+    # path that fails often is both faster and not comparable on those ticks.
+    print("failed solves (state held): " + ", ".join(
+        f"{name} {n}/{len(ticks)}" for name, n in failures.items()))
     print(f"closed-loop realtime factor (station + pipeline): {rtf:.2f}")
     result = {
         "retargeting_ms_median": _stats(out["retargeting"]["total"])[0],
@@ -147,6 +163,7 @@ def main(argv=None):
         "realtime_factor_wall_push": rtf,
         "max_state_difference_retargeting": diff_rt,
         "max_state_difference_controller": diff_c,
+        "failed_solves": failures,
         "phases_ms_median": {name: {ph: _stats(d[ph])[0] for ph in PHASES}
                              for name, d in out.items()},
         "ticks": len(ticks),

@@ -30,7 +30,8 @@ from seiko_drake import se3
 from seiko_drake.errors import ConfigError
 from seiko_drake.model import WholeBodyModel
 from seiko_drake.qp import (
-    DenseQp, InitialQpDiagnostics, QpDiagnostics, QpResult, kDiagnosticsSize,
+    DenseQp, InitialQpDiagnostics, LeastSquaresStack, QpDiagnostics, QpResult,
+    kDiagnosticsSize,
 )
 from seiko_drake.retargeting import EFFECTORS, StateCodec
 
@@ -52,6 +53,8 @@ _FIELDS = (
     ("diagnostics", kDiagnosticsSize),
 )
 
+
+_NAMES = tuple(name for name, _ in _FIELDS)
 
 #: Ticks after a reset before the wrench feedback and the filter's integration start.
 STARTUP_TICKS = 2
@@ -167,8 +170,7 @@ class ControllerState:
     diagnostics: np.ndarray
 
     def copy(self) -> "ControllerState":
-        return ControllerState(**{f.name: getattr(self, f.name).copy()
-                                  for f in dataclasses.fields(self)})
+        return ControllerState(**{name: getattr(self, name).copy() for name in _NAMES})
 
 
 class _Codec(StateCodec):
@@ -186,6 +188,12 @@ class _Codec(StateCodec):
     def unpack(self, x) -> ControllerState:
         x = np.asarray(x, dtype=float)
         return ControllerState(**{name: x[sl].copy() for name, sl in self.slices.items()})
+
+    def view(self, x) -> ControllerState:
+        """Like :meth:`unpack` but the fields are views of ``x`` (no copies): for a
+        caller that only reads them (``step`` copies its input state first)."""
+        x = np.asarray(x, dtype=float)
+        return ControllerState(**{name: x[sl] for name, sl in self.slices.items()})
 
 
 @dataclasses.dataclass
@@ -208,9 +216,6 @@ class SeikoControllerCore:
         m, c = self.model, self.config
         if tuple(m.effector_names) != EFFECTORS:
             raise ConfigError(f"the robot's effectors must be {EFFECTORS}")
-        # The goal model q_d gives the free-effector targets; its own instance keeps the
-        # flex model's forward-kinematics cache intact.
-        self._goal = WholeBodyModel(m.robot)
         self.n, self.nq, self.nv = m.n, m.nq, m.nv
         self.codec = _Codec(m.nq, m.n)
         self.is_plane = np.array([m.wrench_size(e) == 6 for e in EFFECTORS])
@@ -236,6 +241,15 @@ class SeikoControllerCore:
         self.timing = {"model": 0.0, "assembly": 0.0, "solve": 0.0, "integration": 0.0}
         self._sel_uJ = np.zeros((self.n, self.nx))
         self._sel_uJ[np.arange(self.n), self.vJ] = 1.0
+        self._K_sel_uJ = self.K[:, None] * self._sel_uJ       # K S^T on x = [u; w]
+        self._foot_pose_weights = np.array([c.foot_orientation_weight] * 3
+                                           + [c.foot_position_weight] * 3)
+        self.wrench_sizes = np.array([sl.stop - sl.start for sl in self.w_slices])
+        # Columns of each effector's wrench rate in x.
+        self.w_var = [np.arange(self.nv + sl.start, self.nv + sl.stop) for sl in self.w_slices]
+        # The cost (§6.4) assembled row by row and added to the QP in one product: dense
+        # rows are the command change and offset (2 n) and the effector poses (<= 4 x 6).
+        self._ls = LeastSquaresStack(self.nx, 2 * self.n + 4 * 6)
         self._alpha_tau = _lowpass_alpha(c.torque_filter_hz, c.dt)
 
     # ---- state ---------------------------------------------------------------------
@@ -263,8 +277,8 @@ class SeikoControllerCore:
         return s
 
     def _axes(self, enabled) -> np.ndarray:
-        return np.concatenate([np.full(sl.stop - sl.start, 1.0 if enabled[k] > 0.5 else 0.0)
-                               for k, sl in enumerate(self.w_slices)])
+        """1.0 on the wrench axes of the enabled effectors, 0.0 elsewhere (18,)."""
+        return np.repeat(np.asarray(enabled) > 0.5, self.wrench_sizes).astype(float)
 
     # ---- the flexible-equilibrium Newton step (§6.7) ------------------------------------
     def run_init(self, s: ControllerState, theta_cmd: np.ndarray) -> None:
@@ -363,10 +377,7 @@ class SeikoControllerCore:
     def step(self, s: ControllerState, inp: ControllerInput
              ) -> tuple[ControllerState, ControllerTick]:
         m, c, dt = self.model, self.config, self.config.dt
-        for name in ("q_d", "theta_d_rate", "lambda_d", "lambda_d_rate", "lambda_read",
-                     "lambda_read_rate", "tau_read"):
-            if not np.all(np.isfinite(getattr(inp, name))):
-                raise ConfigError(f"SeikoController: input {name!r} is not finite")
+        _check_input(inp)
         if s.initialized[0] < 0.5:
             s = self.initial_state(inp)
         else:
@@ -412,6 +423,7 @@ class SeikoControllerCore:
             s.tau_max = np.where(tighten, np.abs(s.tau_f) + c.torque_eps1, s.tau_max)
             s.tau_max = np.where(relax, s.tau_max + c.torque_eps2_rate * dt, s.tau_max)
 
+        axes = self._axes(s.enabled)
         # The measured-wrench feedback starts once the filter holds a real measurement:
         # the plant's sampled sensor ports read zero before its first step (t = 0), so
         # the first ticks after a reset use the feed-forward lambda_dot_d only (and the
@@ -424,9 +436,9 @@ class SeikoControllerCore:
             # -11.6 N after a +30 N load-distribution error with Kp = 1).
             r = float(s.crossfade[0])
             effort = (inp.lambda_d_rate + r * (self.effort_rate(inp) - inp.lambda_d_rate)) \
-                * self._axes(s.enabled)
+                * axes
         else:
-            effort = inp.lambda_d_rate * self._axes(s.enabled)
+            effort = inp.lambda_d_rate * axes
         if not c.enabled:
             # Retargeting only: the flex model follows the unchanged (zero) offset.
             self.run_init(s, theta_d + s.o)
@@ -436,7 +448,7 @@ class SeikoControllerCore:
 
         theta_cmd = theta_d + s.o
         try:
-            A_T, t = self._build_qp(s, inp, theta_cmd, effort)
+            A_T, t = self._build_qp(s, inp, theta_cmd, effort, axes)
             t_solve = time.perf_counter()
             result = self.qp.Solve()
             self.timing["solve"] = time.perf_counter() - t_solve
@@ -456,26 +468,25 @@ class SeikoControllerCore:
         u, w = x[:self.nv], x[self.nv:]
         T_J, t_J = A_T[self.vJ], t[self.vJ]
         o_dot = self.K_inv * (T_J @ x + t_J / dt)
-        s.q = se3.integrate(s.q, u, dt)
-        axes = self._axes(s.enabled)
+        s.q = se3._integrate(s.q, u, dt)
         s.lam = (s.lam + dt * w) * axes
         s.w = w * axes
         o_new = s.o + dt * o_dot
-        o_new = np.clip(o_new, -c.offset_max, c.offset_max)
-        o_new = np.clip(o_new, self.theta_min - theta_d, self.theta_max - theta_d)
+        o_new = np.minimum(np.maximum(o_new, -c.offset_max), c.offset_max)
+        o_new = np.minimum(np.maximum(o_new, self.theta_min - theta_d),
+                           self.theta_max - theta_d)
         s.o_dot = (o_new - s.o) / dt
         s.o = o_new
         s.tau_f = self.K * (theta_d + s.o - s.q[m.q_index])
         self.timing["integration"] = time.perf_counter() - t_int
         return s, ControllerTick(True, result.status, "", effort, switched)
 
-    def _build_qp(self, s: ControllerState, inp: ControllerInput, theta_cmd, effort):
+    def _build_qp(self, s: ControllerState, inp: ControllerInput, theta_cmd, effort, axes):
         """Fills QP (11) on the flex model (seiko-reference §6.2-§6.5)."""
-        m, c, dt, qp = self.model, self.config, self.config.dt, self.qp
+        m, c, dt, qp, ls = self.model, self.config, self.config.dt, self.qp, self._ls
         nv, vJ, n = self.nv, self.vJ, self.n
         t0 = time.perf_counter()
         m.set_configuration(s.q)
-        axes = self._axes(s.enabled)
         T, t = self._flexible_equilibrium(theta_cmd, s.lam * axes)
         self.timing["model"] = time.perf_counter() - t0
         t0 = time.perf_counter()
@@ -483,59 +494,54 @@ class SeikoControllerCore:
         Kinv = self.K_inv[:, None]
         O = Kinv * T_J                         # o_dot = O x + o0
         o0 = self.K_inv * t_J / dt
+        # Kinematics of the flex model (cached read-only views) and the effector poses
+        # of the goal model q_d (poses only: no full forward-kinematics pass).
+        J_W = m.frame_jacobians()
+        R_E, p_E = m.effector_poses()
+        R_d, p_d = m.effector_poses_at(inp.q_d)
 
-        qp.ClearCost()
-        qp.AddRegularization(c.base_weight, cols=slice(0, 6))
+        ls.Clear()
+        ls.AddDiagonal(slice(0, 6), None, c.base_weight)
         # (11b) effort tracking; disabled wrenches: unit weight, bounded to 0 below.
         for k in range(4):
             sl = self.w_slices[k]
-            cols = slice(nv + sl.start, nv + sl.stop)
             if s.enabled[k] > 0.5:
-                size = sl.stop - sl.start
-                qp.AddLeastSquaresTerm(np.eye(size), effort[sl],
-                                       self.effort_weights[sl], cols=cols)
+                ls.AddDiagonal(self.w_var[k], effort[sl], self.effort_weights[sl])
             else:
-                qp.AddRegularization(1.0, cols=cols)
+                ls.AddDiagonal(self.w_var[k], None, 1.0)
         # (11e) command change and (11d) command offset.
-        qp.AddLeastSquaresTerm(O, -o0, c.command_rate_weight)
-        qp.AddLeastSquaresTerm(dt * O, -(s.o + dt * o0), c.command_offset_weight)
+        ls.Add(O, -o0, c.command_rate_weight)
+        ls.Add(dt * O, -(s.o + dt * o0), c.command_offset_weight)
         # (11c) free effectors follow their pose in q_d; enabled hands their orientation.
-        goal = self._goal
-        goal.set_configuration(inp.q_d)          # cached while q_d does not change
-        X_d = {e: goal.effector_pose(e) for e in EFFECTORS}
-        for k, e in enumerate(EFFECTORS):
-            J_W = m.frame_jacobian(e)
-            R, p = m.effector_pose(e)
-            R_t, p_t = X_d[e]
-            err = se3.pose_error((R_t, p_t), (R, p))
+        for k in range(4):
             if s.enabled[k] < 0.5:
+                err = se3._pose_error(R_d[k], p_d[k], R_E[k], p_E[k])
                 if self.is_plane[k]:
-                    wts = np.array([c.foot_orientation_weight] * 3 + [c.foot_position_weight] * 3)
-                    qp.AddLeastSquaresTerm(J_W, err / dt, wts, cols=slice(0, nv))
+                    ls.Add(J_W[k], err / dt, self._foot_pose_weights, cols=slice(0, nv))
                 else:
-                    qp.AddLeastSquaresTerm(J_W[3:], err[3:] / dt, c.hand_position_weight,
-                                           cols=slice(0, nv))
+                    ls.Add(J_W[k, 3:], err[3:] / dt, c.hand_position_weight,
+                           cols=slice(0, nv))
             elif not self.is_plane[k]:
-                qp.AddLeastSquaresTerm(J_W[:3], err[:3] / dt,
-                                       c.enabled_hand_orientation_weight, cols=slice(0, nv))
+                e_R = se3._so3_log_unchecked(R_d[k] @ R_E[k].T, se3.LOG_ZERO_BELOW)
+                ls.Add(J_W[k, :3], e_R / dt, c.enabled_hand_orientation_weight,
+                       cols=slice(0, nv))
+        ls.AccumulateInto(qp)
         # Equalities: base rows (11f), enabled contacts fixed at their switch pose (11g).
         qp.NeutralizeEqualities()
         qp.A_eq[:6] = T[:6]
         qp.b_eq[:6] = -t[:6] / dt
         row = 6
-        for k, e in enumerate(EFFECTORS):
+        for k in range(4):
             if s.enabled[k] < 0.5:
                 continue
-            J_W = m.frame_jacobian(e)
-            R, p = m.effector_pose(e)
             R_t, p_t = self._target(s, k)
-            err = se3.pose_error((R_t, p_t), (R, p))
+            err = se3._pose_error(R_t, p_t, R_E[k], p_E[k])
             if self.is_plane[k]:
-                qp.A_eq[row:row + 6, :nv] = J_W
+                qp.A_eq[row:row + 6, :nv] = J_W[k]
                 qp.b_eq[row:row + 6] = err / dt
                 row += 6
             else:
-                qp.A_eq[row:row + 3, :nv] = J_W[3:]
+                qp.A_eq[row:row + 3, :nv] = J_W[k, 3:]
                 qp.b_eq[row:row + 3] = err[3:] / dt
                 row += 3
         # Bounds: wrenches of disabled contacts fixed at zero.
@@ -557,7 +563,7 @@ class SeikoControllerCore:
         if c.torque_limits:
             # tau_f + dtau_f, dtau_f = dt T_J x + t_J - dt K u_J (§6.2).
             tau_f = self.K * (theta_cmd - s.q[m.q_index])
-            A_tau = dt * (T_J - self.K[:, None] * self._sel_uJ)
+            A_tau = dt * (T_J - self._K_sel_uJ)
             off = tau_f + t_J
             lo_t = -s.tau_max - off
             hi_t = s.tau_max - off
@@ -566,6 +572,21 @@ class SeikoControllerCore:
             qp.lb[n:2 * n], qp.ub[n:2 * n] = lo_t, hi_t
         self.timing["assembly"] = time.perf_counter() - t0
         return T, t
+
+
+_INPUT_FIELDS = ("q_d", "theta_d_rate", "lambda_d", "lambda_d_rate", "lambda_read",
+                 "lambda_read_rate", "tau_read")
+
+
+def _check_input(inp: ControllerInput) -> None:
+    """Non-finite input is refused. Fast path: ONE sum over all the inputs is finite iff
+    every entry is (barring an overflow); only if it is not are the arrays searched."""
+    values = [np.ravel(getattr(inp, name)) for name in _INPUT_FIELDS]
+    if math.isfinite(np.concatenate(values).sum()):
+        return
+    for name, v in zip(_INPUT_FIELDS, values):
+        if not np.isfinite(v).all():
+            raise ConfigError(f"SeikoController: input {name!r} is not finite")
 
 
 def _lowpass_alpha(cutoff_hz: float, dt: float) -> float:

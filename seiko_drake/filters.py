@@ -73,16 +73,23 @@ def skew(w) -> np.ndarray:
 
 
 def rotvec_exp(w) -> np.ndarray:
-    """exp([w]×) by Rodrigues' formula (Taylor expansion near 0)."""
-    w = np.asarray(w, dtype=float)
-    th2 = float(w @ w)
-    K = skew(w)
+    """exp([w]×) by Rodrigues' formula (Taylor expansion near 0).
+
+    I + a [w]× + b [w]×², evaluated entry by entry on Python floats (the filters call
+    it on 3-vectors every tick; numpy's per-call overhead would dominate).
+    """
+    x, y, z = np.asarray(w, dtype=float).tolist()
+    th2 = x * x + y * y + z * z
     if th2 < 1e-12:
         a, b = 1.0 - th2 / 6.0, 0.5 - th2 / 24.0
     else:
         th = math.sqrt(th2)
         a, b = math.sin(th) / th, (1.0 - math.cos(th)) / th2
-    return np.eye(3) + a * K + b * (K @ K)
+    # [w]×² = w wᵀ − |w|² I
+    bxy, bxz, byz = b * x * y, b * x * z, b * y * z
+    return np.array([[1.0 - b * (y * y + z * z), bxy - a * z, bxz + a * y],
+                     [bxy + a * z, 1.0 - b * (x * x + z * z), byz - a * x],
+                     [bxz - a * y, byz + a * x, 1.0 - b * (x * x + y * y)]])
 
 
 def rotvec_log(R) -> np.ndarray:
@@ -95,15 +102,18 @@ def rotvec_log(R) -> np.ndarray:
     all the way.
     """
     R = np.asarray(R, dtype=float)
-    v = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    s = math.sqrt(float(v @ v))  # sin θ
-    c = max(-1.0, min(1.0, 0.5 * (np.trace(R) - 1.0)))  # cos θ
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
+    vx, vy, vz = 0.5 * (r21 - r12), 0.5 * (r02 - r20), 0.5 * (r10 - r01)
+    s = math.sqrt(vx * vx + vy * vy + vz * vz)  # sin θ
+    c = max(-1.0, min(1.0, 0.5 * (r00 + r11 + r22 - 1.0)))  # cos θ
     th = math.atan2(s, c)
     if th < 1e-6:
-        return v
+        return np.array([vx, vy, vz])
     if c > -0.9:
-        return (th / s) * v
+        k = th / s
+        return np.array([k * vx, k * vy, k * vz])
     # Near π: (R + Rᵀ)/2 = cos θ I + (1 − cos θ) k kᵀ.
+    v = np.array([vx, vy, vz])
     B = 0.5 * (R + R.T) - c * np.eye(3)
     i = int(np.argmax(np.diag(B)))
     k = B[:, i] / math.sqrt(max(B[i, i], 1e-300) * (1.0 - c))
@@ -127,6 +137,11 @@ def _renormalize(R) -> np.ndarray:
     """One Newton step of the polar decomposition, R(3I − RᵀR)/2: removes the
     rounding drift of a nearly orthonormal R (quadratic convergence)."""
     return 1.5 * R - 0.5 * R @ (R.T @ R)
+
+
+def _renormalize_stack(R: np.ndarray) -> np.ndarray:
+    """:func:`_renormalize` of a stack (k, 3, 3) of rotations."""
+    return 1.5 * R - 0.5 * R @ (R.transpose(0, 2, 1) @ R)
 
 
 def pose(R, p) -> np.ndarray:
@@ -230,13 +245,19 @@ def bangbang_step(pos, vel, target, v_max: float, a_max: float, dt: float = DT):
     trajectory, so the target is reached at the first tick after the minimum time,
     exactly and at rest. Returns new arrays (pos, vel) of the broadcast shape.
     """
-    pos, vel, target = np.broadcast_arrays(*(np.asarray(a, dtype=float)
-                                             for a in (pos, vel, target)))
-    new_pos, new_vel = np.empty(pos.shape), np.empty(pos.shape)
-    for i in np.ndindex(pos.shape):
-        new_pos[i], new_vel[i] = _bangbang_scalar(
-            float(pos[i]), float(vel[i]), float(target[i]), v_max, a_max, dt)
-    return new_pos, new_vel
+    pos, vel, target = (np.asarray(a, dtype=float) for a in (pos, vel, target))
+    if not pos.shape == vel.shape == target.shape:
+        pos, vel, target = np.broadcast_arrays(pos, vel, target)
+    new_pos, new_vel = _bangbang_lists(pos.ravel().tolist(), vel.ravel().tolist(),
+                                       target.ravel().tolist(), v_max, a_max, dt)
+    return np.array(new_pos).reshape(pos.shape), np.array(new_vel).reshape(pos.shape)
+
+
+def _bangbang_lists(pos: list, vel: list, target: list, v_max: float, a_max: float,
+                    dt: float) -> tuple[list, list]:
+    """:func:`bangbang_step` on lists of Python floats (the scalar plans, no numpy)."""
+    out = [_bangbang_scalar(p, v, t, v_max, a_max, dt) for p, v, t in zip(pos, vel, target)]
+    return [x for x, _ in out], [u for _, u in out]
 
 
 def bangbang_rotation_step(R_state, omega, R_in, w_max: float, dw_max: float,
@@ -245,9 +266,10 @@ def bangbang_rotation_step(R_state, omega, R_in, w_max: float, dw_max: float,
     Δ* = log(R_in R_stateᵀ) starting from 0 with velocity ω; then
     R_state ← exp(Δ) R_state. Returns (R_state, ω) new."""
     R_state = np.asarray(R_state, dtype=float)
-    target = rotvec_log(np.asarray(R_in) @ R_state.T)
-    delta, omega_new = bangbang_step(np.zeros(3), omega, target, w_max, dw_max, dt)
-    return rotvec_exp(delta) @ R_state, omega_new
+    target = rotvec_log(np.asarray(R_in) @ R_state.T).tolist()
+    omega = np.asarray(omega, dtype=float).ravel().tolist()
+    delta, omega_new = _bangbang_lists([0.0, 0.0, 0.0], omega, target, w_max, dw_max, dt)
+    return rotvec_exp(delta) @ R_state, np.array(omega_new)
 
 
 # --------------------------------------------------------------------------- anchor
@@ -256,17 +278,26 @@ def _ball_step(e, delta, radius):
 
     e = anchor − centre. Intersect e + s·u with |·| = radius; step = min(|δ|, s_far).
     Returns None when there is nothing to do (δ = 0 or no intersection)."""
-    delta = np.asarray(delta, dtype=float)
-    n = math.sqrt(float(delta @ delta))
+    step, u = _ball_step_lists(np.asarray(e, dtype=float).tolist(),
+                               np.asarray(delta, dtype=float).tolist(), radius)
+    return (None, None) if step is None else (step, np.array(u))
+
+
+def _ball_step_lists(e: list, delta: list, radius: float):
+    """:func:`_ball_step` on 3-lists of Python floats (u returned as a list): the
+    filters run it every tick, where numpy's per-call overhead would dominate."""
+    dx, dy, dz = delta
+    n = math.sqrt(dx * dx + dy * dy + dz * dz)
     if n <= 0.0:
         return None, None
-    u = delta / n
-    b = float(u @ e)
-    disc = b * b - (float(e @ e) - radius * radius)
+    ux, uy, uz = dx / n, dy / n, dz / n
+    ex, ey, ez = e
+    b = ux * ex + uy * ey + uz * ez
+    disc = b * b - ((ex * ex + ey * ey + ez * ez) - radius * radius)
     if disc < 0.0:
         return None, None  # line misses the sphere: no move
     s_far = -b + math.sqrt(disc)
-    return min(n, s_far), u
+    return min(n, s_far), [ux, uy, uz]
 
 
 def anchor_step_position(p_anchor, p_center, delta, radius: float) -> np.ndarray:
@@ -277,11 +308,18 @@ def anchor_step_position(p_anchor, p_center, delta, radius: float) -> np.ndarray
     stops on it; an anchor outside and moving away is pulled back onto the sphere;
     no intersection → no move.
     """
-    p_anchor = np.array(p_anchor, dtype=float)
-    step, u = _ball_step(p_anchor - np.asarray(p_center, dtype=float), delta, radius)
+    return np.array(_anchor_step_position_lists(
+        np.asarray(p_anchor, dtype=float).tolist(), np.asarray(p_center, dtype=float).tolist(),
+        np.asarray(delta, dtype=float).tolist(), radius))
+
+
+def _anchor_step_position_lists(p_anchor: list, p_center: list, delta: list,
+                                radius: float) -> list:
+    """:func:`anchor_step_position` on 3-lists of Python floats."""
+    step, u = _ball_step_lists([a - c for a, c in zip(p_anchor, p_center)], delta, radius)
     if step is None:
-        return p_anchor
-    return p_anchor + step * u
+        return list(p_anchor)
+    return [a + step * ui for a, ui in zip(p_anchor, u)]
 
 
 def anchor_step_rotation(R_anchor, R_center, delta, radius: float) -> np.ndarray:
@@ -300,9 +338,9 @@ def anchor_step_rotation(R_anchor, R_center, delta, radius: float) -> np.ndarray
     if step is None:
         return R_anchor.copy()
     R_new = rotvec_exp(step * u) @ R_anchor
-    if float(np.linalg.norm(e)) <= radius:
+    if math.sqrt(float(e @ e)) <= radius:
         e_new = rotvec_log(R_new @ R_center.T)
-        n_new = float(np.linalg.norm(e_new))
+        n_new = math.sqrt(float(e_new @ e_new))
         if n_new > radius:
             R_new = rotvec_exp(e_new * (radius / n_new)) @ R_center
     return R_new
@@ -347,6 +385,10 @@ class CommandState(NamedTuple):
     bangbang_w: np.ndarray   # 3, rates of the log components
 
 
+#: Entries of the three rotations in a CommandProcessor state (see CommandState).
+_COMMAND_ROTATIONS = np.r_[3:12, 15:24, 30:39]
+
+
 class CommandProcessor:
     """Per-effector command chain of seiko-reference §5 (paper eq. (8)).
 
@@ -371,25 +413,31 @@ class CommandProcessor:
     # state packing
     @staticmethod
     def pack(s: CommandState) -> np.ndarray:
-        return np.concatenate([
-            s.anchor_p, np.ravel(s.anchor_R), s.lowpass_p, np.ravel(s.lowpass_R),
-            s.bangbang_p, s.bangbang_v, np.ravel(s.bangbang_R), s.bangbang_w]).astype(float)
+        out = np.empty(CommandProcessor.state_size)
+        out[0:3], out[12:15], out[24:27], out[27:30], out[39:42] = (
+            s.anchor_p, s.lowpass_p, s.bangbang_p, s.bangbang_v, s.bangbang_w)
+        out[3:12] = np.ravel(s.anchor_R)
+        out[15:24] = np.ravel(s.lowpass_R)
+        out[30:39] = np.ravel(s.bangbang_R)
+        return out
 
     @staticmethod
     def unpack(state) -> CommandState:
         x = np.asarray(state, dtype=float)
         if x.shape != (CommandProcessor.state_size,):
             raise ValueError(f"CommandProcessor state must have shape (42,), got {x.shape}")
-        R = lambda a: _renormalize(x[a:a + 9].reshape(3, 3))  # noqa: E731
-        return CommandState(x[0:3].copy(), R(3), x[12:15].copy(), R(15),
-                            x[24:27].copy(), x[27:30].copy(), R(30), x[39:42].copy())
+        # The three rotations (anchor, low-pass, bang-bang) renormalised in one batch.
+        R = _renormalize_stack(x[_COMMAND_ROTATIONS].reshape(3, 3, 3))
+        return CommandState(x[0:3].copy(), R[0], x[12:15].copy(), R[1],
+                            x[24:27].copy(), x[27:30].copy(), R[2], x[39:42].copy())
 
     def reset(self, X) -> np.ndarray:
         """State with anchor, low-pass and bang-bang at pose X, zero velocities."""
         X = np.asarray(X, dtype=float)
-        R, p = X[:3, :3], X[:3, 3]
-        z = np.zeros(3)
-        return self.pack(CommandState(p, R, p, R, p, z, R, z))
+        out = np.zeros(self.state_size)    # velocities bangbang_v, bangbang_w = 0
+        out[0:3] = out[12:15] = out[24:27] = X[:3, 3]
+        out[3:12] = out[15:24] = out[30:39] = X[:3, :3].ravel()
+        return out
 
     @staticmethod
     def target(state) -> np.ndarray:
@@ -403,7 +451,7 @@ class CommandProcessor:
         X_desired: current desired pose of the effector in the goal model (ball centre).
         nu_op, nu_adm: operator and admittance twists [ω; v] in world (None = 0).
         """
-        c = self.config
+        c, alpha = self.config, self.alpha
         s = self.unpack(state)
         nu = np.zeros(6)
         if nu_op is not None:
@@ -412,15 +460,18 @@ class CommandProcessor:
             nu = nu + np.asarray(nu_adm, dtype=float)
         X_desired = np.asarray(X_desired, dtype=float)
         R_d, p_d = X_desired[:3, :3], X_desired[:3, 3]
-        # step 2: anchor
-        a_p = anchor_step_position(s.anchor_p, p_d, c.dt * nu[3:], c.anchor_radius_position)
+        # The position chain runs on Python floats (the same operations as the public
+        # numpy functions named in the comments, without numpy's per-call overhead).
+        # step 2: anchor (anchor_step_position, anchor_step_rotation)
+        a_p = _anchor_step_position_lists(s.anchor_p.tolist(), p_d.tolist(),
+                                          (c.dt * nu[3:]).tolist(), c.anchor_radius_position)
         a_R = anchor_step_rotation(s.anchor_R, R_d, c.dt * nu[:3], c.anchor_radius_rotation)
-        # step 4: low-pass
-        l_p = lowpass_step(s.lowpass_p, a_p, self.alpha)
-        l_R = lowpass_rotation_step(s.lowpass_R, a_R, self.alpha)
-        # step 5: bang-bang
-        b_p, b_v = bangbang_step(s.bangbang_p, s.bangbang_v, l_p,
-                                 c.max_linear_velocity, c.max_linear_acceleration, c.dt)
+        # step 4: low-pass (lowpass_step, lowpass_rotation_step)
+        l_p = [alpha * y + (1.0 - alpha) * x for y, x in zip(s.lowpass_p.tolist(), a_p)]
+        l_R = lowpass_rotation_step(s.lowpass_R, a_R, alpha)
+        # step 5: bang-bang (bangbang_step, bangbang_rotation_step)
+        b_p, b_v = _bangbang_lists(s.bangbang_p.tolist(), s.bangbang_v.tolist(), l_p,
+                                   c.max_linear_velocity, c.max_linear_acceleration, c.dt)
         b_R, b_w = bangbang_rotation_step(s.bangbang_R, s.bangbang_w, l_R,
                                           c.max_angular_velocity,
                                           c.max_angular_acceleration, c.dt)

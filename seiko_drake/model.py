@@ -51,8 +51,9 @@ from seiko_drake.robot import EffectorSpec, RobotDescription, load_robot_descrip
 from seiko_drake.talos_urdf import add_robot_to_plant
 
 _I3 = np.eye(3)
-_C1 = [1, 2, 0]
-_C2 = [2, 0, 1]
+# a x b = [a1 b2, a2 b0, a0 b1] - [a2 b1, a0 b2, a1 b0]
+_CROSS_A = np.array([1, 2, 0, 2, 0, 1])
+_CROSS_B = np.array([2, 0, 1, 1, 2, 0])
 # Entries of [p]_x^T (row i = p x e_i): B[r, c] = sign * p[src].
 _SKEW_ROWS = np.array([0, 0, 1, 1, 2, 2])
 _SKEW_COLS = np.array([1, 2, 0, 2, 0, 1])
@@ -61,8 +62,24 @@ _SKEW_SIGN = np.array([1.0, -1.0, -1.0, 1.0, 1.0, -1.0])
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (N, 3) arrays (faster than np.cross for small N)."""
-    return a.take(_C1, axis=1) * b.take(_C2, axis=1) - a.take(_C2, axis=1) * b.take(_C1, axis=1)
+    """Cross product along the last axis of (..., 3) arrays, broadcasting (faster than
+    np.cross for small arrays): the six products a_i b_j at once, then the differences."""
+    ab = a.take(_CROSS_A, axis=-1) * b.take(_CROSS_B, axis=-1)
+    return ab[..., :3] - ab[..., 3:]
+
+
+def _skew_stack(p: np.ndarray) -> np.ndarray:
+    """[p_i]x for each row of p (k, 3): (k, 3, 3)."""
+    S = np.zeros((p.shape[0], 3, 3))
+    S[:, _SKEW_ROWS, _SKEW_COLS] = p[:, _SKEW_SRC] * _SKEW_SIGN
+    return S.transpose(0, 2, 1)
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    """A non-writeable view (callers cannot corrupt a cache through it)."""
+    v = a.view()
+    v.flags.writeable = False
+    return v
 
 
 @dataclasses.dataclass(frozen=True)
@@ -289,8 +306,8 @@ class WholeBodyModel:
         self._A_buf[0:3] = _I3
         self._B_buf = np.zeros((nv, 3))
         self._B_buf[3:6] = _I3
-        self._anc_f = self._anc.astype(float)
-        self._strict_f = self._strict.astype(float)
+        self._neg_anc_f = -self._anc.astype(float)
+        self._neg_strict_f = -self._strict.astype(float)
 
     def _build_effectors(self):
         plant, robot = self.plant, self.robot
@@ -326,7 +343,23 @@ class WholeBodyModel:
         Y_eff = np.concatenate([self._R_RE, self._p_RE[:, :, None]], axis=2)
         self._Y_ext = np.concatenate([self._Y_r, Y_eff])
         self._ext_idx = np.r_[np.arange(self._nb), self._eff_root]
+        self._Y_eff = Y_eff
+        self._eff_bodies = [self._mob_bodies[r] for r in self._eff_root]
+        self._pose_context = plant.CreateDefaultContext()   # for effector_poses_at
+        # Rows of each effector in the stacked wrench / contact-Jacobian layout of all
+        # effectors in order ([left_foot 6, right_foot 6, left_hand 3, right_hand 3]).
+        sizes = np.where(self._eff_is_plane, 6, 3)
+        self._eff_rows = [slice(int(a), int(b)) for a, b in
+                          zip(np.r_[0, np.cumsum(sizes)[:-1]], np.cumsum(sizes))]
+        self._m_all = int(sizes.sum())
+        # Rows of the contact Jacobians in the (ne x 6) stack of rotated frame-Jacobian
+        # rows: all six of a plane contact, the three linear ones of a point contact.
+        self._contact_rows = np.concatenate([
+            np.arange(6 * e, 6 * e + 6) if self._eff_is_plane[e] else
+            np.arange(6 * e + 3, 6 * e + 6) for e in range(ne)])
+        self._eff_mem_T = self._eff_mem.T[:, None, :].copy()         # (ne, 1, nv)
         self._layouts: dict[tuple[str, ...], ContactLayout] = {}
+        self._all_effectors = tuple(self.effector_names)
 
     # ------------------------------------------------------------------ small helpers
     def effector(self, name: str) -> EffectorSpec:
@@ -406,7 +439,7 @@ class WholeBodyModel:
         if lam.shape != (lay.size,):
             raise ConfigError(f"lambda_: expected shape ({lay.size},) for contacts "
                               f"{list(lay.names)}, got {lam.shape}")
-        if not np.all(np.isfinite(lam)):
+        if not math.isfinite(lam.sum()) and not np.all(np.isfinite(lam)):
             raise ConfigError(f"lambda_: contains non-finite values: {lam!r}")
         return lam
 
@@ -417,7 +450,9 @@ class WholeBodyModel:
             raise ConfigError(f"{name}: expected a float vector, got {x!r}") from e
         if a.shape != (size,):
             raise ConfigError(f"{name}: expected shape ({size},), got {a.shape}")
-        if not np.all(np.isfinite(a)):
+        # One sum is finite iff every entry is (barring an overflow, which the exact
+        # test then clears): several times cheaper than np.isfinite on the hot path.
+        if not math.isfinite(a.sum()) and not np.all(np.isfinite(a)):
             raise ConfigError(f"{name}: contains non-finite values: {a!r}")
         return a
 
@@ -470,19 +505,18 @@ class WholeBodyModel:
 
         q must have a (nearly) unit base quaternion; it is renormalised.
         """
-        q = self._vec(q, self.nq, "q")
         # Same q as last time (exactly): everything cached is still valid. This makes the
         # many `q=` arguments of the accessors cheap when callers pass the same state.
-        if self._q_in is not None and np.array_equal(q, self._q_in):
+        # Compared as bytes (the cheapest exact test; a NaN q is refused before it can
+        # be cached).
+        if self._is_current(q):
             return
-        self._q_in = q.copy()
-        q = q.copy()
-        n2 = float(q[0:4] @ q[0:4])
-        if abs(n2 - 1.0) > 2e-3:
-            raise ConfigError(f"q: base quaternion norm {math.sqrt(n2)!r} is not 1 "
-                              "(within 1e-3)")
-        if n2 != 1.0:
-            q[0:4] *= 1.0 / math.sqrt(n2)
+        q_in = self._vec(q, self.nq, "q")
+        key = q_in.tobytes()
+        if key == self._q_in:
+            return
+        q = self._unit_quaternion(q_in)
+        self._q_in = key
         self._q = q
         plant, ctx = self.plant, self._context
         plant.SetPositions(ctx, q)
@@ -513,9 +547,45 @@ class WholeBodyModel:
         self._B = B
         # Per-DOF subtree first moments sum_b m_b c_b.
         self._mc_sub = self._mem @ (self._m_r[:, None] * self._com)
-        self._jac_cache = {}
+        self._JW = None     # frame Jacobians of all effectors, (ne, 6, nv)
+        self._JC = None     # their contact Jacobians, stacked in effector order (m, nv)
         self._g = None
         self._cmm = None
+
+    def _is_current(self, q) -> bool:
+        """True if q is (bitwise) the configuration of the caches."""
+        return (self._q_in is not None and type(q) is np.ndarray and q.dtype == np.float64
+                and q.shape == (self.nq,) and q.tobytes() == self._q_in)
+
+    def _unit_quaternion(self, q: np.ndarray) -> np.ndarray:
+        """Copy of a validated q with its base quaternion renormalised (norm within 1e-3
+        of 1 required)."""
+        q = q.copy()
+        n2 = float(q[0:4] @ q[0:4])
+        if abs(n2 - 1.0) > 2e-3:
+            raise ConfigError(f"q: base quaternion norm {math.sqrt(n2)!r} is not 1 "
+                              "(within 1e-3)")
+        if n2 != 1.0:
+            q[0:4] *= 1.0 / math.sqrt(n2)
+        return q
+
+    def effector_poses_at(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """(R_WE (ne, 3, 3), p_WE (ne, 3)) of all effectors at q (new arrays), WITHOUT
+        changing the current configuration or its caches.
+
+        For callers that only need poses (a goal model, a read model): Drake evaluates
+        the bodies of the effectors only, on a context of its own, a fraction of the
+        cost of :meth:`set_configuration`. Same formulas, same values.
+        """
+        if self._is_current(q):
+            return self._R_E.copy(), self._p_E.copy()
+        q = self._unit_quaternion(self._vec(q, self.nq, "q"))
+        plant, ctx = self.plant, self._pose_context
+        plant.SetPositions(ctx, q)
+        X = np.array([plant.EvalBodyPoseInWorld(ctx, b).GetAsMatrix34()
+                      for b in self._eff_bodies])
+        RY = X[:, :, :3] @ self._Y_eff
+        return RY[:, :, :3], X[:, :, 3] + RY[:, :, 3]
 
     @property
     def q(self) -> np.ndarray:
@@ -536,7 +606,7 @@ class WholeBodyModel:
         if self._g is None:
             gv = self.gravity_W
             mc = self._mc_sub
-            n_grav = _cross(mc, np.broadcast_to(gv, mc.shape))
+            n_grav = _cross(mc, gv)
             self._g = -(np.einsum("ki,ki->k", self._A, n_grav)
                         + self._B @ gv * self._m_sub)
         return self._g.copy()
@@ -557,6 +627,14 @@ class WholeBodyModel:
         R, p = self.effector_pose(name, q)
         return RigidTransform(RotationMatrix(R), p)
 
+    def effector_poses(self, q=None) -> tuple[np.ndarray, np.ndarray]:
+        """(R_WE (ne, 3, 3), p_WE (ne, 3)) of all effectors, in effector order.
+
+        Read-only views of the cache (no copy; valid until the configuration changes).
+        """
+        self._maybe_set(q)
+        return _read_only(self._R_E), _read_only(self._p_E)
+
     def frame_jacobian(self, name: str, q=None) -> np.ndarray:
         """J_W (6, nv): world-frame frame Jacobian at the effector origin, rows [w_W; v_W].
 
@@ -564,17 +642,26 @@ class WholeBodyModel:
         is in the subtree of k, else 0.
         """
         self._maybe_set(q)
-        e = self._eid(name)
-        key = ("W", e)
-        J = self._jac_cache.get(key)
-        if J is None:
-            mask = self._eff_mem[:, e]
-            J = np.empty((6, self.nv))
-            J[:3] = (self._A * mask[:, None]).T
-            J[3:] = ((self._B + _cross(self._A, np.broadcast_to(self._p_E[e], self._A.shape)))
-                     * mask[:, None]).T
-            self._jac_cache[key] = J
-        return J.copy()
+        return self._frame_jacobians()[self._eid(name)].copy()
+
+    def frame_jacobians(self, q=None) -> np.ndarray:
+        """J_W of all effectors (ne, 6, nv), in effector order (see :meth:`frame_jacobian`).
+
+        A read-only view of the cache (no copy; valid until the configuration changes).
+        """
+        self._maybe_set(q)
+        return _read_only(self._frame_jacobians())
+
+    def _frame_jacobians(self) -> np.ndarray:
+        """All effectors at once, computed once per configuration."""
+        if self._JW is None:
+            mask = self._eff_mem_T                                       # (ne, 1, nv)
+            J = np.empty((len(self.effector_names), 6, self.nv))
+            # Angular rows a_k; linear rows b_k + a_k x p_WE = b_k - [p_WE]x a_k.
+            J[:, :3] = self._A.T * mask
+            J[:, 3:] = (self._B.T - _skew_stack(self._p_E) @ self._A.T) * mask
+            self._JW = J
+        return self._JW
 
     def contact_jacobian(self, name: str, q=None) -> np.ndarray:
         """Contact Jacobian of an effector (§2): J such that J^T lambda is the generalized
@@ -589,22 +676,39 @@ class WholeBodyModel:
         return self._contact_jacobian(e).copy()
 
     def _contact_jacobian(self, e: int) -> np.ndarray:
-        key = ("C", e)
-        J = self._jac_cache.get(key)
-        if J is None:
-            JW = self.frame_jacobian(self.effector_names[e])
-            if self._eff_is_plane[e]:
-                Rt = self._R_E[e].T
-                J = np.vstack([Rt @ JW[:3], Rt @ JW[3:]])
-            else:
-                J = self._R_WC[e].T @ JW[3:]
-            self._jac_cache[key] = J
-        return J
+        return self._contact_jacobians()[self._eff_rows[e]]
+
+    def contact_jacobians(self, q=None) -> np.ndarray:
+        """The contact Jacobians of ALL effectors stacked in effector order (m, nv), i.e.
+        ``stacked_contact_jacobian(effector_names)``.
+
+        A read-only view of the cache (no copy; valid until the configuration changes).
+        """
+        self._maybe_set(q)
+        return _read_only(self._contact_jacobians())
+
+    def _contact_jacobians(self) -> np.ndarray:
+        """Computed once per configuration, all effectors in one batched product: the
+        frame Jacobian's angular and linear blocks rotated into the contact frame (the
+        sole frame R_WS of a plane contact; the fixed frame C of a point contact, whose
+        angular block is then dropped)."""
+        if self._JC is None:
+            R_C = np.where(self._eff_is_plane[:, None, None], self._R_E, self._R_WC)
+            JW = self._frame_jacobians().reshape(-1, 2, 3, self.nv)     # (ne, 2, 3, nv)
+            rotated = R_C.transpose(0, 2, 1)[:, None] @ JW
+            self._JC = rotated.reshape(-1, self.nv)[self._contact_rows]
+        return self._JC
 
     def stacked_contact_jacobian(self, contacts: Sequence[str], q=None) -> np.ndarray:
         """J (m, nv): the contact Jacobians of ``contacts`` stacked in that order."""
         self._maybe_set(q)
-        lay = self.contact_layout(contacts)
+        return self._stacked_contact_jacobian(self.contact_layout(contacts)).copy()
+
+    def _stacked_contact_jacobian(self, lay: ContactLayout) -> np.ndarray:
+        """The stacked contact Jacobian of a layout; the cache itself (no copy) when the
+        layout is all effectors in order (the SEIKO systems' case)."""
+        if lay.names == self._all_effectors:
+            return self._contact_jacobians()
         J = np.zeros((lay.size, self.nv))
         for e, sl in zip(lay.effector_ids, lay.slices):
             J[sl] = self._contact_jacobian(int(e))
@@ -628,7 +732,7 @@ class WholeBodyModel:
             L = self._m_sub[:, None] * B + _cross(A, mc)
             H = np.einsum("kij,kj->ki", J_sub, A) + _cross(mc, B)
             p_G = mc[3] / self.total_mass
-            H -= _cross(np.broadcast_to(p_G, L.shape), L)
+            H -= _cross(p_G, L)
             self._cmm = np.vstack([H.T, L.T])
         return self._cmm.copy()
 
@@ -639,10 +743,7 @@ class WholeBodyModel:
         self._maybe_set(q)
         lay = self.contact_layout(contacts)
         lam = self._lambda(lay, lambda_)
-        out = np.zeros(self.nv)
-        for e, sl in zip(lay.effector_ids, lay.slices):
-            out += self._contact_jacobian(int(e)).T @ lam[sl]
-        return out
+        return self._stacked_contact_jacobian(lay).T @ lam
 
     def equilibrium_residual(self, tau, contacts: Sequence[str], lambda_,
                              q=None) -> np.ndarray:
@@ -706,7 +807,7 @@ class WholeBodyModel:
             F = F + Em @ f_W
             # sum_h E_jh p_h (f_h . a_j) and sum_h E_jh (p_h . f_h)
             Ma = Ma + ((A @ f_W.T) * Em) @ p_H
-            trM = trM + Em @ np.einsum("ki,ki->k", p_H, f_W)
+            trM = trM + Em @ (p_H * f_W).sum(axis=1)
         if lay.plane:
             pe = lay.plane_eff
             tf_W = self._R_E[pe] @ lam[lay.plane_idx]                            # (k, 3, 2)
@@ -722,10 +823,11 @@ class WholeBodyModel:
         else:
             P = Ma - trM[:, None] * A + _cross(B, F)
             SD = A @ P.T
-        # dG_kj = S_k . Delta_j if j is at or below k, P_k . a_j if j is strictly above k.
-        dG = SD * self._anc_f
-        dG += (P @ A.T) * self._strict_f
-        return -dG
+        # dG_kj = S_k . Delta_j if j is at or below k, P_k . a_j if j is strictly above k;
+        # D = -dG (the masks are stored negated: one pass less).
+        D = SD * self._neg_anc_f
+        D += (P @ A.T) * self._neg_strict_f
+        return D
 
     # ------------------------------------------------------------------ AutoDiff reference
     def _ad(self):
@@ -809,7 +911,7 @@ class WholeBodyModel:
         lay = self.contact_layout(contacts)
         lam = self._lambda(lay, lambda_)
         tau_f = self.joint_torques_from_command(theta_cmd)
-        J = self.stacked_contact_jacobian(contacts)
+        J = self._stacked_contact_jacobian(lay)
         nv = self.nv
         T = np.empty((nv, nv + lay.size))
         T[:, :nv] = self._derivative(lay, lam)

@@ -33,6 +33,10 @@ Typical tick::
     if not result.success:
         ...hold the last command; diagnostics.Record(result) counts the failure...
 
+A fixed-structure per-tick cost is cheaper assembled with :class:`LeastSquaresStack`
+(terms collected as rows, one ``MᵀWM`` product into ``H``, diagonal terms straight onto
+its diagonal) than with one ``AddLeastSquaresTerm`` per term; both give the same cost.
+
 Sizes never change: unused rows are *neutralised* (equality rows ``0·x = 0``, inequality
 rows ``0·x`` in ``[-inf, inf]``), so contacts switching on and off never rebuild the
 program nor lose the solver's warm start. The Drake program is built once in the
@@ -68,6 +72,7 @@ __all__ = [
     "RecordQpDiagnostics",
     "DenseQp",
     "AccumulateLeastSquares",
+    "LeastSquaresStack",
     "MakeRandomFeasibleQpSequence",
 ]
 
@@ -98,6 +103,11 @@ kStatusCodes: dict[str, int] = {
     "solver_error": 8,
     "not_solved": 9,
 }
+
+#: Numeric code -> status string (first name of each code).
+_kStatusNames: dict[int, str] = {}
+for _name, _code in kStatusCodes.items():
+    _kStatusNames.setdefault(_code, _name)
 
 _kInf = math.inf
 # DAQP constraint-sense bits (daqp constants.h).
@@ -286,8 +296,7 @@ class QpDiagnostics:
         kept in a LeafSystem's discrete state)."""
         self._v[:] = vector
         code = int(self._v[_kDiag["status_code"]])
-        self.last_status = next((k for k, c in kStatusCodes.items() if c == code),
-                                "solver_error")
+        self.last_status = _kStatusNames.get(code, "solver_error")
 
     last_success = _DiagnosticsField("success", bool)
     last_iterations = _DiagnosticsField("iterations", int)
@@ -381,6 +390,89 @@ def AccumulateLeastSquares(
     if w_is_scalar:
         return 0.5 * float(weight) * float(b @ b)
     return 0.5 * float(np.dot(np.asarray(weight) * b, b))
+
+
+class LeastSquaresStack:
+    """A weighted least-squares cost assembled row by row, added to a QP in one product.
+
+    Collects dense terms ``½‖A x[cols] − b‖²_W`` as rows of one preallocated matrix
+    ``M`` (with targets and diagonal weights), and diagonal terms ``½ Σ_i w_i (x_i −
+    t_i)²`` (regularisation, per-variable targets) in two vectors, then
+    :meth:`AccumulateInto` sets the QP's cost to their sum:
+
+        H = MᵀWM + diag(d),   g = −MᵀWb − d∘t,   c = ½ bᵀWb + ½ Σ d t²
+
+    — the same cost as one :meth:`DenseQp.AddLeastSquaresTerm` /
+    :meth:`DenseQp.AddRegularization` call per term (the sums are only grouped
+    differently), for one matrix product per tick instead of one per term, and no
+    Hessian-sized products for diagonal terms. Meant for the per-tick assembly of
+    fixed-structure QPs: rows are copied in place (the slice assignment checks the
+    shapes), nothing else is validated; :meth:`DenseQp.Solve` checks the result.
+
+    Args:
+        num_vars: size of x.
+        max_rows: capacity of dense rows.
+    """
+
+    def __init__(self, num_vars: int, max_rows: int):
+        n = int(num_vars)
+        self._n = n
+        self._M = np.zeros((int(max_rows), n))
+        self._b = np.zeros(int(max_rows))
+        self._w = np.zeros(int(max_rows))
+        self._rows = 0
+        self._d = np.zeros(n)     # diagonal weights
+        self._dt = np.zeros(n)    # diagonal weights x targets
+        self._c_diag = 0.0
+        self._diag = np.diag_indices(n)
+
+    def Clear(self) -> None:
+        """Removes every term (start of a tick)."""
+        self._rows = 0
+        self._d.fill(0.0)
+        self._dt.fill(0.0)
+        self._c_diag = 0.0
+
+    def Add(self, A: np.ndarray, b: np.ndarray | None = None,
+            weight: float | np.ndarray = 1.0, cols: slice | None = None) -> None:
+        """Adds ``½‖A x[cols] − b‖²_W`` (``b`` None = 0; ``weight`` scalar or per row)."""
+        i = self._rows
+        r = A.shape[0]
+        if i + r > self._M.shape[0]:
+            raise ConfigError(f"LeastSquaresStack: more than {self._M.shape[0]} rows")
+        block = self._M[i:i + r]
+        if cols is None:
+            block[:] = A
+        else:
+            block.fill(0.0)
+            block[:, cols] = A
+        self._b[i:i + r] = 0.0 if b is None else b
+        self._w[i:i + r] = weight
+        self._rows = i + r
+
+    def AddDiagonal(self, index, target: np.ndarray | None = None,
+                    weight: float | np.ndarray = 1.0) -> None:
+        """Adds ``½ Σ_i weight_i (x_i − target_i)²`` over the variables ``index`` (a
+        slice or an integer array without repeats; ``target`` None = 0)."""
+        self._d[index] += weight
+        if target is not None:
+            wt = weight * np.asarray(target)
+            self._dt[index] += wt
+            self._c_diag += 0.5 * float(wt @ target)
+
+    def AccumulateInto(self, qp: "DenseQp") -> None:
+        """Sets the cost of ``qp`` (H, g, c) to the collected terms."""
+        r = self._rows
+        M, b, w = self._M[:r], self._b[:r], self._w[:r]
+        WM = M * w[:, None]
+        H = qp.H
+        np.matmul(M.T, WM, out=H)
+        H[self._diag] += self._d
+        g = qp.g
+        np.matmul(b, WM, out=g)
+        g += self._dt
+        np.negative(g, out=g)
+        qp.c = 0.5 * float((w * b) @ b) + self._c_diag
 
 
 # --------------------------------------------------------------------------- strategies

@@ -40,7 +40,9 @@ from seiko_drake.filters import (
     CommandFilterConfig, CommandProcessor, PushForceConfig, PushForceFilter,
 )
 from seiko_drake.model import WholeBodyModel
-from seiko_drake.qp import DenseQp, InitialQpDiagnostics, QpDiagnostics, kDiagnosticsSize
+from seiko_drake.qp import (
+    DenseQp, InitialQpDiagnostics, LeastSquaresStack, QpDiagnostics, kDiagnosticsSize,
+)
 from seiko_drake.static_solve import solve_static_equilibrium
 
 EFFECTORS = ("left_foot", "right_foot", "left_hand", "right_hand")
@@ -163,6 +165,9 @@ _STATE_FIELDS = (
 )
 
 
+_STATE_NAMES = tuple(name for name, _ in _STATE_FIELDS)
+
+
 @dataclasses.dataclass
 class RetargetingState:
     q: np.ndarray
@@ -185,8 +190,8 @@ class RetargetingState:
     diagnostics: np.ndarray
 
     def copy(self) -> "RetargetingState":
-        return RetargetingState(**{f.name: getattr(self, f.name).copy()
-                                   for f in dataclasses.fields(self)})
+        return RetargetingState(**{name: getattr(self, name).copy()
+                                   for name in _STATE_NAMES})
 
 
 class StateCodec:
@@ -211,6 +216,12 @@ class StateCodec:
     def unpack(self, x) -> RetargetingState:
         x = np.asarray(x, dtype=float)
         return RetargetingState(**{name: x[sl].copy() for name, sl in self.slices.items()})
+
+    def view(self, x) -> RetargetingState:
+        """Like :meth:`unpack` but the fields are views of ``x`` (no copies): for a
+        caller that only reads them (``step`` copies its input state first)."""
+        x = np.asarray(x, dtype=float)
+        return RetargetingState(**{name: x[sl] for name, sl in self.slices.items()})
 
 
 # ---- the core ---------------------------------------------------------------------------
@@ -301,11 +312,20 @@ class SeikoRetargetingCore:
         #: equilibrium derivative), assembly, solve, integration. For benchmarks.
         self.timing = {"model": 0.0, "assembly": 0.0, "solve": 0.0, "integration": 0.0}
         self._t0 = 0.0
-        # Selector of the joint rates in x, and scratch.
-        self._sel_uJ = np.zeros((self.n, self.nx))
-        self._sel_uJ[np.arange(self.n), vJ] = 1.0
-        self._sel_w = np.zeros((self.m, self.nx))
-        self._sel_w[np.arange(self.m), self.nv + np.arange(self.m)] = 1.0
+        # The cost is assembled row by row (seiko-reference §3.2 terms 1-7) and added to
+        # the QP in one product: dense rows are the momentum (6), the effector poses
+        # (<= 4 x 6) and the torques (n); the rate, posture and wrench terms are diagonal.
+        self._ls = LeastSquaresStack(self.nx, 6 + 4 * 6 + self.n)
+        self.wrench_sizes = np.array([sl.stop - sl.start for sl in self.w_slices])
+        # Columns of each effector's wrench rate in x.
+        self.w_var = [np.arange(self.nv + sl.start, self.nv + sl.stop) for sl in self.w_slices]
+        # Contact-stability rows (9k) per effector: C depends on mu and the CoP box only;
+        # the normal-force bounds enter c (rows 0 and 1, see contact_cones), set per tick.
+        self._cones = [contact_rows("plane" if self.is_plane[k] else "point",
+                                    ContactConeParams(mu=c.mu, cop_x=c.cop_x, cop_y=c.cop_y,
+                                                      f_min=0.0, f_max=float(self.f_max[k])))
+                       for k in range(4)]
+        self._dt_cone_C = [c.dt * rows.C for rows in self._cones]
 
     # ---- initialisation (§3.6) ----------------------------------------------------------
     def initial_state(self, theta=None, contacts: Sequence[str] = ("left_foot", "right_foot"),
@@ -375,7 +395,7 @@ class SeikoRetargetingCore:
         s_in = s
         s = s.copy()
         removed = []
-        self._set_configuration(s.q)
+        m.set_configuration(s.q)   # cached: the previous tick ended at this q
         # The solve counters live in the state (a LeafSystem's context), not here.
         if s.diagnostics[6] > 0:
             self.diagnostics.SetFromVector(s.diagnostics)
@@ -435,15 +455,15 @@ class SeikoRetargetingCore:
         # 3. Command processing (§5): free effectors filter their commands; enabled ones
         #    are reset to their stored target every tick.
         targets = np.empty((4, 4, 4))
+        R_E, p_E = m.effector_poses()
         for k, e in enumerate(EFFECTORS):
             cs = slice(self.cs * k, self.cs * (k + 1))
             if s.enabled[k] > 0.5:
                 R_t, p_t = self.contact_target_pose(s, k)
-                s.command[cs] = self.commands.reset(_pose(R_t, p_t))
                 targets[k] = _pose(R_t, p_t)
+                s.command[cs] = self.commands.reset(targets[k])
                 continue
-            R, p = m.effector_pose(e)
-            X_d = _pose(R, p)
+            X_d = _pose(R_E[k], p_E[k])
             nu_op = cmd.velocity[k].copy()
             if cmd.pose_active[k] > 0.5:
                 # An absolute pose command drags the anchor toward it, inside the clamp
@@ -498,22 +518,22 @@ class SeikoRetargetingCore:
         t_int = time.perf_counter()
         x = result.x.copy()
         u, w = x[self.u_cols], x[self.w_cols]
-        u[self.vJ] = np.clip(u[self.vJ], -self.u_max, self.u_max)
-        np.clip(w, -self.rate_limit, self.rate_limit, out=w)
+        u[self.vJ] = np.minimum(np.maximum(u[self.vJ], -self.u_max), self.u_max)
+        np.minimum(np.maximum(w, -self.rate_limit, out=w), self.rate_limit, out=w)
         ramp = float(s.ramp[0])
         x *= ramp
         s.ramp[0] = min(1.0, ramp + dt / c.startup_ramp_s)
-        q_next = se3.integrate(s.q, u, dt)
-        q_next[m.q_index] = np.clip(q_next[m.q_index], self.theta_min, self.theta_max)
+        q_next = se3._integrate(s.q, u, dt)
+        q_next[m.q_index] = np.minimum(np.maximum(q_next[m.q_index], self.theta_min),
+                                       self.theta_max)
         s.q = q_next
         s.u = u.copy()
         s.lam = s.lam + dt * w
         s.tau = b[self.vJ] + dt * (A[self.vJ] @ x)
-        enabled_axes = np.concatenate([np.full(sl.stop - sl.start, s.enabled[k])
-                                       for k, sl in enumerate(self.w_slices)])
+        enabled_axes = np.repeat(s.enabled, self.wrench_sizes)
         s.lam *= enabled_axes
         s.w = w * enabled_axes
-        self._project_base_equilibrium(s, enabled_axes > 0.5)
+        base_residual = self._project_base_equilibrium(s, enabled_axes > 0.5)
         # Stall detection of removals that the robot cannot balance without.
         for k in range(4):
             if s.disabling[k] > 0.5:
@@ -524,24 +544,19 @@ class SeikoRetargetingCore:
                 else:
                     s.stall_time[k] = 0.0
         self.timing["integration"] = time.perf_counter() - t_int
-        info = TickInfo(True, result.status, "", x, self._base_residual(s), removed,
+        info = TickInfo(True, result.status, "", x, base_residual, removed,
                         s.stall_time > c.stall_time_s, info_targets)
         return s, info
 
-    def _set_configuration(self, q) -> None:
-        """One forward-kinematics pass per new q (the model caches per configuration)."""
-        if not np.array_equal(self.model.q, q):
-            self.model.set_configuration(q)
-
     def _base_residual(self, s: RetargetingState) -> np.ndarray:
+        """The base rows (9g) of g(q_d) - J^T lambda_d (disabled wrenches are zero)."""
         m = self.model
-        self._set_configuration(s.q)
-        r = m.gravity_vector() - m.contact_generalized_force(EFFECTORS, s.lam)
-        return r[:6]
+        m.set_configuration(s.q)
+        return m.gravity_vector()[:6] - m.contact_jacobians()[:, :6].T @ s.lam
 
     def _project_base_equilibrium(self, s: RetargetingState, axes: np.ndarray) -> None:
         """Minimum-norm change of the enabled wrenches that zeroes the base rows of the
-        equilibrium at the integrated q_d.
+        equilibrium at the integrated q_d; returns the base residual after it.
 
         Addition to the reference: the QP enforces the base rows to first order only, so
         each tick leaves a second-order residual (measured 1.2e-6 N at rest, 1.4e-5 N at
@@ -549,24 +564,39 @@ class SeikoRetargetingCore:
         removes it now (residual ~1e-12 N). The change is of the order of that residual,
         far inside the contact-stability margins.
         """
-        if not np.any(axes):
-            return
         m = self.model
-        self._set_configuration(s.q)
-        J_B = m.stacked_contact_jacobian(EFFECTORS)[axes, :6]      # (m_enabled, 6)
+        # The one forward-kinematics pass of the new q_d (the next tick's QP reuses it).
+        m.set_configuration(s.q)
+        if not axes.any():
+            return self._base_residual(s)
+        J_B = m.contact_jacobians()[axes, :6]                      # (m_enabled, 6)
         r_B = m.gravity_vector()[:6] - J_B.T @ s.lam[axes]
-        dlam, *_ = np.linalg.lstsq(J_B.T, r_B, rcond=None)
+        if J_B.shape[0] >= 6:
+            # Minimum-norm solution of J_B^T dlam = r_B via the 6x6 normal equations
+            # (J_B has full column rank for any enabled plane contact; same solution as
+            # lstsq to rounding, ~5x cheaper).
+            try:
+                dlam = J_B @ np.linalg.solve(J_B.T @ J_B, r_B)
+            except np.linalg.LinAlgError:
+                dlam, *_ = np.linalg.lstsq(J_B.T, r_B, rcond=None)
+        else:
+            dlam, *_ = np.linalg.lstsq(J_B.T, r_B, rcond=None)
         s.lam[axes] += dlam
-        s.projection[0] = float(np.linalg.norm(dlam))
+        s.projection[0] = math.sqrt(float(dlam @ dlam))
+        return self._base_residual(s)
 
     def _build_qp(self, s: RetargetingState, targets: np.ndarray):
         """Fills the QP at (q_d, lambda_d) (seiko-reference §3.1-§3.4); returns (A, b)."""
-        m, c, dt, qp = self.model, self.config, self.config.dt, self.qp
+        m, c, dt, qp, ls = self.model, self.config, self.config.dt, self.qp, self._ls
         nv, vJ = self.nv, self.vJ
         theta = s.q[m.q_index]
         lam = s.lam
+        # Kinematics of q_d: one forward-kinematics pass, cached by the model (read-only
+        # views, no copies).
         g = m.gravity_vector()
-        J = m.stacked_contact_jacobian(EFFECTORS)                     # (18, nv)
+        J = m.contact_jacobians()                                     # (18, nv)
+        J_W = m.frame_jacobians()                                     # (4, 6, nv)
+        R_E, p_E = m.effector_poses()
         if c.derivative == "autodiff":
             D = m.equilibrium_derivative_autodiff(EFFECTORS, lam)
         else:
@@ -579,61 +609,55 @@ class SeikoRetargetingCore:
         b = g - J.T @ lam
         A_J, b_J = A[vJ], b[vJ]
 
-        qp.ClearCost()
+        ls.Clear()
         # 1. Centroidal momentum regularisation (1e-6).
-        qp.AddLeastSquaresTerm(m.centroidal_momentum_matrix(), None, c.momentum_weight,
-                               cols=self.u_cols)
+        ls.Add(m.centroidal_momentum_matrix(), None, c.momentum_weight, cols=self.u_cols)
         # 2. Joint-rate regularisation (1000) and 3. posture (10) (9c).
-        qp.AddLeastSquaresTerm(self._sel_uJ, None, c.joint_rate_weight)
-        posture_err = np.clip(s.posture_target - theta, -c.posture_clamp_rad,
-                              c.posture_clamp_rad)
-        qp.AddLeastSquaresTerm(self._sel_uJ, posture_err / dt, c.posture_weight)
+        ls.AddDiagonal(vJ, None, c.joint_rate_weight)
+        posture_err = np.minimum(np.maximum(s.posture_target - theta, -c.posture_clamp_rad),
+                                 c.posture_clamp_rad)
+        ls.AddDiagonal(vJ, posture_err / dt, c.posture_weight)
         # 4. Free-effector pose (9b) and 5. enabled point-contact orientation.
-        for k, e in enumerate(EFFECTORS):
-            J_W = m.frame_jacobian(e)
-            R, p = m.effector_pose(e)
+        for k in range(4):
             if s.enabled[k] < 0.5:
-                err = se3.clamped_pose_error(targets[k], (R, p), c.pose_clamp_rad,
-                                             c.pose_clamp_m)
-                qp.AddLeastSquaresTerm(J_W, err / dt, self.pose_weights[k], cols=self.u_cols)
+                err = se3._pose_error(targets[k][:3, :3], targets[k][:3, 3], R_E[k], p_E[k])
+                err[:3] = se3._clamp_norm(err[:3], c.pose_clamp_rad)
+                err[3:] = se3._clamp_norm(err[3:], c.pose_clamp_m)
+                ls.Add(J_W[k], err / dt, self.pose_weights[k], cols=self.u_cols)
             elif not self.is_plane[k]:
-                e_R = se3.clamp_norm(se3.rotation_error(targets[k][:3, :3], R),
-                                     c.pose_clamp_rad)
-                qp.AddLeastSquaresTerm(J_W[:3], e_R / dt, c.hand_orientation_weight,
-                                       cols=self.u_cols)
+                e_R = se3._clamp_norm(se3._so3_log_unchecked(
+                    targets[k][:3, :3] @ R_E[k].T, se3.LOG_ZERO_BELOW), c.pose_clamp_rad)
+                ls.Add(J_W[k, :3], e_R / dt, c.hand_orientation_weight, cols=self.u_cols)
         # 6. Joint torques (9d), target 0.
-        qp.AddLeastSquaresTerm(A_J, -b_J / dt, self.w_tau)
+        ls.Add(A_J, -b_J / dt, self.w_tau)
         # 7. Contact wrenches (9e); disabled effectors get a unit weight (their w is
         #    bounded to 0; the weight only keeps the Hessian positive definite).
         for k in range(4):
             sl = self.w_slices[k]
-            cols = slice(nv + sl.start, nv + sl.stop)
             if s.enabled[k] > 0.5:
-                lam_target = s.push_target[sl] if s.pushing[k] > 0.5 else np.zeros(sl.stop - sl.start)
-                qp.AddLeastSquaresTerm(np.eye(sl.stop - sl.start),
-                                       (lam_target - lam[sl]) / dt,
-                                       self.wrench_weights(s, k), cols=cols)
+                lam_target = s.push_target[sl] if s.pushing[k] > 0.5 else 0.0
+                ls.AddDiagonal(self.w_var[k], (lam_target - lam[sl]) / dt,
+                               self.wrench_weights(s, k))
             else:
-                qp.AddRegularization(1.0, cols=cols)
+                ls.AddDiagonal(self.w_var[k], None, 1.0)
+        ls.AccumulateInto(qp)
 
         # Equalities: base equilibrium (9g), enabled contacts fixed (9h).
         qp.NeutralizeEqualities()
         qp.A_eq[:6] = A[:6]
         qp.b_eq[:6] = -b[:6] / dt
         row = 6
-        for k, e in enumerate(EFFECTORS):
+        for k in range(4):
             if s.enabled[k] < 0.5:
                 continue
-            J_W = m.frame_jacobian(e)
-            R, p = m.effector_pose(e)
             R_t, p_t = self.contact_target_pose(s, k)
-            err = se3.pose_error((R_t, p_t), (R, p))
+            err = se3._pose_error(R_t, p_t, R_E[k], p_E[k])
             if self.is_plane[k]:
-                qp.A_eq[row:row + 6, :nv] = J_W
+                qp.A_eq[row:row + 6, :nv] = J_W[k]
                 qp.b_eq[row:row + 6] = err / dt
                 row += 6
             else:
-                qp.A_eq[row:row + 3, :nv] = J_W[3:]
+                qp.A_eq[row:row + 3, :nv] = J_W[k, 3:]
                 qp.b_eq[row:row + 3] = err[3:] / dt
                 row += 3
 
@@ -664,12 +688,11 @@ class SeikoRetargetingCore:
             if s.enabled[k] < 0.5:
                 continue
             sl = self.w_slices[k]
-            params = ContactConeParams(mu=c.mu, cop_x=c.cop_x, cop_y=c.cop_y,
-                                       f_min=float(s.f_min[k]), f_max=float(self.f_max[k]))
-            rows = contact_rows("plane" if self.is_plane[k] else "point", params)
-            nr = rows.C.shape[0]
-            qp.A_in[row:row + nr, nv + sl.start:nv + sl.stop] = dt * rows.C
-            qp.lb[row:row + nr] = -(rows.C @ lam[sl] + rows.c)
+            C, c_k = self._cones[k].C, self._cones[k].c.copy()
+            c_k[0] = -float(s.f_min[k])     # row 0: f_z >= f_min (progressively raised, §4)
+            nr = C.shape[0]
+            qp.A_in[row:row + nr, nv + sl.start:nv + sl.stop] = self._dt_cone_C[k]
+            qp.lb[row:row + nr] = -(C @ lam[sl] + c_k)
             row += nr
         return A, b
 
@@ -685,9 +708,17 @@ def _anchor_pose(cmd_state) -> np.ndarray:
     return _pose(np.asarray(cmd_state.anchor_R).reshape(3, 3), cmd_state.anchor_p)
 
 
+_COMMAND_FIELDS = ("velocity", "admittance", "pose", "pose_active", "push", "push_rate")
+
+
 def _check_command(cmd: RetargetingCommand) -> None:
-    """Non-finite operator input is refused before it can reach any filter state."""
-    for name in ("velocity", "admittance", "pose", "pose_active", "push", "push_rate"):
-        v = np.asarray(getattr(cmd, name), dtype=float)
-        if not np.all(np.isfinite(v)):
+    """Non-finite operator input is refused before it can reach any filter state.
+
+    Fast path: ONE sum over all the fields is finite iff every entry is (barring an
+    overflow); only if it is not are the fields searched."""
+    values = [np.asarray(getattr(cmd, name), dtype=float) for name in _COMMAND_FIELDS]
+    if math.isfinite(np.concatenate([v.ravel() for v in values]).sum()):
+        return
+    for name, v in zip(_COMMAND_FIELDS, values):
+        if not np.isfinite(v).all():
             raise ConfigError(f"RetargetingCommand.{name} is not finite: {v!r}")

@@ -109,16 +109,20 @@ def so3_log(R, zero_below: float = LOG_ZERO_BELOW) -> np.ndarray:
 
 
 def _so3_log_unchecked(R: np.ndarray, zero_below: float) -> np.ndarray:
-    s = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    sin_th = float(np.linalg.norm(s))
-    cos_th = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    # On Python floats: called several times per tick on 3x3 matrices, where numpy's
+    # per-call overhead would dominate.
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
+    sx, sy, sz = 0.5 * (r21 - r12), 0.5 * (r02 - r20), 0.5 * (r10 - r01)
+    sin_th = math.sqrt(sx * sx + sy * sy + sz * sz)
+    cos_th = 0.5 * (r00 + r11 + r22 - 1.0)
     th = math.atan2(sin_th, cos_th)
     if th < zero_below:
         return np.zeros(3)
     if cos_th > -0.99:
         # th/sin(th) ~ 1 + th^2/6 for tiny angles (sin_th may be 0 when th is 0).
         k = th / sin_th if sin_th > 1e-12 else 1.0 + th * th / 6.0
-        return k * s
+        return np.array([k * sx, k * sy, k * sz])
+    s = np.array([sx, sy, sz])
     # Near pi the skew part vanishes: axis from the symmetric part,
     # (R + R^T)/2 = cos(th) I + (1 - cos(th)) a a^T.
     B = (0.5 * (R + R.T) - cos_th * _I3) / (1.0 - cos_th)
@@ -135,7 +139,12 @@ def clamp_norm(x, max_norm: float) -> np.ndarray:
     max_norm = _finite_scalar(max_norm, "max_norm")
     if max_norm < 0.0:
         raise ConfigError(f"max_norm: must be >= 0, got {max_norm!r}")
-    nrm = float(np.linalg.norm(x))
+    return _clamp_norm(x, max_norm)
+
+
+def _clamp_norm(x: np.ndarray, max_norm: float) -> np.ndarray:
+    """:func:`clamp_norm` without the argument checks (internal hot path)."""
+    nrm = math.sqrt(float(x @ x))
     if nrm > max_norm:
         return x * (max_norm / nrm)
     return x.copy()
@@ -179,18 +188,26 @@ def rotation_to_quat(R) -> np.ndarray:
 
 def quat_multiply(Q1, Q2) -> np.ndarray:
     """Hamilton product Q1 ⊗ Q2 (so that R(Q1 ⊗ Q2) = R(Q1) R(Q2))."""
+    return np.array(_quat_multiply(Q1, Q2))
+
+
+def _quat_multiply(Q1, Q2) -> list:
     w1, x1, y1, z1 = Q1
     w2, x2, y2, z2 = Q2
-    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
-                     w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
-                     w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+    return [w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2]
 
 
 def quat_exp(w) -> np.ndarray:
     """Unit quaternion of the rotation exp([w]_x)."""
-    w = np.asarray(w, dtype=float)
-    th2 = float(w @ w)
+    return np.array(_quat_exp(np.asarray(w, dtype=float).tolist()))
+
+
+def _quat_exp(w: list) -> list:
+    x, y, z = w
+    th2 = x * x + y * y + z * z
     if th2 < 1e-8:
         c = 1.0 - th2 / 8.0
         k = 0.5 - th2 / 48.0                               # sin(th/2)/th
@@ -198,7 +215,7 @@ def quat_exp(w) -> np.ndarray:
         th = math.sqrt(th2)
         c = math.cos(0.5 * th)
         k = math.sin(0.5 * th) / th
-    return np.array([c, k * w[0], k * w[1], k * w[2]])
+    return [c, k * x, k * y, k * z]
 
 
 def quat_log(Q) -> np.ndarray:
@@ -253,6 +270,16 @@ def pose_error(X_target, X, zero_below: float = LOG_ZERO_BELOW) -> np.ndarray:
     return out
 
 
+def _pose_error(R_t: np.ndarray, p_t: np.ndarray, R: np.ndarray, p: np.ndarray,
+                zero_below: float = LOG_ZERO_BELOW) -> np.ndarray:
+    """:func:`pose_error` of (R_t, p_t) w.r.t. (R, p), without the argument checks
+    (internal hot path: the SEIKO QPs evaluate it for every effector every tick)."""
+    out = np.empty(6)
+    out[:3] = _so3_log_unchecked(R_t @ R.T, zero_below)
+    out[3:] = p_t - p
+    return out
+
+
 def clamped_pose_error(X_target, X, max_rotation: float = math.radians(10.0),
                        max_translation: float = 0.04) -> np.ndarray:
     """[clampN(e_R, max_rotation); clampN(e_p, max_translation)] (§3.2 term 4).
@@ -283,9 +310,15 @@ def integrate(q, v, dt: float = 1.0) -> np.ndarray:
     ``p <- p + v_W dt``, ``theta <- theta + dt theta_dot``; Q renormalised.
     """
     q, v, dt = _check_qv(q, v, dt)
+    return _integrate(q, v, dt)
+
+
+def _integrate(q: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
+    """:func:`integrate` without the argument checks (internal hot path)."""
     out = np.empty_like(q)
-    Q = quat_multiply(quat_exp(v[0:3] * dt), q[0:4])
-    out[0:4] = Q / np.linalg.norm(Q)
+    Q = _quat_multiply(_quat_exp((v[0:3] * dt).tolist()), q[0:4].tolist())
+    n = math.sqrt(Q[0] * Q[0] + Q[1] * Q[1] + Q[2] * Q[2] + Q[3] * Q[3])
+    out[0:4] = [Q[0] / n, Q[1] / n, Q[2] / n, Q[3] / n]
     out[4:7] = q[4:7] + dt * v[3:6]
     out[7:] = q[7:] + dt * v[6:]
     return out

@@ -118,14 +118,15 @@ class SeikoController(LeafSystem):
     def _update(self, context, discrete_state):
         if context.get_time() < self._core.config.start_time_s - 1e-9:
             return EventStatus.DidNothing()   # posture control until the start time
-        s = self._codec.unpack(self._x(context))
+        # Views of the context's vector (no copies): step() copies before it writes.
+        s = self._codec.view(self._x(context))
         s_next, _ = self._core.step(s, self._input(context))
         discrete_state.set_value(self._state_index, self._codec.pack(s_next))
         return EventStatus.Succeeded()
 
     def _calc_desired_state(self, context, output):
         m = self._core.model
-        s = self._codec.unpack(self._x(context))
+        s = self._codec.view(self._x(context))   # read only
         q_d = self._ports["q_d"].Eval(context)
         rate = self._ports["theta_d_rate"].Eval(context)
         theta, theta_rate = self._core.theta_cmd(s, q_d[m.q_index], rate)

@@ -51,7 +51,10 @@ class ReadModel(LeafSystem):
         super().__init__()
         self._model = model if model is not None else WholeBodyModel()
         m = self._model
-        self._goal = WholeBodyModel(m.robot)   # kinematics of q_d (its own FK cache)
+        # Only effector poses are needed (of q_d and of the read configuration): the
+        # model's poses-only path (WholeBodyModel.effector_poses_at), no full
+        # forward-kinematics pass.
+        self._eid = {e: m.effector_names.index(e) for e in EFFECTORS}
         self._q_port = self.DeclareVectorInputPort("joint_position", m.n)
         self._qd_port = self.DeclareVectorInputPort("q_d", m.nq)
         self._cs_port = self.DeclareVectorInputPort("contact_state", 12)
@@ -73,11 +76,13 @@ class ReadModel(LeafSystem):
 
     def read_configuration(self, theta, q_d, enabled) -> np.ndarray:
         """q_read: measured joints, base placed so the support sole is where it is in q_d."""
-        m, support = self._model, self.support(enabled)
-        R_WS, p_WS = self._goal.effector_pose(support, q_d)
+        m, support = self._model, self._eid[self.support(enabled)]
+        R_goal, p_goal = m.effector_poses_at(q_d)
+        R_WS, p_WS = R_goal[support], p_goal[support]
         q = np.array(q_d, dtype=float)
         q[m.q_index] = theta
-        R_WSt, p_WSt = m.effector_pose(support, q)   # with q_d's base
+        R_read, p_read = m.effector_poses_at(q)      # with q_d's base
+        R_WSt, p_WSt = R_read[support], p_read[support]
         R_c = R_WS @ R_WSt.T                          # rigid correction of the whole body
         R_WB = R_c @ se3.quat_to_rotation(q_d[0:4])
         q[0:4] = se3.rotation_to_quat(R_WB)
@@ -85,15 +90,15 @@ class ReadModel(LeafSystem):
         return q
 
     def _read_rotations(self, theta, q_d, enabled) -> np.ndarray:
-        """R_WE of the effectors in the read model from ONE forward-kinematics pass (the
-        goal model's is cached while q_d does not change)."""
-        m, support = self._model, self.support(enabled)
-        R_WS, _ = self._goal.effector_pose(support, q_d)
+        """R_WE of the effectors in the read model from two poses-only evaluations (of
+        q_d for the support sole, of the measured joints on q_d's base)."""
+        m, support = self._model, self._eid[self.support(enabled)]
+        R_goal, _ = m.effector_poses_at(q_d)
         q = np.array(q_d, dtype=float)
         q[m.q_index] = theta
-        m.set_configuration(q)
-        R_c = R_WS @ m.effector_pose(support)[0].T
-        return np.array([R_c @ m.effector_pose(e)[0] for e in EFFECTORS])
+        R_read, _ = m.effector_poses_at(q)
+        R_c = R_goal[support] @ R_read[support].T
+        return R_c @ R_read[[self._eid[e] for e in EFFECTORS]]
 
     def _rotations(self, ctx) -> np.ndarray:
         """R_WE of the four effectors in the read model (memoised on the input values:

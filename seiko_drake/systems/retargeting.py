@@ -1,6 +1,8 @@
 """SEIKO Retargeting as a Drake LeafSystem (paper QP (9); seiko-reference §3-§5)."""
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
@@ -10,6 +12,12 @@ from seiko_drake.qp import kDiagnosticsNames, kDiagnosticsSize
 from seiko_drake.retargeting import (
     EFFECTORS, RetargetingCommand, RetargetingConfig, SeikoRetargetingCore,
 )
+
+_ZERO24 = np.zeros(24)
+_ZERO4 = np.zeros(4)
+_NO_REQUEST = np.full(4, -1.0)
+for _default in (_ZERO24, _ZERO4, _NO_REQUEST):
+    _default.flags.writeable = False
 
 #: Layout of the ``diagnostics`` output port.
 DIAGNOSTICS_NAMES = tuple(f"qp_{name}" for name in kDiagnosticsNames) + (
@@ -154,34 +162,37 @@ class SeikoRetargeting(LeafSystem):
         return port.Eval(context) if port.HasValue(context) else default
 
     def _command(self, context) -> RetargetingCommand:
-        cmd = RetargetingCommand.zero()
-        cmd.velocity = self._read(context, "velocity_command", np.zeros(24)).reshape(4, 6)
-        cmd.admittance = self._read(context, "admittance_velocity", np.zeros(24)).reshape(4, 6)
-        active = self._read(context, "pose_command_active", np.zeros(4))
+        velocity = self._read(context, "velocity_command", _ZERO24).reshape(4, 6)
+        admittance = self._read(context, "admittance_velocity", _ZERO24).reshape(4, 6)
+        active = self._read(context, "pose_command_active", _ZERO4)
         if not self._in["pose_command"].HasValue(context):
-            active = np.zeros(4)   # no pose to follow
-        cmd.pose_active = active
-        if np.any(active > 0.5):
+            active = _ZERO4   # no pose to follow
+        pose = np.tile(np.eye(4), (4, 1, 1))
+        if (active > 0.5).any():
             poses = self._read(context, "pose_command", np.zeros(28)).reshape(4, 7)
             for k in range(4):
                 if active[k] > 0.5:
-                    X = np.eye(4)
-                    X[:3, :3] = se3.quat_to_rotation(poses[k, :4])
-                    X[:3, 3] = poses[k, 4:]
-                    cmd.pose[k] = X
-        desired = self._read(context, "contact_desired", np.full(4, -1.0))
-        cmd.contact_desired = np.where(desired > 0.5, 1.0,
-                                       np.where(desired > -0.5, 0.0, np.nan))
-        cmd.push = self._read(context, "push_mode", np.zeros(4))
-        cmd.push_rate = self._read(context, "push_force_rate", np.zeros(4))
-        for name, v in (("velocity_command", cmd.velocity), ("push_force_rate", cmd.push_rate),
-                        ("admittance_velocity", cmd.admittance)):
-            if not np.all(np.isfinite(v)):
+                    pose[k, :3, :3] = se3.quat_to_rotation(poses[k, :4])
+                    pose[k, :3, 3] = poses[k, 4:]
+        desired = self._read(context, "contact_desired", _NO_REQUEST)
+        push_rate = self._read(context, "push_force_rate", _ZERO4)
+        for name, v in (("velocity_command", velocity), ("push_force_rate", push_rate),
+                        ("admittance_velocity", admittance)):
+            # (one sum is finite iff every entry is, barring an overflow)
+            if not math.isfinite(v.sum()) and not np.isfinite(v).all():
                 raise ValueError(f"SeikoRetargeting: input {name!r} is not finite: {v!r}")
-        return cmd
+        # (fresh arrays throughout: the command never aliases the defaults above)
+        return RetargetingCommand(
+            velocity=velocity.copy(), admittance=admittance.copy(), pose=pose,
+            pose_active=np.array(active, dtype=float),
+            contact_desired=np.where(desired > 0.5, 1.0,
+                                     np.where(desired > -0.5, 0.0, np.nan)),
+            push=np.array(self._read(context, "push_mode", _ZERO4), dtype=float),
+            push_rate=np.array(push_rate, dtype=float))
 
     def _update(self, context, discrete_state):
-        s = self._codec.unpack(self._x(context))
+        # Views of the context's vector (no copies): step() copies before it writes.
+        s = self._codec.view(self._x(context))
         s_next, _ = self._core.step(s, self._command(context))
         discrete_state.set_value(self._state_index, self._codec.pack(s_next))
         return EventStatus.Succeeded()
