@@ -33,7 +33,7 @@ from seiko_drake.qp import (
     DenseQp, InitialQpDiagnostics, LeastSquaresStack, QpDiagnostics, QpResult,
     kDiagnosticsSize,
 )
-from seiko_drake.retargeting import EFFECTORS, StateCodec
+from seiko_drake.retargeting import EFFECTORS, StateCodec, fill_fixed_contact_rows
 
 _FIELDS = (
     ("q", None),              # q_flex (nq)
@@ -530,20 +530,8 @@ class SeikoControllerCore:
         qp.NeutralizeEqualities()
         qp.A_eq[:6] = T[:6]
         qp.b_eq[:6] = -t[:6] / dt
-        row = 6
-        for k in range(4):
-            if s.enabled[k] < 0.5:
-                continue
-            R_t, p_t = self._target(s, k)
-            err = se3._pose_error(R_t, p_t, R_E[k], p_E[k])
-            if self.is_plane[k]:
-                qp.A_eq[row:row + 6, :nv] = J_W[k]
-                qp.b_eq[row:row + 6] = err / dt
-                row += 6
-            else:
-                qp.A_eq[row:row + 3, :nv] = J_W[k, 3:]
-                qp.b_eq[row:row + 3] = err[3:] / dt
-                row += 3
+        fill_fixed_contact_rows(qp, 6, s.enabled, self.is_plane, s.contact_target,
+                                R_E, p_E, J_W, dt)
         # Bounds: wrenches of disabled contacts fixed at zero.
         qp.ClearBounds()
         for k in range(4):

@@ -646,20 +646,8 @@ class SeikoRetargetingCore:
         qp.NeutralizeEqualities()
         qp.A_eq[:6] = A[:6]
         qp.b_eq[:6] = -b[:6] / dt
-        row = 6
-        for k in range(4):
-            if s.enabled[k] < 0.5:
-                continue
-            R_t, p_t = self.contact_target_pose(s, k)
-            err = se3._pose_error(R_t, p_t, R_E[k], p_E[k])
-            if self.is_plane[k]:
-                qp.A_eq[row:row + 6, :nv] = J_W[k]
-                qp.b_eq[row:row + 6] = err / dt
-                row += 6
-            else:
-                qp.A_eq[row:row + 3, :nv] = J_W[k, 3:]
-                qp.b_eq[row:row + 3] = err[3:] / dt
-                row += 3
+        fill_fixed_contact_rows(qp, 6, s.enabled, self.is_plane, s.contact_target,
+                                R_E, p_E, J_W, dt)
 
         # Bounds: joint velocity (9l) and position (9i); wrench rate (9m).
         qp.ClearBounds()
@@ -722,3 +710,26 @@ def _check_command(cmd: RetargetingCommand) -> None:
     for name, v in zip(_COMMAND_FIELDS, values):
         if not np.isfinite(v).all():
             raise ConfigError(f"RetargetingCommand.{name} is not finite: {v!r}")
+
+
+def fill_fixed_contact_rows(qp, row: int, enabled, is_plane, contact_target, R_E, p_E, J_W,
+                            dt: float) -> int:
+    """Equality rows "enabled contacts fixed" shared by both QPs (paper (9h) / (11g)):
+    J_W u = [e_R; e_p] / dt for plane contacts, J_W,lin u = e_p / dt for point contacts,
+    with the (unclamped) error to the pose stored at the switch (contact_target: per
+    effector R (9) and p (3)). Fills rows from ``row`` on; returns the next free row."""
+    nv = J_W.shape[2]
+    for k in range(len(enabled)):
+        if enabled[k] < 0.5:
+            continue
+        t = contact_target[12 * k:12 * k + 12]
+        err = se3._pose_error(t[:9].reshape(3, 3), t[9:], R_E[k], p_E[k])
+        if is_plane[k]:
+            qp.A_eq[row:row + 6, :nv] = J_W[k]
+            qp.b_eq[row:row + 6] = err / dt
+            row += 6
+        else:
+            qp.A_eq[row:row + 3, :nv] = J_W[k, 3:]
+            qp.b_eq[row:row + 3] = err[3:] / dt
+            row += 3
+    return row
