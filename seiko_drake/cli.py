@@ -1,4 +1,5 @@
-"""Command line: ``seiko-drake run SCENARIO.yaml`` and ``seiko-drake graph SCENARIO.yaml``."""
+"""Command line: ``seiko-drake run SCENARIO.yaml``, ``seiko-drake graph SCENARIO.yaml`` and
+``seiko-drake grid GRID.yaml``."""
 from __future__ import annotations
 
 import argparse
@@ -61,6 +62,22 @@ def _cmd_graph(args) -> int:
     return 0
 
 
+def _cmd_grid(args) -> int:
+    import time
+    from seiko_drake.grid import load_grid_config, overall, run_grid
+    cfg, base = load_grid_config(args.config, quick=args.quick)
+    t0 = time.perf_counter()
+    result = run_grid(cfg, base, args.out, workers=args.workers, progress=not args.quiet)
+    out = Path(args.out)
+    print(f"grid: {result['ran']} trials run, {result['skipped']} already in "
+          f"{out / 'trials.csv'}, {time.perf_counter() - t0:.1f} s wall")
+    for variant, cells in result["summary"].items():
+        s, n = overall(cells)
+        print(f"  {variant}: {s}/{n} succeeded")
+    print(f"wrote {out / 'success.csv'}, {out / 'success.md'}, {out / 'heatmap.png'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="seiko-drake", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -81,6 +98,18 @@ def build_parser() -> argparse.ArgumentParser:
     graph.add_argument("--set", metavar="YAML")
     graph.add_argument("--no-controller", action="store_true")
     graph.set_defaults(func=_cmd_graph)
+    grid = sub.add_parser("grid", help="robustness grid (Fig. 7): trials in parallel, "
+                          "resumable, success tables and heatmap")
+    grid.add_argument("config", help="a grid config, e.g. diagrams/grids/grid.yaml")
+    grid.add_argument("--workers", type=int, default=1,
+                      help="worker processes (1: in this process)")
+    grid.add_argument("--out", required=True, metavar="DIR",
+                      help="writes DIR/trials.csv (resumed), success.csv, success.md, "
+                      "heatmap.png")
+    grid.add_argument("--quick", action="store_true",
+                      help="the config's tiny 'quick' grid (CI)")
+    grid.add_argument("--quiet", action="store_true", help="no progress bar")
+    grid.set_defaults(func=_cmd_grid)
     return parser
 
 

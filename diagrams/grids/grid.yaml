@@ -1,0 +1,33 @@
+# seiko-reference §11.5 (paper Fig. 7): robustness grid, `seiko-drake grid diagrams/grids/grid.yaml`.
+# Double support; each trial drives the LEFT hand by a !Velocity at v toward a target at
+# the edge of feasibility (direction and distance drawn per trial from `seed`; trial i has
+# the same target in every cell), holds it hold_s, and drives it back at v for the same
+# time (to the initial posture). Duration = start_s + 2 d/v + hold_s + settle_s.
+# Unmodelled left-hand mass: a station HandLoad on left_hand attached at load_time_s.
+# Success = no fall (base drop > 0.25 m or tilt > 45 deg, FallCriteria) and the sequence
+# completed (the simulation reached its end without an error).
+# The text of the paper gives only the end points of the axes: levels chosen here are
+# {2, 5, 10, 20, 40} cm/s x {0, 3, 6, 9, 12} kg.
+base_scenario: ../far_reach.yaml     # relative to this file; its hand loads and timeline are replaced
+protocol:
+  effector: left_hand
+  start_s: 2.5                    # the Controller starts at 0.5 s, then a 2 s crossfade
+  direction: [1.0, 0.0, 0.0]      # nominal: forward
+  yaw_spread_deg: 20.0            # per trial: yaw, pitch uniform in +- spread
+  pitch_spread_deg: 10.0
+  distance_m: [0.35, 0.45]        # per trial: uniform in [min, max]
+  hold_s: 0.5
+  settle_s: 2.0
+  load_time_s: 2.5                # at the motion start
+velocities_cm_s: [2.0, 5.0, 10.0, 20.0, 40.0]
+masses_kg: [0.0, 3.0, 6.0, 9.0, 12.0]
+variants: [open_loop, no_torque_limits, full]
+trials_per_cell: 10
+seed: 0
+quick:                            # --quick: 1 speed x 2 masses x 3 variants x 1 trial
+  velocities_cm_s: [10.0]
+  masses_kg: [0.0, 12.0]
+  trials_per_cell: 1
+  distance_m: [0.1, 0.1]
+  hold_s: 0.0
+  settle_s: 1.0

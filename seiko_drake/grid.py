@@ -1,0 +1,540 @@
+"""Robustness grid (seiko-reference §11.5, paper Fig. 7): ``seiko-drake grid CONFIG.yaml``.
+
+A typed grid config (:class:`GridConfig`, loaded with Drake's ``yaml_load_typed``; an
+unknown key or a bad value stops with a :class:`~seiko_drake.errors.ConfigError` naming
+the field) gives the base scenario, the trial protocol and the grid axes:
+
+* protocol: double support (the base scenario's ``initial_contacts``); the **left hand**
+  is driven by a ``!Velocity`` at ``v`` toward a distant target (direction and distance
+  drawn per trial from ``seed``), held ``hold_s``, then driven back at ``v`` for the same
+  time, i.e. to its initial position; the scenario lasts ``start_s + 2 d/v + hold_s +
+  settle_s`` (no longer: the motion and a short settle);
+* axes: hand speed ``velocities_cm_s`` x unmodelled left-hand mass ``masses_kg`` (a
+  station ``HandLoad`` on ``left_hand``, attached at ``load_time_s``) x ``variants``:
+  ``open_loop`` (``pipeline.controller.enabled: false``, Retargeting only),
+  ``no_torque_limits`` (``pipeline.controller.torque_limits: false``: no (11i), no law
+  (12)) and ``full``; ``trials_per_cell`` trials per cell.
+
+Trial ``i`` uses the same target in every cell (common random numbers: the cells differ
+only by speed, mass and variant). A trial **succeeds** when the robot did not fall (the
+run's ``fell`` metric: base height more than ``FallCriteria.base_drop_m`` = 0.25 m below
+its initial height, or base tilt above ``FallCriteria.base_tilt_deg`` = 45 deg) and the
+sequence completed (the simulation reached the scenario's end without an error).
+
+The runner (:func:`run_grid`) runs the trials in a process pool (each worker builds its
+own Diagrams), appends one row per finished trial to ``OUT/trials.csv`` (an interrupted
+run resumes: trials already in the file are skipped, keyed by variant / velocity / mass /
+trial index) and at the end writes ``OUT/success.csv``, ``OUT/success.md`` and
+``OUT/heatmap.png``. The trial function is a plain picklable function of a
+:class:`Trial`, so the same function can be mapped on any other executor (Ray, Dask).
+"""
+
+import concurrent.futures
+import csv
+import dataclasses
+import math
+import multiprocessing
+import time
+import typing
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+
+from seiko_drake.errors import ConfigError
+
+VARIANTS = ("open_loop", "no_torque_limits", "full")
+
+#: The overrides of the base scenario's controller for each variant.
+VARIANT_CONTROLLER = {
+    "open_loop": {"enabled": False, "torque_limits": True},
+    "no_torque_limits": {"enabled": True, "torque_limits": False},
+    "full": {"enabled": True, "torque_limits": True},
+}
+
+TRIAL_COLUMNS = ("variant", "velocity_cm_s", "mass_kg", "trial", "success", "fell",
+                 "fell_at_s", "completed", "sim_time_s", "duration_s", "wall_time_s",
+                 "distance_m", "direction_x", "direction_y", "direction_z",
+                 "min_base_height_m", "max_base_tilt_deg", "max_torque_ratio", "error")
+
+
+@dataclasses.dataclass
+class TrialProtocol:
+    """One trial: the left hand out to a random target at ``v`` and back at ``v``."""
+    effector: str = "left_hand"
+    start_s: float = 2.5           # motion start (Controller on at 0.5 s + 2 s crossfade)
+    direction: typing.List[float] = dataclasses.field(default_factory=lambda: [1.0, 0.0, 0.0])
+    yaw_spread_deg: float = 20.0   # direction: yaw, pitch uniform in +- spread about it
+    pitch_spread_deg: float = 10.0
+    distance_m: typing.List[float] = dataclasses.field(default_factory=lambda: [0.35, 0.45])
+    hold_s: float = 0.5            # at the target, before the way back
+    settle_s: float = 2.0          # after the hand is back, before the end
+    load_time_s: float = 2.5       # when the hand load is attached (sim time)
+
+
+@dataclasses.dataclass
+class QuickGrid:
+    """What ``--quick`` replaces: a tiny grid for CI (every variant kept)."""
+    velocities_cm_s: typing.List[float] = dataclasses.field(default_factory=lambda: [10.0])
+    masses_kg: typing.List[float] = dataclasses.field(default_factory=lambda: [0.0, 12.0])
+    trials_per_cell: int = 1
+    distance_m: typing.List[float] = dataclasses.field(default_factory=lambda: [0.1, 0.1])
+    hold_s: float = 0.0
+    settle_s: float = 1.0
+
+
+@dataclasses.dataclass
+class GridConfig:
+    base_scenario: str = "far_reach.yaml"   # relative to the grid config file
+    protocol: TrialProtocol = dataclasses.field(default_factory=TrialProtocol)
+    velocities_cm_s: typing.List[float] = dataclasses.field(
+        default_factory=lambda: [2.0, 5.0, 10.0, 20.0, 40.0])
+    masses_kg: typing.List[float] = dataclasses.field(
+        default_factory=lambda: [0.0, 3.0, 6.0, 9.0, 12.0])
+    variants: typing.List[str] = dataclasses.field(default_factory=lambda: list(VARIANTS))
+    trials_per_cell: int = 10
+    seed: int = 0
+    quick: QuickGrid = dataclasses.field(default_factory=QuickGrid)
+
+    def validate(self) -> None:
+        p = self.protocol
+
+        def bad(field, msg):
+            raise ConfigError(f"grid config: {field} {msg}")
+
+        if not self.base_scenario:
+            bad("base_scenario", "must name a scenario file")
+        for field, values in (("velocities_cm_s", self.velocities_cm_s),
+                              ("masses_kg", self.masses_kg)):
+            if not values:
+                bad(field, "must list at least one value")
+            if len(set(values)) != len(values):
+                bad(field, f"has duplicates: {values}")
+        for i, v in enumerate(self.velocities_cm_s):
+            if not (math.isfinite(v) and v > 0):
+                bad(f"velocities_cm_s[{i}]", f"must be > 0, got {v!r}")
+        for i, m in enumerate(self.masses_kg):
+            if not (math.isfinite(m) and m >= 0):
+                bad(f"masses_kg[{i}]", f"must be >= 0, got {m!r}")
+        if not self.variants:
+            bad("variants", "must list at least one variant")
+        for i, v in enumerate(self.variants):
+            if v not in VARIANTS:
+                bad(f"variants[{i}]", f"= {v!r} is not one of {list(VARIANTS)}")
+        if len(set(self.variants)) != len(self.variants):
+            bad("variants", f"has duplicates: {self.variants}")
+        if self.trials_per_cell < 1:
+            bad("trials_per_cell", f"must be >= 1, got {self.trials_per_cell}")
+        if self.seed < 0:
+            bad("seed", f"must be >= 0, got {self.seed}")
+        if p.effector != "left_hand":
+            bad("protocol.effector", f"must be 'left_hand' (§11.5), got {p.effector!r}")
+        if len(p.direction) != 3 or not np.linalg.norm(p.direction) > 0:
+            bad("protocol.direction", f"must be a non-zero 3-vector, got {p.direction}")
+        if (len(p.distance_m) != 2 or not 0 < p.distance_m[0] <= p.distance_m[1]):
+            bad("protocol.distance_m", f"must be [min, max] with 0 < min <= max, got "
+                f"{p.distance_m}")
+        for field in ("start_s", "hold_s", "settle_s", "load_time_s", "yaw_spread_deg",
+                      "pitch_spread_deg"):
+            v = getattr(p, field)
+            if not (math.isfinite(v) and v >= 0):
+                bad(f"protocol.{field}", f"must be >= 0, got {v!r}")
+
+    def quick_grid(self) -> "GridConfig":
+        """This config with its ``quick`` section applied (``--quick``)."""
+        q = self.quick
+        cfg = dataclasses.replace(
+            self, velocities_cm_s=list(q.velocities_cm_s), masses_kg=list(q.masses_kg),
+            trials_per_cell=q.trials_per_cell,
+            protocol=dataclasses.replace(self.protocol, distance_m=list(q.distance_m),
+                                         hold_s=q.hold_s, settle_s=q.settle_s))
+        try:
+            cfg.validate()
+        except ConfigError as e:
+            raise ConfigError(f"{e} (from the 'quick' section)") from e
+        return cfg
+
+
+def load_grid_config(path: str | Path, *, quick: bool = False) -> tuple[GridConfig, Path]:
+    """The grid config and the resolved path of its base scenario."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"grid config file not found: {str(path)!r}")
+    try:
+        cfg = yaml_load_typed(schema=GridConfig, filename=str(path), defaults=GridConfig())
+    except Exception as e:  # yaml_load_typed names unknown keys, not always bad values
+        where = _failing_field(path.read_text())
+        raise ConfigError(f"{path}: {where + ': ' if where else ''}{e}") from e
+    try:
+        cfg.validate()
+    except ConfigError as e:
+        raise ConfigError(f"{path}: {e}") from e
+    if quick:
+        cfg = cfg.quick_grid()
+    base = Path(cfg.base_scenario)
+    if not base.is_absolute():
+        base = (path.parent / base).resolve()
+    if not base.is_file():
+        raise ConfigError(f"{path}: base_scenario {cfg.base_scenario!r} not found ({base})")
+    return cfg, base
+
+
+def _failing_field(text: str) -> str:
+    """The dotted name of the first field whose value alone fails to load."""
+    import yaml
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError:
+        return ""
+
+    def nest(prefix, leaf):
+        for k in reversed(prefix):
+            leaf = {k: leaf}
+        return leaf
+
+    def fails(doc) -> bool:
+        try:
+            yaml_load_typed(schema=GridConfig, data=yaml.safe_dump(doc),
+                            defaults=GridConfig())
+            return False
+        except Exception:
+            return True
+
+    def search(prefix, node):
+        for k, v in node.items():
+            if fails(nest(prefix, {k: v})):
+                if isinstance(v, dict):
+                    return search(prefix + [k], v) or ".".join(map(str, prefix + [k]))
+                return ".".join(map(str, prefix + [k]))
+        return ""
+
+    return search([], data) if isinstance(data, dict) else ""
+
+
+# -- trials -----------------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class Trial:
+    variant: str
+    velocity_cm_s: float
+    mass_kg: float
+    trial: int
+    base_scenario: str
+    distance_m: float
+    direction: tuple
+    start_s: float
+    hold_s: float
+    settle_s: float
+    load_time_s: float
+    effector: str = "left_hand"
+
+    @property
+    def key(self) -> tuple:
+        return trial_key(self.variant, self.velocity_cm_s, self.mass_kg, self.trial)
+
+    @property
+    def motion_s(self) -> float:
+        return self.distance_m / (self.velocity_cm_s / 100.0)
+
+    @property
+    def duration_s(self) -> float:
+        return self.start_s + 2 * self.motion_s + self.hold_s + self.settle_s
+
+
+def trial_key(variant, velocity_cm_s, mass_kg, trial) -> tuple:
+    """The resume key; floats rounded so that a CSV round trip gives the same key."""
+    return (str(variant), round(float(velocity_cm_s), 6), round(float(mass_kg), 6),
+            int(trial))
+
+
+def trial_target(cfg: GridConfig, trial: int) -> tuple[float, tuple]:
+    """Distance and unit direction of trial ``trial`` (the same in every cell)."""
+    p = cfg.protocol
+    rng = np.random.default_rng([cfg.seed, trial])
+    d = float(rng.uniform(p.distance_m[0], p.distance_m[1]))
+    yaw = math.radians(float(rng.uniform(-p.yaw_spread_deg, p.yaw_spread_deg)))
+    pitch = math.radians(float(rng.uniform(-p.pitch_spread_deg, p.pitch_spread_deg)))
+    u = np.asarray(p.direction, float) / np.linalg.norm(p.direction)
+    # Rotate the nominal direction by yaw about world z, then tilt it by pitch (up/down).
+    cz, sz = math.cos(yaw), math.sin(yaw)
+    u = np.array([cz * u[0] - sz * u[1], sz * u[0] + cz * u[1], u[2]])
+    horiz = math.hypot(u[0], u[1])
+    elev = math.atan2(u[2], horiz) + pitch
+    az = math.atan2(u[1], u[0])
+    u = np.array([math.cos(elev) * math.cos(az), math.cos(elev) * math.sin(az),
+                  math.sin(elev)])
+    return d, tuple(round(float(x), 9) for x in u)
+
+
+def enumerate_trials(cfg: GridConfig, base_scenario: str | Path) -> list[Trial]:
+    """Every trial of the grid, variant-major (variant, velocity, mass, trial index)."""
+    p = cfg.protocol
+    trials = []
+    targets = [trial_target(cfg, i) for i in range(cfg.trials_per_cell)]
+    for variant in cfg.variants:
+        for v in cfg.velocities_cm_s:
+            for m in cfg.masses_kg:
+                for i, (d, u) in enumerate(targets):
+                    trials.append(Trial(variant, float(v), float(m), i, str(base_scenario),
+                                        d, u, p.start_s, p.hold_s, p.settle_s,
+                                        p.load_time_s, p.effector))
+    return trials
+
+
+def trial_overrides(trial: Trial) -> str:
+    """The YAML overriding the base scenario for one trial."""
+    v = trial.velocity_cm_s / 100.0
+    t1 = trial.start_s + trial.motion_s
+    t2 = t1 + trial.hold_s
+    t3 = t2 + trial.motion_s
+    out = [0, 0, 0] + [v * c for c in trial.direction]
+    back = [0, 0, 0] + [-v * c for c in trial.direction]
+    loads = (f"[{{effector: {trial.effector}, mass_kg: {trial.mass_kg!r}, "
+             f"time_s: {trial.load_time_s!r}}}]" if trial.mass_kg > 0 else "[]")
+    ctrl = VARIANT_CONTROLLER[trial.variant]
+    name = (f"grid_{trial.variant}_v{trial.velocity_cm_s:g}_m{trial.mass_kg:g}"
+            f"_t{trial.trial}")
+    return "\n".join([
+        f"name: {name}",
+        "description: robustness grid trial (seiko-reference 11.5)",
+        f"duration_s: {trial.duration_s!r}",
+        f"station: {{model_errors: {{hand_loads: {loads}}}}}",
+        "pipeline: {enabled: true, initial_contacts: [left_foot, right_foot], "
+        f"controller: {{enabled: {str(ctrl['enabled']).lower()}, "
+        f"torque_limits: {str(ctrl['torque_limits']).lower()}}}}}",
+        "timeline:",
+        f"  - !Velocity {{effector: {trial.effector}, start_s: {trial.start_s!r}, "
+        f"end_s: {t1!r}, twist: {out!r}}}",
+        f"  - !Velocity {{effector: {trial.effector}, start_s: {t2!r}, end_s: {t3!r}, "
+        f"twist: {back!r}}}",
+        "",
+    ])
+
+
+def trial_scenario(trial: Trial):
+    from seiko_drake.scenario import load_scenario
+    return load_scenario(trial.base_scenario, overrides=trial_overrides(trial))
+
+
+def run_trial(trial: Trial) -> dict:
+    """Simulates one trial (builds its own Diagram) and returns its CSV row."""
+    from seiko_drake.run import run_scenario
+    wall0 = time.perf_counter()
+    scenario = trial_scenario(trial)
+    try:
+        m = run_scenario(scenario, progress=False)
+    except Exception as e:  # a trial that cannot run is a failed trial, not a dead grid
+        m = {"fell": False, "error": f"{type(e).__name__}: {e}", "sim_time_s": 0.0}
+    return trial_row(trial, m, wall_time_s=time.perf_counter() - wall0)
+
+
+def trial_row(trial: Trial, m: dict, *, wall_time_s: float) -> dict:
+    completed = (not m.get("error")) and (
+        float(m.get("sim_time_s", 0.0)) >= trial.duration_s - 1e-6)
+    fell = bool(m.get("fell"))
+    return {
+        "variant": trial.variant, "velocity_cm_s": trial.velocity_cm_s,
+        "mass_kg": trial.mass_kg, "trial": trial.trial,
+        "success": int(completed and not fell), "fell": int(fell),
+        "fell_at_s": "" if m.get("fell_at_s") is None else m["fell_at_s"],
+        "completed": int(completed), "sim_time_s": m.get("sim_time_s", 0.0),
+        "duration_s": trial.duration_s, "wall_time_s": round(wall_time_s, 3),
+        "distance_m": trial.distance_m, "direction_x": trial.direction[0],
+        "direction_y": trial.direction[1], "direction_z": trial.direction[2],
+        "min_base_height_m": m.get("min_base_height_m", ""),
+        "max_base_tilt_deg": m.get("max_base_tilt_deg", ""),
+        "max_torque_ratio": m.get("max_torque_ratio", ""),
+        "error": m.get("error") or "",
+    }
+
+
+# -- the runner -------------------------------------------------------------------------
+def read_trials_csv(path: Path) -> list[dict]:
+    if not path.is_file():
+        return []
+    with path.open(newline="") as f:
+        return [r for r in csv.DictReader(f) if r.get("variant")]
+
+
+def done_keys(rows: typing.Iterable[dict]) -> set:
+    return {trial_key(r["variant"], r["velocity_cm_s"], r["mass_kg"], r["trial"])
+            for r in rows}
+
+
+class _CsvAppender:
+    def __init__(self, path: Path):
+        new = not path.is_file() or path.stat().st_size == 0
+        self._f = path.open("a", newline="")
+        self._w = csv.DictWriter(self._f, fieldnames=TRIAL_COLUMNS, extrasaction="ignore")
+        if new:
+            self._w.writeheader()
+            self._f.flush()
+
+    def write(self, row: dict) -> None:
+        self._w.writerow(row)
+        self._f.flush()  # a killed run keeps every finished trial
+
+    def close(self) -> None:
+        self._f.close()
+
+
+def _check_same_grid(out: Path, cfg: GridConfig) -> None:
+    """Resuming into a folder written by another grid would mix two experiments."""
+    dumped = yaml_dump_typed(cfg)
+    saved = out / "grid_config.yaml"
+    if saved.is_file() and read_trials_csv(out / "trials.csv"):
+        if saved.read_text() != dumped:
+            raise ConfigError(f"{out} holds trials of another grid config "
+                              f"({saved} differs): use another --out folder")
+    saved.write_text(dumped)
+
+
+def run_grid(cfg: GridConfig, base_scenario: str | Path, out_dir: str | Path, *,
+             workers: int = 1, trial_fn: typing.Callable[[Trial], dict] = run_trial,
+             progress: bool = True) -> dict:
+    """Runs the trials not yet in ``out_dir/trials.csv`` and writes the summaries.
+
+    ``workers <= 1`` runs them one after the other in this process; otherwise in a
+    ``ProcessPoolExecutor`` (spawned workers; ``trial_fn`` must be picklable). Returns
+    ``{"total", "skipped", "ran", "summary"}``.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    _check_same_grid(out, cfg)
+    trials_csv = out / "trials.csv"
+    trials = enumerate_trials(cfg, base_scenario)
+    done = done_keys(read_trials_csv(trials_csv))
+    todo = [t for t in trials if t.key not in done]
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=len(trials), initial=len(trials) - len(todo), unit="trial",
+                   desc="grid", smoothing=0.0)
+    appender = _CsvAppender(trials_csv)
+    try:
+        if workers <= 1:
+            for t in todo:
+                appender.write(trial_fn(t))
+                if bar is not None:
+                    bar.update(1)
+        elif todo:
+            ctx = multiprocessing.get_context("spawn")
+            with concurrent.futures.ProcessPoolExecutor(max_workers=workers,
+                                                        mp_context=ctx) as pool:
+                futures = {pool.submit(trial_fn, t): t for t in todo}
+                try:
+                    for fut in concurrent.futures.as_completed(futures):
+                        appender.write(fut.result())
+                        if bar is not None:
+                            bar.update(1)
+                except BaseException:
+                    for f in futures:
+                        f.cancel()
+                    raise
+    finally:
+        appender.close()
+        if bar is not None:
+            bar.close()
+    summary = write_summaries(out, cfg)
+    return {"total": len(trials), "skipped": len(trials) - len(todo), "ran": len(todo),
+            "summary": summary}
+
+
+# -- summaries --------------------------------------------------------------------------
+def summarize(rows: typing.Iterable[dict], cfg: GridConfig | None = None) -> dict:
+    """{variant: {(velocity, mass): (successes, trials)}} over the rows (one per key)."""
+    seen = {}
+    for r in rows:
+        seen[trial_key(r["variant"], r["velocity_cm_s"], r["mass_kg"], r["trial"])] = r
+    table: dict = {}
+    if cfg is not None:  # every cell of the grid, also those without a trial yet
+        for variant in cfg.variants:
+            for v in cfg.velocities_cm_s:
+                for m in cfg.masses_kg:
+                    table.setdefault(variant, {})[(round(float(v), 6),
+                                                   round(float(m), 6))] = [0, 0]
+    for (variant, v, m, _), r in seen.items():
+        cell = table.setdefault(variant, {}).setdefault((v, m), [0, 0])
+        cell[0] += int(float(r["success"]))
+        cell[1] += 1
+    return {variant: {k: tuple(c) for k, c in cells.items()}
+            for variant, cells in table.items()}
+
+
+def _axes(cells: dict) -> tuple[list, list]:
+    return sorted({k[0] for k in cells}), sorted({k[1] for k in cells})
+
+
+def overall(cells: dict) -> tuple[int, int]:
+    return sum(s for s, _ in cells.values()), sum(n for _, n in cells.values())
+
+
+def write_summaries(out: str | Path, cfg: GridConfig | None = None) -> dict:
+    """success.csv, success.md and heatmap.png from out/trials.csv."""
+    out = Path(out)
+    summary = summarize(read_trials_csv(out / "trials.csv"), cfg)
+    with (out / "success.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["variant", "velocity_cm_s", "mass_kg", "successes", "trials",
+                    "success_ratio"])
+        for variant, cells in summary.items():
+            for (v, m), (s, n) in sorted(cells.items()):
+                w.writerow([variant, f"{v:g}", f"{m:g}", s, n,
+                            f"{s / n:.3f}" if n else ""])
+    (out / "success.md").write_text(success_markdown(summary))
+    write_heatmap(summary, out / "heatmap.png")
+    return summary
+
+
+def success_markdown(summary: dict) -> str:
+    lines = ["# Robustness grid (seiko-reference §11.5, paper Fig. 7)", "",
+             "Success = no fall (base drop > 0.25 m or tilt > 45 deg, `FallCriteria`) and "
+             "the sequence completed. Cells: successes/trials.", ""]
+    for variant, cells in summary.items():
+        vs, ms = _axes(cells)
+        s, n = overall(cells)
+        ratio = f"{100.0 * s / n:.0f}%" if n else "n/a"
+        lines += [f"## {variant}: {s}/{n} = {ratio}", "",
+                  "| mass kg \\ speed cm/s | " + " | ".join(f"{v:g}" for v in vs) + " |",
+                  "|---" * (len(vs) + 1) + "|"]
+        for m in reversed(ms):
+            row = []
+            for v in vs:
+                cs, cn = cells.get((v, m), (0, 0))
+                row.append(f"{cs}/{cn}" if cn else "-")
+            lines.append(f"| {m:g} | " + " | ".join(row) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def write_heatmap(summary: dict, path: str | Path) -> None:
+    """One panel per variant: success ratio over speed (x) and mass (y), like Fig. 7."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    variants = list(summary) or ["(no trials)"]
+    fig, axes = plt.subplots(1, len(variants), figsize=(4.0 * len(variants) + 1.5, 4.0),
+                             squeeze=False)
+    im = None
+    for ax, variant in zip(axes[0], variants):
+        cells = summary.get(variant, {})
+        vs, ms = _axes(cells)
+        grid = np.full((len(ms), len(vs)), np.nan)
+        for (v, m), (s, n) in cells.items():
+            if n:
+                grid[ms.index(m), vs.index(v)] = s / n
+        im = ax.imshow(grid, origin="lower", cmap="RdYlGn", vmin=0.0, vmax=1.0,
+                       aspect="auto")
+        for (v, m), (s, n) in cells.items():
+            ax.text(vs.index(v), ms.index(m), f"{s}/{n}" if n else "-", ha="center",
+                    va="center", fontsize=8)
+        s, n = overall(cells)
+        ax.set_title(f"{variant}: {100.0 * s / n:.0f}% success" if n else variant)
+        ax.set_xticks(range(len(vs)), [f"{v:g}" for v in vs])
+        ax.set_yticks(range(len(ms)), [f"{m:g}" for m in ms])
+        ax.set_xlabel("left-hand speed [cm/s]")
+        if ax is axes[0][0]:
+            ax.set_ylabel("added left-hand mass [kg]")
+    if im is not None:
+        fig.colorbar(im, ax=list(axes[0]), label="success ratio", shrink=0.9)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)

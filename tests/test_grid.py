@@ -1,0 +1,177 @@
+"""Robustness grid runner (seiko_drake.grid): config, enumeration, resume, summaries."""
+import csv
+import time
+from pathlib import Path
+
+import pytest
+
+from seiko_drake import grid
+from seiko_drake.errors import ConfigError
+from seiko_drake.scenario import load_scenario
+
+DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"
+# Not diagrams/*.yaml: test_scenario_cli loads every diagrams/*.yaml as a scenario.
+GRIDS = DIAGRAMS / "grids"
+
+
+def _write(tmp_path, text, name="g.yaml"):
+    p = tmp_path / name
+    p.write_text(f"base_scenario: {DIAGRAMS / 'far_reach.yaml'}\n" + text)
+    return p
+
+
+def test_shipped_configs_load():
+    cfg, base = grid.load_grid_config(GRIDS / "grid.yaml")
+    assert base == DIAGRAMS / "far_reach.yaml"
+    assert cfg.velocities_cm_s == [2, 5, 10, 20, 40]
+    assert cfg.masses_kg == [0, 3, 6, 9, 12]
+    assert cfg.variants == list(grid.VARIANTS) and cfg.trials_per_cell == 10
+    assert len(grid.enumerate_trials(cfg, base)) == 5 * 5 * 3 * 10
+    quick, _ = grid.load_grid_config(GRIDS / "grid.yaml", quick=True)
+    assert len(grid.enumerate_trials(quick, base)) == 6
+    small, _ = grid.load_grid_config(GRIDS / "grid_quick.yaml")
+    assert grid.enumerate_trials(small, base) == grid.enumerate_trials(quick, base)
+
+
+@pytest.mark.parametrize("text, field", [
+    ("velocities_cm_s: [2.0, -5.0]\n", "velocities_cm_s[1]"),
+    ("masses_kg: []\n", "masses_kg"),
+    ("variants: [full, closed_loop]\n", "variants[1]"),
+    ("trials_per_cell: 0\n", "trials_per_cell"),
+    ("protocol: {distance_m: [0.5, 0.3]}\n", "protocol.distance_m"),
+    ("protocol: {effector: right_hand}\n", "protocol.effector"),
+    ("protocol: {settle_s: -1.0}\n", "protocol.settle_s"),
+    ("protocol: {speed: 3.0}\n", "speed"),           # unknown key
+    ("trials_per_cell: many\n", "trials_per_cell"),  # bad type
+    ("quick: {trials_per_cell: 0}\n", "quick"),
+])
+def test_config_errors_name_the_field(tmp_path, text, field):
+    with pytest.raises(ConfigError, match=field.replace("[", r"\[").replace("]", r"\]")):
+        grid.load_grid_config(_write(tmp_path, text), quick="quick" in text)
+
+
+def test_missing_base_scenario(tmp_path):
+    p = tmp_path / "g.yaml"
+    p.write_text("base_scenario: nowhere.yaml\n")
+    with pytest.raises(ConfigError, match="base_scenario"):
+        grid.load_grid_config(p)
+
+
+def test_trial_targets_and_scenario(tmp_path):
+    cfg, base = grid.load_grid_config(_write(tmp_path, "trials_per_cell: 3\nseed: 7\n"))
+    trials = grid.enumerate_trials(cfg, base)
+    assert len({t.key for t in trials}) == len(trials)
+    # Seeded: the same target for trial i in every cell, different across i.
+    by_index = {}
+    for t in trials:
+        by_index.setdefault(t.trial, set()).add((t.distance_m, t.direction))
+    assert all(len(s) == 1 for s in by_index.values())
+    assert len({next(iter(s)) for s in by_index.values()}) == 3
+    for s in by_index.values():
+        d, u = next(iter(s))
+        assert 0.35 <= d <= 0.45 and abs(sum(c * c for c in u) - 1) < 1e-6 and u[0] > 0.8
+    assert grid.enumerate_trials(cfg, base) == trials  # reproducible
+    t = next(t for t in trials if t.variant == "open_loop" and t.mass_kg == 6.0)
+    sc = load_scenario(base, overrides=grid.trial_overrides(t))
+    assert not sc.pipeline.controller.enabled and sc.pipeline.enabled
+    assert sc.pipeline.initial_contacts == ["left_foot", "right_foot"]
+    assert [(h.effector, h.mass_kg) for h in sc.station.model_errors.hand_loads] == [
+        ("left_hand", 6.0)]
+    out, back = sc.timeline
+    v = t.velocity_cm_s / 100
+    assert out.effector == back.effector == "left_hand"
+    assert out.end_s - out.start_s == pytest.approx(t.distance_m / v)
+    assert back.end_s - back.start_s == pytest.approx(out.end_s - out.start_s)
+    assert [a + b for a, b in zip(out.twist, back.twist)] == pytest.approx([0] * 6)
+    assert sc.duration_s == pytest.approx(back.end_s + cfg.protocol.settle_s)
+    nt = next(t for t in trials if t.variant == "no_torque_limits" and t.mass_kg == 0.0)
+    sc = load_scenario(base, overrides=grid.trial_overrides(nt))
+    assert sc.pipeline.controller.enabled and not sc.pipeline.controller.torque_limits
+    assert sc.station.model_errors.hand_loads == []
+
+
+def _fake_trial(trial):
+    """No simulation: falls when fast and heavy, except the full variant."""
+    fell = (trial.velocity_cm_s * trial.mass_kg > 100 and trial.variant != "full")
+    m = {"fell": fell, "fell_at_s": 3.0 if fell else None, "error": None,
+         "sim_time_s": 3.0 if fell else trial.duration_s}
+    return grid.trial_row(trial, m, wall_time_s=0.0)
+
+
+def test_run_grid_resumes(tmp_path):
+    cfg, base = grid.load_grid_config(_write(
+        tmp_path, "velocities_cm_s: [5.0, 20.0]\nmasses_kg: [0.0, 9.0]\ntrials_per_cell: 2\n"))
+    out = tmp_path / "out"
+    calls = []
+
+    def counting(trial):
+        calls.append(trial.key)
+        return _fake_trial(trial)
+
+    first = grid.enumerate_trials(cfg, base)[:5]
+    out.mkdir()
+    with (out / "trials.csv").open("w", newline="") as f:  # an interrupted earlier run
+        w = csv.DictWriter(f, fieldnames=grid.TRIAL_COLUMNS)
+        w.writeheader()
+        for t in first:
+            w.writerow(_fake_trial(t))
+    # an earlier run of this grid left its config behind
+    (out / "grid_config.yaml").write_text(grid.yaml_dump_typed(cfg))
+    r = grid.run_grid(cfg, base, out, workers=1, trial_fn=counting, progress=False)
+    assert r["total"] == 24 and r["skipped"] == 5 and r["ran"] == 19
+    assert set(calls).isdisjoint({t.key for t in first})
+    rows = grid.read_trials_csv(out / "trials.csv")
+    assert len(rows) == 24 and len(grid.done_keys(rows)) == 24
+    calls.clear()
+    r = grid.run_grid(cfg, base, out, workers=1, trial_fn=counting, progress=False)
+    assert calls == [] and r["ran"] == 0
+    s = r["summary"]
+    assert s["full"][(20.0, 9.0)] == (2, 2) and s["open_loop"][(20.0, 9.0)] == (0, 2)
+    assert grid.overall(s["no_torque_limits"]) == (6, 8)
+    for f in ("success.csv", "success.md", "heatmap.png"):
+        assert (out / f).stat().st_size > 0
+    # another grid into the same folder is refused
+    other = grid.dataclasses.replace(cfg, seed=1)
+    with pytest.raises(ConfigError, match="another grid"):
+        grid.run_grid(other, base, out, workers=1, trial_fn=counting, progress=False)
+
+
+def test_summaries_from_synthetic_csv(tmp_path):
+    rows = []
+    for variant, ok in (("open_loop", 1), ("full", 3)):
+        for v in (2.0, 40.0):
+            for m in (0.0, 12.0):
+                for i in range(3):
+                    rows.append({"variant": variant, "velocity_cm_s": v, "mass_kg": m,
+                                 "trial": i, "success": int(i < ok or m == 0)})
+    rows.append(dict(rows[0]))  # a duplicate row counts once
+    with (tmp_path / "trials.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=grid.TRIAL_COLUMNS, restval="")
+        w.writeheader()
+        w.writerows(rows)
+    s = grid.write_summaries(tmp_path)
+    assert s["open_loop"][(2.0, 12.0)] == (1, 3) and s["open_loop"][(40.0, 0.0)] == (3, 3)
+    assert grid.overall(s["open_loop"]) == (8, 12) and grid.overall(s["full"]) == (12, 12)
+    with (tmp_path / "success.csv").open() as f:
+        table = list(csv.DictReader(f))
+    assert len(table) == 8
+    assert {r["trials"] for r in table} == {"3"}
+    md = (tmp_path / "success.md").read_text()
+    assert "## open_loop: 8/12 = 67%" in md and "| 12 | 1/3 | 1/3 |" in md
+    assert "## full: 12/12 = 100%" in md
+    assert (tmp_path / "heatmap.png").read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.slow
+def test_quick_grid_runs(tmp_path):
+    from seiko_drake.cli import main
+    t0 = time.perf_counter()
+    assert main(["grid", str(GRIDS / "grid.yaml"), "--quick", "--workers", "2",
+                 "--out", str(tmp_path), "--quiet"]) == 0
+    wall = time.perf_counter() - t0
+    rows = grid.read_trials_csv(tmp_path / "trials.csv")
+    assert len(rows) == 6 and all(r["error"] == "" for r in rows)
+    assert all(r["completed"] == "1" for r in rows if r["fell"] == "0")
+    assert wall < 240, wall
+    for f in ("success.csv", "success.md", "heatmap.png"):
+        assert (tmp_path / f).is_file()
