@@ -173,29 +173,6 @@ class ControllerState:
         return ControllerState(**{name: getattr(self, name).copy() for name in _NAMES})
 
 
-class _Codec(StateCodec):
-    def __init__(self, nq, n):
-        sizes = {"q": nq, "o": n, "o_dot": n, "o_hold": n, "tau_max": n,
-                 "tau_read_filtered": n, "tau_f": n}
-        self.slices = {}
-        start = 0
-        for name, size in _FIELDS:
-            size = sizes.get(name, size)
-            self.slices[name] = slice(start, start + size)
-            start += size
-        self.size = start
-
-    def unpack(self, x) -> ControllerState:
-        x = np.asarray(x, dtype=float)
-        return ControllerState(**{name: x[sl].copy() for name, sl in self.slices.items()})
-
-    def view(self, x) -> ControllerState:
-        """Like :meth:`unpack` but the fields are views of ``x`` (no copies): for a
-        caller that only reads them (``step`` copies its input state first)."""
-        x = np.asarray(x, dtype=float)
-        return ControllerState(**{name: x[sl] for name, sl in self.slices.items()})
-
-
 @dataclasses.dataclass
 class ControllerTick:
     success: bool
@@ -217,7 +194,10 @@ class SeikoControllerCore:
         if tuple(m.effector_names) != EFFECTORS:
             raise ConfigError(f"the robot's effectors must be {EFFECTORS}")
         self.n, self.nq, self.nv = m.n, m.nq, m.nv
-        self.codec = _Codec(m.nq, m.n)
+        n = m.n
+        self.codec = StateCodec(ControllerState, _FIELDS, {
+            "q": m.nq, "o": n, "o_dot": n, "o_hold": n, "tau_max": n,
+            "tau_read_filtered": n, "tau_f": n})
         self.is_plane = np.array([m.wrench_size(e) == 6 for e in EFFECTORS])
         self.w_slices, start = [], 0
         for e in EFFECTORS:

@@ -195,33 +195,35 @@ class RetargetingState:
 
 
 class StateCodec:
-    """Packs a RetargetingState into one flat vector (for discrete state) and back."""
+    """Packs a state dataclass into one flat vector (for a LeafSystem's discrete state)
+    and back. ``fields`` lists (name, size) in vector order; a size of None is looked up
+    in ``sizes`` (the robot-dependent ones: nq, nv, n)."""
 
-    def __init__(self, nq: int, nv: int, n: int):
-        sizes = {"q": nq, "u": nv, "tau": n, "posture_target": n}
+    def __init__(self, state_cls, fields, sizes: dict):
+        self.state_cls = state_cls
         self.slices = {}
         start = 0
-        for name, size in _STATE_FIELDS:
-            size = sizes.get(name, size)
+        for name, size in fields:
+            size = sizes[name] if size is None else size
             self.slices[name] = slice(start, start + size)
             start += size
         self.size = start
 
-    def pack(self, s: RetargetingState) -> np.ndarray:
+    def pack(self, s) -> np.ndarray:
         out = np.empty(self.size)
         for name, sl in self.slices.items():
             out[sl] = np.ravel(getattr(s, name))
         return out
 
-    def unpack(self, x) -> RetargetingState:
+    def unpack(self, x):
         x = np.asarray(x, dtype=float)
-        return RetargetingState(**{name: x[sl].copy() for name, sl in self.slices.items()})
+        return self.state_cls(**{name: x[sl].copy() for name, sl in self.slices.items()})
 
-    def view(self, x) -> RetargetingState:
+    def view(self, x):
         """Like :meth:`unpack` but the fields are views of ``x`` (no copies): for a
         caller that only reads them (``step`` copies its input state first)."""
         x = np.asarray(x, dtype=float)
-        return RetargetingState(**{name: x[sl] for name, sl in self.slices.items()})
+        return self.state_cls(**{name: x[sl] for name, sl in self.slices.items()})
 
 
 # ---- the core ---------------------------------------------------------------------------
@@ -251,7 +253,8 @@ class SeikoRetargetingCore:
             raise ConfigError(f"the robot's effectors must be {EFFECTORS}, got "
                               f"{m.effector_names}")
         self.nv, self.nq, self.n = m.nv, m.nq, m.n
-        self.codec = StateCodec(m.nq, m.nv, m.n)
+        self.codec = StateCodec(RetargetingState, _STATE_FIELDS,
+                                {"q": m.nq, "u": m.nv, "tau": m.n, "posture_target": m.n})
         self.is_plane = np.array([m.wrench_size(e) == 6 for e in EFFECTORS])
         self.w_slices = []
         start = 0
