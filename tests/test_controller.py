@@ -225,11 +225,22 @@ def _reach_with_load(torque_limits, duration):
     src = builder.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold([0, 2.5, 99], v)))
     builder.Connect(src.get_output_port(), p.retargeting.GetInputPort("velocity_command"))
     sim = Simulator(builder.Build())
-    ratios = []
-    for k in range(1, int(round(duration / 0.1)) + 1):
-        sim.AdvanceTo(0.1 * k)
-        sc = st.GetMyContextFromRoot(sim.get_context())
-        ratios.append(np.abs(st.GetOutputPort("joint_torque").Eval(sc)) / station.robot.effort)
+    ratios, previous, worst_jump = [], None, 0.0
+    robot = station.robot
+    jump_limit = 0.002 * (robot.upper - robot.lower) / 0.75   # seiko-reference §1 check
+    for k in range(1, int(round(duration / 0.002)) + 1):
+        sim.AdvanceTo(0.002 * k)
+        cmd = p.controller.GetOutputPort("desired_state").Eval(
+            p.controller.GetMyContextFromRoot(sim.get_context()))[:robot.n]
+        assert np.all(np.isfinite(cmd))
+        if previous is not None:
+            worst_jump = max(worst_jump, np.max(np.abs(cmd - previous) / jump_limit))
+        previous = cmd.copy()
+        if k % 50 == 0:   # every 0.1 s
+            sc = st.GetMyContextFromRoot(sim.get_context())
+            ratios.append(np.abs(st.GetOutputPort("joint_torque").Eval(sc)) / robot.effort)
+    # Every tick: no command jump larger than the servo can follow.
+    assert worst_jump <= 1.0, worst_jump
     return np.arange(1, len(ratios) + 1) * 0.1, np.array(ratios), station
 
 
