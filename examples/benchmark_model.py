@@ -31,15 +31,6 @@ from seiko_drake.model import WholeBodyModel
 CONTACTS = ["left_foot", "right_foot", "left_hand", "right_hand"]
 
 
-def _random_q(rng, model):
-    q = model.default_q.copy()
-    q[model.q_index] = rng.uniform(model.lower, model.upper)
-    Q = rng.normal(size=4)
-    q[0:4] = Q / np.linalg.norm(Q)
-    q[4:7] = rng.normal(size=3)
-    return q
-
-
 def _random_lambda(rng):
     foot = lambda: np.r_[rng.normal(size=3) * 10.0, rng.normal(size=2) * 50.0,
                          rng.uniform(100.0, 600.0)]
@@ -55,7 +46,7 @@ def _stats(samples_s):
 def run(samples: int = 300, seed: int = 0) -> dict:
     model = WholeBodyModel()
     rng = np.random.default_rng(seed)
-    data = [(_random_q(rng, model), _random_lambda(rng)) for _ in range(samples)]
+    data = [(model.random_configuration(rng), _random_lambda(rng)) for _ in range(samples)]
     # Warm-up (builds the AutoDiff plant, fills the layout cache).
     for q, lam in data[:5]:
         model.set_configuration(q)

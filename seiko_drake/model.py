@@ -479,6 +479,16 @@ class WholeBodyModel:
         self._vec(q0, self.nq, "q0")
         return se3.difference(q1, q0)
 
+    def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
+        """A random q for tests and benchmarks: joints uniform within their URDF limits,
+        a uniformly random base orientation, base position ~ N(0, 1) m."""
+        q = self.default_q.copy()
+        q[self.q_index] = rng.uniform(self.lower, self.upper)
+        Q = rng.normal(size=4)
+        q[0:4] = Q / np.linalg.norm(Q)
+        q[4:7] = rng.normal(size=3)
+        return q
+
     def default_configuration(self, support: str = "left_foot", theta=None) -> np.ndarray:
         """Default posture (or ``theta``), base placed so that the ``support`` effector
         frame is at the world origin with identity orientation (§3.6)."""

@@ -22,15 +22,6 @@ def model():
     return WholeBodyModel()
 
 
-def random_q(rng, model):
-    q = model.default_q.copy()
-    q[model.q_index] = rng.uniform(model.lower, model.upper)
-    Q = rng.normal(size=4)
-    q[0:4] = Q / np.linalg.norm(Q)
-    q[4:7] = rng.normal(size=3)
-    return q
-
-
 def random_lambda(rng, model, contacts):
     parts = []
     for name in contacts:
@@ -110,7 +101,7 @@ def test_joints_are_mapped_by_name_not_by_order(model):
                                   model.joint_positions(model.default_q)[perm])
     tau = np.arange(25.0)
     np.testing.assert_array_equal(shuffled.S @ tau[perm], model.S @ tau)
-    q = random_q(np.random.default_rng(17), model)
+    q = model.random_configuration(np.random.default_rng(17))
     lam = random_lambda(np.random.default_rng(16), model, ALL)
     theta_cmd = model.joint_positions(q) + 0.01
     T0, t0 = model.flexible_equilibrium(theta_cmd, ALL, lam, q=q)
@@ -130,7 +121,7 @@ def test_default_configuration(model):
     assert abs(p_r[2]) < 1e-9 and p_r[1] < -0.1
     assert model.com_position(q)[2] > 0.5
     # Computing a default configuration does not change the model's configuration.
-    q_other = random_q(np.random.default_rng(19), model)
+    q_other = model.random_configuration(np.random.default_rng(19))
     model.set_configuration(q_other)
     q_right = model.default_configuration(support="right_foot")
     np.testing.assert_array_equal(model.q, q_other)
@@ -143,7 +134,7 @@ def test_mass_com_gravity_match_drake(model):
     rng = np.random.default_rng(20)
     ref = DrakeReference(model)
     for _ in range(5):
-        q = random_q(rng, model)
+        q = model.random_configuration(rng)
         model.set_configuration(q)
         ref.set(q)
         assert model.total_mass == pytest.approx(model.plant.CalcTotalMass(ref.ctx), rel=1e-12)
@@ -161,7 +152,7 @@ def test_jacobians_match_drake(model):
     rng = np.random.default_rng(21)
     ref = DrakeReference(model)
     for _ in range(5):
-        q = random_q(rng, model)
+        q = model.random_configuration(rng)
         model.set_configuration(q)
         ref.set(q)
         for name in ALL:
@@ -185,7 +176,7 @@ def test_jacobians_match_pose_finite_differences(model):
     rng = np.random.default_rng(22)
     h = 1e-6
     for _ in range(2):
-        q = random_q(rng, model)
+        q = model.random_configuration(rng)
         model.set_configuration(q)
         JW = {n: model.frame_jacobian(n) for n in ALL}
         JC = {n: model.contact_jacobian(n) for n in ALL}
@@ -212,7 +203,7 @@ def test_centroidal_momentum_matrix_matches_drake(model):
     rng = np.random.default_rng(23)
     ctx = model.plant.CreateDefaultContext()
     for _ in range(5):
-        q = random_q(rng, model)
+        q = model.random_configuration(rng)
         v = rng.normal(size=model.nv)
         model.set_configuration(q)
         model.plant.SetPositions(ctx, q)
@@ -226,7 +217,7 @@ def test_centroidal_momentum_matrix_matches_drake(model):
 def test_residual_matches_drake(model):
     rng = np.random.default_rng(24)
     ref = DrakeReference(model)
-    q = random_q(rng, model)
+    q = model.random_configuration(rng)
     lam = random_lambda(rng, model, ALL)
     tau = rng.normal(size=model.n) * 20
     r = model.equilibrium_residual(tau, ALL, lam, q=q)
@@ -238,7 +229,7 @@ def test_derivative_matches_autodiff(model):
     rng = np.random.default_rng(25)
     worst = 0.0
     for i in range(24):
-        q = random_q(rng, model)
+        q = model.random_configuration(rng)
         k = i % 5
         contacts = list(rng.permutation(ALL)[:k])
         lam = random_lambda(rng, model, contacts)
@@ -259,7 +250,7 @@ def test_derivative_matches_finite_differences(model):
     ref = DrakeReference(model)
     h = 1e-6
     for _ in range(2):
-        q = random_q(rng, model)
+        q = model.random_configuration(rng)
         lam = random_lambda(rng, model, ALL)
         D = model.equilibrium_derivative(ALL, lam, q=q)
         fd = np.empty_like(D)
@@ -279,7 +270,7 @@ def test_flexible_equilibrium_blocks_match_finite_differences(model):
     ref = DrakeReference(model)
     K, S = model.K, model.S
     for contacts in (ALL, ["left_foot", "right_foot"]):
-        q = random_q(rng, model)
+        q = model.random_configuration(rng)
         lam = random_lambda(rng, model, contacts)
         theta_cmd = model.joint_positions(q) + rng.normal(size=model.n) * 0.01
 
@@ -310,7 +301,7 @@ def test_command_change_eq7_restores_joint_equilibrium(model):
     rng = np.random.default_rng(28)
     ref = DrakeReference(model)
     K, S = model.K, model.S
-    q = random_q(rng, model)
+    q = model.random_configuration(rng)
     lam = random_lambda(rng, model, ALL)
     theta_cmd = model.joint_positions(q) + rng.normal(size=model.n) * 0.01
     model.set_configuration(q)

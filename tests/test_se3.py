@@ -21,15 +21,6 @@ def _random_rotvec(rng, angle):
     return angle * axis / np.linalg.norm(axis)
 
 
-def _random_q(rng, model):
-    q = model.default_q.copy()
-    q[model.q_index] = rng.uniform(model.lower, model.upper)
-    Q = rng.normal(size=4)
-    q[0:4] = Q / np.linalg.norm(Q)
-    q[4:7] = rng.normal(size=3)
-    return q
-
-
 def test_exp_matches_drake_angle_axis():
     rng = np.random.default_rng(1)
     for angle in [1e-9, 1e-5, 0.3, 1.5, 3.0, math.pi - 1e-6]:
@@ -101,7 +92,7 @@ def test_quaternion_round_trip():
 
 def test_integrate_keeps_unit_quaternion(model):
     rng = np.random.default_rng(5)
-    q = _random_q(rng, model)
+    q = model.random_configuration(rng)
     for _ in range(500):
         v = rng.normal(size=model.nv) * 5.0
         q = se3.integrate(q, v, 0.01)
@@ -112,7 +103,7 @@ def test_integrate_matches_drake_qdot_map(model):
     rng = np.random.default_rng(6)
     plant, ctx = model.plant, model.plant.CreateDefaultContext()
     for _ in range(10):
-        q = _random_q(rng, model)
+        q = model.random_configuration(rng)
         v = rng.normal(size=model.nv)
         plant.SetPositions(ctx, q)
         qdot = plant.MapVelocityToQDot(ctx, v)
@@ -129,7 +120,7 @@ def test_integrate_matches_drake_qdot_map(model):
 def test_difference_inverts_integrate(model):
     rng = np.random.default_rng(7)
     for _ in range(20):
-        q0 = _random_q(rng, model)
+        q0 = model.random_configuration(rng)
         v = rng.normal(size=model.nv)
         q1 = se3.integrate(q0, v, 0.5)
         np.testing.assert_allclose(se3.difference(q1, q0), 0.5 * v, atol=1e-12)
