@@ -32,6 +32,7 @@ trial index) and at the end writes ``OUT/success.csv``, ``OUT/success.md`` and
 import concurrent.futures
 import csv
 import dataclasses
+import functools
 import math
 import multiprocessing
 import time
@@ -55,7 +56,7 @@ VARIANT_CONTROLLER = {
 TRIAL_COLUMNS = ("variant", "velocity_cm_s", "mass_kg", "trial", "success", "fell",
                  "fell_at_s", "completed", "sim_time_s", "duration_s", "wall_time_s",
                  "distance_m", "direction_x", "direction_y", "direction_z",
-                 "min_base_height_m", "max_base_tilt_deg", "max_torque_ratio", "error")
+                 "min_base_height_m", "max_base_tilt_deg", "max_torque_ratio", "commit", "error")
 
 
 @dataclasses.dataclass
@@ -266,14 +267,19 @@ def trial_target(cfg: GridConfig, trial: int) -> tuple[float, tuple]:
 
 
 def enumerate_trials(cfg: GridConfig, base_scenario: str | Path) -> list[Trial]:
-    """Every trial of the grid, variant-major (variant, velocity, mass, trial index)."""
+    """Every trial of the grid, trial-index-major (trial index, variant, velocity, mass).
+
+    Trial 0 of every cell comes first, then trial 1 of every cell, ...: a grid run in
+    parts (interrupted and resumed) covers every cell at each stage, with the same number
+    of trials per cell (within one).
+    """
     p = cfg.protocol
     trials = []
     targets = [trial_target(cfg, i) for i in range(cfg.trials_per_cell)]
-    for variant in cfg.variants:
-        for v in cfg.velocities_cm_s:
-            for m in cfg.masses_kg:
-                for i, (d, u) in enumerate(targets):
+    for i, (d, u) in enumerate(targets):
+        for variant in cfg.variants:
+            for v in cfg.velocities_cm_s:
+                for m in cfg.masses_kg:
                     trials.append(Trial(variant, float(v), float(m), i, str(base_scenario),
                                         d, u, p.start_s, p.hold_s, p.settle_s,
                                         p.load_time_s, p.effector))
@@ -343,8 +349,24 @@ def trial_row(trial: Trial, m: dict, *, wall_time_s: float) -> dict:
         "min_base_height_m": m.get("min_base_height_m", ""),
         "max_base_tilt_deg": m.get("max_base_tilt_deg", ""),
         "max_torque_ratio": m.get("max_torque_ratio", ""),
+        "commit": _git_commit(),
         "error": m.get("error") or "",
     }
+
+
+@functools.lru_cache(maxsize=1)
+def _git_commit() -> str:
+    """The source's git commit (with ``+dirty`` if modified), "" outside a checkout."""
+    import subprocess
+    here = Path(__file__).resolve().parent
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=here,
+                              capture_output=True, text=True, timeout=10, check=True)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               cwd=here, capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return ""
+    return head.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
 
 
 # -- the runner -------------------------------------------------------------------------

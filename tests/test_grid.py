@@ -71,6 +71,10 @@ def test_trial_targets_and_scenario(tmp_path):
         d, u = next(iter(s))
         assert 0.35 <= d <= 0.45 and abs(sum(c * c for c in u) - 1) < 1e-6 and u[0] > 0.8
     assert grid.enumerate_trials(cfg, base) == trials  # reproducible
+    # Trial-index-major: any prefix of a run in parts covers the cells evenly.
+    n_cells = 5 * 5 * 3
+    assert [t.trial for t in trials] == [i for i in range(3) for _ in range(n_cells)]
+    assert len({(t.variant, t.velocity_cm_s, t.mass_kg) for t in trials[:n_cells]}) == n_cells
     t = next(t for t in trials if t.variant == "open_loop" and t.mass_kg == 6.0)
     sc = load_scenario(base, overrides=grid.trial_overrides(t))
     assert not sc.pipeline.controller.enabled and sc.pipeline.enabled
