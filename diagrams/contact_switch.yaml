@@ -12,9 +12,13 @@ duration_s: 36.0
 station:
   props:
     # Measured from the station: at the default posture the right ball hand's centre is
-    # at y = -0.372 (ball r = 5 cm), so its surface is at y = -0.422; the wall face at
-    # y = -0.421 touches it (1 mm) without preloading the arm.
-    - !SideWall {y_face: -0.421, height: 2.0, length: 1.0, x_center: 0.275}
+    # at y = -0.372 (ball r = 5 cm), so its surface is at y = -0.422. The wall face at
+    # y = -0.418 presses it 4 mm: ~10 N measured at the start, the Retargeting's initial
+    # lambda_d of the hand. (Was -0.421, a 1 mm touch: the hand then read ~0 N until
+    # t = 3 s while lambda_d asked 10 N, the feet carried the difference, and the
+    # 30 N foot error released at the start of the transfer at up to 94 N/s; with
+    # -0.419 / -0.417 the hand read 7 / 13 N.)
+    - !SideWall {y_face: -0.418, height: 2.0, length: 1.0, x_center: 0.275}
 pipeline:
   enabled: true
   initial_contacts: [left_foot, right_foot, right_hand]

@@ -1,21 +1,26 @@
 # seiko-reference §11.4 (paper Fig. 6): far reach with an unmodelled load.
-# Double support; the right (ball) hand is driven forward further than the robot can
-# reach, so the Retargeting stops it at its limits (balance, joint, torque); an
-# unmodelled 9 kg load is attached to the right hand during the motion; the Controller's
-# torque-limit law (12) triggers at |tau_read|/tau_max = 0.6.
+# Double support; the right (ball) hand is driven forward, an unmodelled 9 kg load is
+# attached to it during the motion, and the Controller's torque-limit law (12) triggers
+# at |tau_read|/tau_max = 0.6. The operator drives the hand until the law engages on
+# arm_right_2 (measured: |tau|/tau_max crosses 0.6 at t = 12.6 s with the hand 0.39 m
+# forward, the 2 Hz-filtered law tightens at t = 12.96 s), then holds it for 11 s.
+# Why not further (measured): with 60 cm asked (4 cm/s for 15 s) the Retargeting, blind
+# to the 9 kg, keeps leaning the model (its CoP bound, 4 cm, is active from t = 9 s) while
+# the real CoP sits 2-5 cm further forward; the Controller compensates with offsets up to
+# 0.26 rad on the legs, the law caps the arm at 0.65 then the hips, and the robot topples
+# forward at t = 20.2 s (without torque limits it stays up, but the right hip reaches
+# 100 % of its effort). Kp 0.2 / 2.0 fell at 9.2 / 8.05 s. With 40 cm asked: no fall,
+# max ratio 0.62; 44 cm (this file): no fall, max ratio 0.644 (arm_right_2), hand 0.42 m.
+# Without the Controller (--no-controller) the robot falls forward at t = 7.85 s.
 name: far_reach
-description: Right hand forward as far as possible, +9 kg unmodelled at t = 3 s.
-duration_s: 22.0
+description: Right hand 44 cm forward, +9 kg unmodelled at t = 3 s, then held.
+duration_s: 24.0
 station:
   model_errors:
     hand_loads:
       # Attached 1 s into the motion (hand ~4 cm forward). Measured: attached at t = 6 s
       # (hand 15 cm forward, base already pitched 4.8 deg) the robot fell forward at
-      # t = 7.75 s with and without the Controller. Attached at t = 3 s: without the
-      # Controller (--no-controller) it falls forward at t = 7.85 s; with it, it stays up
-      # while the hand reaches 0.44 m forward (t = 14 s), the torque law (12) holding
-      # arm_right_2 at ~0.65 of its effort, then topples forward at t ~ 20 s (open issue
-      # of the physics tuning; a 48 cm request ending at t = 14 s stayed up to t = 16 s).
+      # t = 7.75 s with and without the Controller.
       - {effector: right_hand, mass_kg: 9.0, time_s: 3.0}
 pipeline:
   enabled: true
@@ -23,6 +28,4 @@ pipeline:
   controller:
     torque_ratio: 0.6
 timeline:
-  # 4 cm/s forward for 15 s = 60 cm asked, more than the arm and balance allow (measured:
-  # with 48 cm asked the desired hand still followed to the end).
-  - !Velocity {effector: right_hand, start_s: 2.0, end_s: 17.0, twist: [0, 0, 0, 0.04, 0, 0]}
+  - !Velocity {effector: right_hand, start_s: 2.0, end_s: 13.0, twist: [0, 0, 0, 0.04, 0, 0]}

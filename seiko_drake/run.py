@@ -25,6 +25,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
+from seiko_drake.metrics import experiment_metrics, sagittal_rate
 from seiko_drake.scenario import Scenario, dump_scenario
 from seiko_drake.station import TalosStation
 from seiko_drake.timeline import (
@@ -176,9 +177,11 @@ def graphviz(scenario: Scenario) -> str:
 
 
 def run_scenario(scenario: Scenario, *, meshcat=None, record_dir: str | Path | None = None,
-                 progress: bool = True, duration_s: float | None = None) -> dict:
-    """Simulates the scenario and returns its metrics (also written to record_dir)."""
-    if record_dir is not None and meshcat is None:
+                 progress: bool = True, duration_s: float | None = None,
+                 replay: bool = True) -> dict:
+    """Simulates the scenario and returns its metrics (also written to record_dir, with
+    the logs, plots and, if ``replay``, a Meshcat ``replay.html``)."""
+    if record_dir is not None and meshcat is None and replay:
         from pydrake.geometry import Meshcat
         meshcat = Meshcat()
     built = build_scenario(scenario, meshcat=meshcat)
@@ -256,8 +259,7 @@ def run_scenario(scenario: Scenario, *, meshcat=None, record_dir: str | Path | N
     metrics.update(_torque_metrics(station, logs))
     if built.pipeline is not None:
         metrics.update(_pipeline_metrics(built, root, logs))
-    if any(isinstance(e, ExternalPush) for e in scenario.timeline):
-        metrics.update(_damping_metrics(scenario, logs))
+    metrics.update(experiment_metrics(scenario, logs, fell_at_s=fell_at))
 
     if record_dir is not None:
         out = Path(record_dir)
@@ -419,74 +421,6 @@ def _pipeline_metrics(built: BuiltScenario, root, logs: dict) -> dict:
     return m
 
 
-def _damping_metrics(scenario: Scenario, logs: dict) -> dict:
-    """Logarithmic decrement of the sagittal (world y) IMU angular velocity after each
-    external push (seiko-reference §11.3): delta = 2 mean ln(|w_i| / |w_i+1|) over
-    successive extrema (half periods), the first four above 10 % of the first one."""
-    t = logs["time"]
-    w = _sagittal_rate(logs)
-    pushes = sorted([e for e in scenario.timeline if isinstance(e, ExternalPush)],
-                    key=lambda e: e.start_s)
-    deltas, peaks = [], []
-    for i, e in enumerate(pushes):
-        t0 = e.start_s + e.duration_s
-        t1 = pushes[i + 1].start_s if i + 1 < len(pushes) else t[-1]
-        t1 = min(t1, t0 + 3.0)
-        mask = (t >= t0) & (t < t1)
-        delta, peak = _log_decrement(w[mask])
-        peaks.append(peak)
-        if delta is not None:
-            deltas.append(delta)
-    out = {"push_count": len(pushes),
-           "push_peak_sagittal_rate_rad_s": [float(p) if p is not None else None for p in peaks],
-           "log_decrement_per_push": [float(d) for d in deltas]}
-    if deltas:
-        d = np.asarray(deltas)
-        out.update({"log_decrement_median": float(np.median(d)),
-                    "log_decrement_p20": float(np.percentile(d, 20)),
-                    "log_decrement_p80": float(np.percentile(d, 80)),
-                    "damping_ratio_median": float(np.median(d / np.sqrt(4 * np.pi ** 2 + d ** 2)))})
-    else:
-        out["log_decrement_median"] = None
-    return out
-
-
-def _sagittal_rate(logs: dict) -> np.ndarray:
-    """The gyroscope rotated to world, its y (pitch, sagittal-plane) component."""
-    from seiko_drake.se3 import quat_to_rotation
-    w_I = logs["imu_angular_velocity"]
-    q = logs["imu_orientation"]
-    return np.array([(quat_to_rotation(qi) @ wi)[1] for qi, wi in zip(q, w_I)])
-
-
-def _log_decrement(w: np.ndarray):
-    if len(w) < 5:
-        return None, None
-    # Local extrema of the signal (sign changes of its difference).
-    d = np.diff(w)
-    idx = np.flatnonzero(np.sign(d[1:]) != np.sign(d[:-1])) + 1
-    if not len(idx):
-        return None, float(np.max(np.abs(w)))
-    amps = np.abs(w[idx])
-    first = int(np.argmax(amps))
-    amps = amps[first:]
-    signs = np.sign(w[idx][first:])
-    # Keep alternating-sign extrema (one per half period), the largest of each run.
-    seq = []
-    for a, s in zip(amps, signs):
-        if seq and seq[-1][1] == s:
-            if a > seq[-1][0]:
-                seq[-1] = (a, s)
-        else:
-            seq.append((a, s))
-    a = np.array([x[0] for x in seq])
-    peak = float(a[0])
-    a = a[a > 0.1 * peak][:5]
-    if len(a) < 2:
-        return None, peak
-    return float(2.0 * np.mean(np.log(a[:-1] / a[1:]))), peak
-
-
 # -- plots ------------------------------------------------------------------------------
 def _plots(out: Path, built: BuiltScenario, logs: dict) -> None:
     import matplotlib
@@ -615,7 +549,7 @@ def _torque_axes(ax, station, logs, pipeline_cfg):
 def _imu_plot(out, scenario, logs, plt):
     t = logs["time"]
     fig, ax = plt.subplots(1, 1, figsize=(9, 4))
-    ax.plot(t, _sagittal_rate(logs), lw=0.8, label="gyro, world y (sagittal)")
+    ax.plot(t, sagittal_rate(logs), lw=0.8, label="gyro, world y (sagittal)")
     for e in scenario.timeline:
         if isinstance(e, ExternalPush):
             ax.axvspan(e.start_s, e.start_s + e.duration_s, color="red", alpha=0.2)

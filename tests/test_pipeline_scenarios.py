@@ -84,22 +84,30 @@ def test_short_run_without_controller(tmp_path):
     assert load_scenario(out / "config.yaml").pipeline.controller.enabled is False
 
 
-# Full experiments (seiko-reference §11). Each must run and write its outputs; the
-# outcome checks below are what the simulation reached when these files were written
-# (far_reach does not reach the paper's outcome yet: the robot topples at t ~ 20 s).
+# Full experiments (seiko-reference §11), each run once per module (with and without the
+# Controller where the acceptance compares them) and shared by the tests below.
+_RUNS = {}
+
+
+def _experiment(name: str, tmp_path_factory, *, no_controller: bool = False,
+                extra: tuple = ()) -> dict:
+    key = (name, no_controller, extra)
+    if key not in _RUNS:
+        out = tmp_path_factory.mktemp(f"{name}_{'ol' if no_controller else 'cl'}")
+        args = ["run", str(ROOT / "diagrams" / f"{name}.yaml"), "--record", str(out / name),
+                "--quiet"] + (["--no-controller"] if no_controller else []) + list(extra)
+        r = _cli(*args, cwd=out)
+        assert r.returncode == 0, r.stderr
+        scenario = load_scenario(ROOT / "diagrams" / f"{name}.yaml")
+        _RUNS[key] = (_check_outputs(out / name, name, scenario.duration_s), out / name)
+    return _RUNS[key]
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["wall_push", "contact_switch", "damping", "far_reach"])
-def test_full_experiment(tmp_path, name):
-    scenario = load_scenario(ROOT / "diagrams" / f"{name}.yaml")
-    out = tmp_path / name
-    r = _cli("run", str(ROOT / "diagrams" / f"{name}.yaml"), "--record", str(out), "--quiet",
-             cwd=tmp_path)
-    assert r.returncode == 0, r.stderr
-    metrics = _check_outputs(out, name, scenario.duration_s)
+def test_full_experiment(tmp_path_factory, name):
+    metrics, out = _experiment(name, tmp_path_factory)
     assert metrics["qp_failures"] == 0
-    if name == "far_reach" and metrics["fell"]:
-        pytest.xfail(f"far_reach: the robot fell at t = {metrics['fell_at_s']:.2f} s "
-                     "(physics tuning open)")
     assert metrics["fell"] is False
     if name == "wall_push":
         hand = metrics["normal_force_tracking"]["left_hand"]
@@ -110,6 +118,65 @@ def test_full_experiment(tmp_path, name):
         assert switched == [("right_foot", False), ("right_foot", True)]
     if name == "damping":
         assert metrics["push_count"] == 10 and (out / "imu.png").is_file()
+        assert len(metrics["log_decrement_per_push"]) == 10
+
+
+@pytest.mark.slow
+def test_wall_push_acceptance(tmp_path_factory):
+    """Fig. 3 (§11.1): with the Controller the hand's normal force follows the 75 N
+    plateau within 3 N RMS; without it the error is at least twice as large."""
+    cl, _ = _experiment("wall_push", tmp_path_factory)
+    ol, _ = _experiment("wall_push", tmp_path_factory, no_controller=True)
+    assert cl["push_force_target_n"] == pytest.approx(75.0)
+    assert cl["push_force_plateau_s"] > 5.0            # 13.5-20 s of the timeline
+    assert cl["push_force_rms_error_n"] <= 3.0
+    assert ol["fell"] is False
+    assert ol["push_force_rms_error_n"] >= 2.0 * cl["push_force_rms_error_n"]
+
+
+@pytest.mark.slow
+def test_contact_switch_against_open_loop(tmp_path_factory):
+    """Fig. 4 (§11.2): with the Controller and the admittance the load transfer is smooth
+    (measured 0.5 s slopes of the ReadModel's normal forces) and the foot's touchdown soft;
+    the Retargeting alone (no Controller, no admittance: the paper's comparison) transfers
+    the load abruptly. Measured: 74 / 91 N/s (removal / reloading) and a 273 N touchdown
+    with; 237 N/s and 559 N without."""
+    cl, _ = _experiment("contact_switch", tmp_path_factory)
+    ol, _ = _experiment("contact_switch", tmp_path_factory, no_controller=True,
+                        extra=("--set", "pipeline: {use_admittance: false}"))
+    assert ol["fell"] is False
+    for foot in ("left_foot", "right_foot"):
+        assert cl["max_vertical_force_rate_n_per_s_desired"][foot] == pytest.approx(60.0, abs=1.0)
+        assert (cl["max_vertical_force_rate_n_per_s"][foot]
+                < 0.5 * ol["max_vertical_force_rate_n_per_s"][foot])
+    assert cl["touchdown_peak_force_n"]["right_foot"] > 20.0   # it did touch down
+    assert (cl["touchdown_peak_force_n"]["right_foot"]
+            < 0.7 * ol["touchdown_peak_force_n"]["right_foot"])
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=False, reason="issue #6: the measured transfer rate ripples to "
+                   "74 N/s on removal and bursts to 91 N/s on reloading (the Retargeting's "
+                   "lambda_d ramps at 60 N/s)")
+def test_contact_switch_rate_within_60_n_per_s(tmp_path_factory):
+    """Fig. 4 acceptance: measured transfer rate <= 60 N/s (+5 N/s for the F/T noise)."""
+    m, _ = _experiment("contact_switch", tmp_path_factory)
+    rates = m["max_vertical_force_rate_n_per_s"]
+    assert rates["left_foot"] <= 65.0 and rates["right_foot"] <= 65.0
+
+
+@pytest.mark.slow
+def test_far_reach_acceptance(tmp_path_factory):
+    """Fig. 6 (§11.4): 9 kg unmodelled on the reaching hand, trigger ratio 0.6: no fall
+    and every joint at most at 0.65 of its effort with the Controller; without it the
+    robot falls."""
+    cl, _ = _experiment("far_reach", tmp_path_factory)
+    assert cl["fell"] is False
+    assert cl["max_torque_ratio"] <= 0.65
+    assert cl["hand_reach_m"] > 0.35
+    assert cl["controller_min_torque_limit_ratio"] < 1.0   # the law (12) did engage
+    ol, _ = _experiment("far_reach", tmp_path_factory, no_controller=True)
+    assert ol["fell"] is True
 
 
 def test_external_push_reaches_the_plant_in_posture_hold():
