@@ -67,10 +67,12 @@ def _cmd_grid(args) -> int:
     from seiko_drake.grid import load_grid_config, overall, run_grid
     cfg, base = load_grid_config(args.config, quick=args.quick)
     t0 = time.perf_counter()
-    result = run_grid(cfg, base, args.out, workers=args.workers, progress=not args.quiet)
+    result = run_grid(cfg, base, args.out, workers=args.workers, progress=not args.quiet,
+                      limit=args.limit)
     out = Path(args.out)
     print(f"grid: {result['ran']} trials run, {result['skipped']} already in "
-          f"{out / 'trials.csv'}, {time.perf_counter() - t0:.1f} s wall")
+          f"{out / 'trials.csv'}, {result['remaining']} left, "
+          f"{time.perf_counter() - t0:.1f} s wall")
     for variant, cells in result["summary"].items():
         s, n = overall(cells)
         print(f"  {variant}: {s}/{n} succeeded")
@@ -108,6 +110,9 @@ def build_parser() -> argparse.ArgumentParser:
                       "heatmap.png")
     grid.add_argument("--quick", action="store_true",
                       help="the config's tiny 'quick' grid (CI)")
+    grid.add_argument("--limit", type=int, metavar="N",
+                      help="run at most N of the remaining trials (a part of a long grid; "
+                      "trial index first: N = the number of cells adds one per cell)")
     grid.add_argument("--quiet", action="store_true", help="no progress bar")
     grid.set_defaults(func=_cmd_grid)
     return parser

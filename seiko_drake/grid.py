@@ -412,13 +412,17 @@ def _check_same_grid(out: Path, cfg: GridConfig) -> None:
 
 def run_grid(cfg: GridConfig, base_scenario: str | Path, out_dir: str | Path, *,
              workers: int = 1, trial_fn: typing.Callable[[Trial], dict] = run_trial,
-             progress: bool = True) -> dict:
+             progress: bool = True, limit: int | None = None) -> dict:
     """Runs the trials not yet in ``out_dir/trials.csv`` and writes the summaries.
 
     ``workers <= 1`` runs them one after the other in this process; otherwise in a
-    ``ProcessPoolExecutor`` (spawned workers; ``trial_fn`` must be picklable). Returns
-    ``{"total", "skipped", "ran", "summary"}``.
+    ``ProcessPoolExecutor`` (spawned workers; ``trial_fn`` must be picklable).
+    ``limit``: run at most this many of the remaining trials (in order: trial index
+    first, so ``limit`` = the number of cells adds one trial to every cell), to run a
+    long grid in parts. Returns ``{"total", "skipped", "ran", "remaining", "summary"}``.
     """
+    if limit is not None and limit < 0:
+        raise ConfigError(f"limit must be >= 0, got {limit}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     _check_same_grid(out, cfg)
@@ -426,10 +430,13 @@ def run_grid(cfg: GridConfig, base_scenario: str | Path, out_dir: str | Path, *,
     trials = enumerate_trials(cfg, base_scenario)
     done = done_keys(read_trials_csv(trials_csv))
     todo = [t for t in trials if t.key not in done]
+    skipped = len(trials) - len(todo)
+    if limit is not None:
+        todo = todo[:limit]
     bar = None
     if progress:
         from tqdm import tqdm
-        bar = tqdm(total=len(trials), initial=len(trials) - len(todo), unit="trial",
+        bar = tqdm(total=skipped + len(todo), initial=skipped, unit="trial",
                    desc="grid", smoothing=0.0)
     appender = _CsvAppender(trials_csv)
     try:
@@ -457,8 +464,8 @@ def run_grid(cfg: GridConfig, base_scenario: str | Path, out_dir: str | Path, *,
         if bar is not None:
             bar.close()
     summary = write_summaries(out, cfg)
-    return {"total": len(trials), "skipped": len(trials) - len(todo), "ran": len(todo),
-            "summary": summary}
+    return {"total": len(trials), "skipped": skipped, "ran": len(todo),
+            "remaining": len(trials) - skipped - len(todo), "summary": summary}
 
 
 # -- summaries --------------------------------------------------------------------------

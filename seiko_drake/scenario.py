@@ -115,8 +115,10 @@ class Scenario:
                         "commands the SEIKO Retargeting: it needs pipeline.enabled: true")
 
 
-def load_scenario(path: str | Path | None = None, *, overrides: str | None = None) -> Scenario:
-    """Loads a scenario file, then applies an optional inline YAML override string."""
+def load_scenario(path: str | Path | None = None, *,
+                  overrides: str | typing.Sequence[str] | None = None) -> Scenario:
+    """Loads a scenario file, then applies optional inline YAML override strings (one, or
+    several applied in order; a later one wins)."""
     scenario = Scenario()
     try:
         if path is not None:
@@ -124,8 +126,9 @@ def load_scenario(path: str | Path | None = None, *, overrides: str | None = Non
             if not path.is_file():
                 raise ConfigError(f"scenario file not found: {str(path)!r}")
             scenario = yaml_load_typed(schema=Scenario, filename=str(path), defaults=scenario)
-        if overrides:
-            scenario = yaml_load_typed(schema=Scenario, data=overrides, defaults=scenario)
+        for text in ([overrides] if isinstance(overrides, str) else overrides or []):
+            if text:
+                scenario = yaml_load_typed(schema=Scenario, data=text, defaults=scenario)
     except ConfigError:
         raise
     except Exception as e:  # yaml_load_typed raises RuntimeError/ValueError with the key

@@ -121,8 +121,14 @@ def test_run_grid_resumes(tmp_path):
             w.writerow(_fake_trial(t))
     # an earlier run of this grid left its config behind
     (out / "grid_config.yaml").write_text(grid.yaml_dump_typed(cfg))
+    # A part of 7 trials: the next ones in order (trial index 0 of the last 7 cells).
+    r = grid.run_grid(cfg, base, out, workers=1, trial_fn=counting, progress=False, limit=7)
+    assert r["skipped"] == 5 and r["ran"] == 7 and r["remaining"] == 12
+    assert calls == [t.key for t in grid.enumerate_trials(cfg, base)[5:12]]
+    assert {k[3] for k in calls} == {0}
+    assert (out / "success.md").is_file()
     r = grid.run_grid(cfg, base, out, workers=1, trial_fn=counting, progress=False)
-    assert r["total"] == 24 and r["skipped"] == 5 and r["ran"] == 19
+    assert r["total"] == 24 and r["skipped"] == 12 and r["ran"] == 12
     assert set(calls).isdisjoint({t.key for t in first})
     rows = grid.read_trials_csv(out / "trials.csv")
     assert len(rows) == 24 and len(grid.done_keys(rows)) == 24

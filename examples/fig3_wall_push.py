@@ -1,0 +1,75 @@
+#!/usr/bin/env python3
+"""Fig. 3 (seiko-reference §11.1): wall push to 75 N, with vs without the Controller.
+
+    python examples/fig3_wall_push.py [--trials 5] [--workers 2] [--out out/fig3_wall_push]
+
+The paper compares 5 trials with the Controller and 5 without; here the trials differ by
+the sensors' noise seed (seiko_drake.experiments.SENSOR_NOISE). Writes
+``OUT/fig3_wall_push.png`` (the left hand's normal force, desired and measured, and the
+left foot's sagittal tangential force, per condition), ``OUT/summary.json`` (the
+metrics per trial: push_force_rms_error_n over the 75 N plateau, over the whole push,
+foot_tangential_rms_error_n, ...) and one record folder per run (trial 0 with a Meshcat
+``replay.html``).
+"""
+import sys
+from pathlib import Path
+
+from seiko_drake import experiments as ex
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO = ROOT / "diagrams" / "wall_push.yaml"
+CONDITIONS = [
+    ex.Condition("controller", "Retargeting + Controller"),
+    ex.Condition("open_loop", "Retargeting only", ("pipeline: {controller: {enabled: false}}",)),
+]
+KEYS = ("push_force_rms_error_n", "push_force_rms_error_whole_push_n",
+        "push_force_plateau_mean_measured_n", "foot_tangential_rms_error_n",
+        "max_torque_ratio", "realtime_factor")
+HAND_N, LEFT_FOOT_FX = 14, 3   # indices in the stacked 18-vector lambda
+
+
+def figure(results, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    groups = ex.by_condition(results)
+    fig, axes = plt.subplots(2, len(groups), figsize=(6 * len(groups), 6.5), sharex=True,
+                             sharey="row", squeeze=False)
+    for col, rs in enumerate(groups.values()):
+        ax = axes[0, col]
+        ex.plot_trials(ax, rs, lambda L: L["lambda_read"][:, HAND_N], label="measured",
+                       color="tab:orange", desired=lambda L: L["lambda_d"][:, HAND_N],
+                       desired_label="lambda_d")
+        ax.set_title(rs[0].condition.label)
+        ax.set_ylabel("left hand normal force [N]")
+        ax.legend(loc="upper left", fontsize=8)
+        ax = axes[1, col]
+        ex.plot_trials(ax, rs, lambda L: L["lambda_read"][:, LEFT_FOOT_FX], label="measured",
+                       color="tab:blue", desired=lambda L: L["lambda_d"][:, LEFT_FOOT_FX],
+                       desired_label="lambda_d")
+        ax.set_ylabel("left foot sagittal f_x [N]")
+        ax.set_xlabel("time [s]")
+        ax.legend(loc="lower left", fontsize=8)
+    fig.suptitle("Wall push (paper Fig. 3): hand normal force and foot tangential force")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    args = ex.example_parser(__doc__.splitlines()[0], trials=5,
+                             out="out/fig3_wall_push").parse_args(argv)
+    conditions = ex.conditions_with_noise(CONDITIONS, not args.no_noise)
+    jobs = ex.run_trials(SCENARIO, conditions, args.trials, args.out, workers=args.workers,
+                         duration_s=args.duration, progress=not args.quiet)
+    results = ex.load_trials(jobs)
+    summary = ex.summarize(results, KEYS)
+    ex.write_summary(args.out, summary, " ".join(["python"] + sys.argv))
+    figure(results, Path(args.out) / "fig3_wall_push.png")
+    ex.print_summary(summary, KEYS)
+    print(f"wrote {Path(args.out) / 'fig3_wall_push.png'} and {Path(args.out) / 'summary.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,82 @@
+#!/usr/bin/env python3
+"""Fig. 4 (seiko-reference §11.2): right-foot contact switch, with vs without Controller.
+
+    python examples/fig4_contact_switch.py [--trials 1] [--workers 2] [--out out/fig4_contact_switch]
+
+Both feet and the right hand (on a side wall) start in contact; the right foot is
+disabled (its load ramps down at <= 60 N/s), lifted, lowered and re-enabled. The paper
+compares the full pipeline with the Retargeting alone, without the Controller and
+without the admittance (14). Writes ``OUT/fig4_contact_switch.png`` (vertical lambda_d
+vs measured per contact, and the right foot's desired and measured height),
+``OUT/summary.json`` (max_vertical_force_rate_n_per_s per foot in the transfer windows,
+touchdown_peak_force_n, ...) and one record folder per run.
+"""
+import sys
+from pathlib import Path
+
+from seiko_drake import experiments as ex
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO = ROOT / "diagrams" / "contact_switch.yaml"
+CONDITIONS = [
+    ex.Condition("controller", "Retargeting + Controller + admittance"),
+    ex.Condition("open_loop", "Retargeting only (no Controller, no admittance)",
+                 ("pipeline: {controller: {enabled: false}, use_admittance: false}",)),
+]
+KEYS = ("max_vertical_force_rate_n_per_s.left_foot", "max_vertical_force_rate_n_per_s.right_foot",
+        "touchdown_peak_force_n.right_foot", "max_base_tilt_deg", "max_torque_ratio",
+        "realtime_factor")
+NORMAL = {"left foot": 5, "right foot": 11, "right hand": 17}
+RIGHT_FOOT_Z = 5   # effector_position columns: 3 k + 2, k = 1
+
+
+def figure(results, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    groups = ex.by_condition(results)
+    rows = len(NORMAL) + 1
+    fig, axes = plt.subplots(rows, len(groups), figsize=(6 * len(groups), 2.3 * rows + 0.6),
+                             sharex=True, sharey="row", squeeze=False)
+    for col, rs in enumerate(groups.values()):
+        for row, (name, j) in enumerate(NORMAL.items()):
+            ax = axes[row, col]
+            ex.plot_trials(ax, rs, lambda L, j=j: L["lambda_read"][:, j], label="measured",
+                           color="tab:orange", desired=lambda L, j=j: L["lambda_d"][:, j],
+                           desired_label="lambda_d")
+            ax.set_ylabel(f"{name} f_n [N]")
+            if row == 0:
+                ax.set_title(rs[0].condition.label)
+                ax.legend(loc="best", fontsize=7)
+        ax = axes[-1, col]
+        z0 = lambda L: L["effector_position"][0, RIGHT_FOOT_Z]
+        ex.plot_trials(ax, rs, lambda L: L["effector_position"][:, RIGHT_FOOT_Z] - z0(L),
+                       label="measured", color="tab:green",
+                       desired=lambda L: L["effector_position_d"][:, RIGHT_FOOT_Z]
+                       - L["effector_position_d"][0, RIGHT_FOOT_Z])
+        ax.set_ylabel("right foot z - start [m]")
+        ax.set_xlabel("time [s]")
+        ax.legend(loc="best", fontsize=7)
+    fig.suptitle("Contact switch of the right foot (paper Fig. 4)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    args = ex.example_parser(__doc__.splitlines()[0], trials=1,
+                             out="out/fig4_contact_switch").parse_args(argv)
+    conditions = ex.conditions_with_noise(CONDITIONS, not args.no_noise)
+    jobs = ex.run_trials(SCENARIO, conditions, args.trials, args.out, workers=args.workers,
+                         duration_s=args.duration, progress=not args.quiet)
+    results = ex.load_trials(jobs)
+    summary = ex.summarize(results, KEYS)
+    ex.write_summary(args.out, summary, " ".join(["python"] + sys.argv))
+    figure(results, Path(args.out) / "fig4_contact_switch.png")
+    ex.print_summary(summary, KEYS)
+    print(f"wrote {Path(args.out) / 'fig4_contact_switch.png'} and {Path(args.out) / 'summary.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

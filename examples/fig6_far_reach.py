@@ -1,0 +1,84 @@
+#!/usr/bin/env python3
+"""Fig. 6 (seiko-reference §11.4): far reach with a 9 kg unmodelled hand load.
+
+    python examples/fig6_far_reach.py [--trials 1] [--workers 2] [--out out/fig6_far_reach]
+
+Double support, the right hand driven 44 cm forward, +9 kg on it at t = 3 s (not in the
+model), torque-law trigger ratio 0.6; with vs without the Controller. Writes
+``OUT/fig6_far_reach.png`` (joint torque ratios |tau|/tau_max: the largest and the arm
+and hips; the feet's normal force, desired and measured) and ``OUT/summary.json``
+(fell, max_torque_ratio, hand_reach_m, ...) and one record folder per run.
+"""
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from seiko_drake import experiments as ex
+from seiko_drake.robot import load_robot_description
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO = ROOT / "diagrams" / "far_reach.yaml"
+CONDITIONS = [
+    ex.Condition("controller", "Retargeting + Controller (torque law r = 0.6)"),
+    ex.Condition("open_loop", "Retargeting only", ("pipeline: {controller: {enabled: false}}",)),
+]
+KEYS = ("hand_reach_m", "max_torque_ratio", "fell_at_s", "controller_min_torque_limit_ratio",
+        "max_base_tilt_deg")
+JOINTS = ("arm_right_2_joint", "leg_left_3_joint", "leg_right_3_joint")
+FEET_N = {"left foot": 5, "right foot": 11}
+
+
+def figure(results, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    robot = load_robot_description()
+    names = list(robot.joint_names)
+    effort = np.asarray(robot.effort)
+    groups = ex.by_condition(results)
+    fig, axes = plt.subplots(3, len(groups), figsize=(6 * len(groups), 8.5), sharex=True,
+                             sharey="row", squeeze=False)
+    for col, rs in enumerate(groups.values()):
+        ax = axes[0, col]
+        ratio = lambda L: np.abs(L["joint_torque"]) / effort
+        ex.plot_trials(ax, rs, lambda L: ratio(L).max(axis=1), label="max over joints",
+                       color="k")
+        for j, c in zip(JOINTS, ("tab:blue", "tab:orange", "tab:green")):
+            i = names.index(j)
+            ex.plot_trials(ax, rs, lambda L, i=i: ratio(L)[:, i], label=j, color=c)
+        ax.axhline(0.6, color="r", ls="--", lw=0.8, label="trigger r = 0.6")
+        ax.set_ylabel("|tau| / tau_max")
+        ax.set_title(rs[0].condition.label)
+        ax.legend(loc="upper left", fontsize=7)
+        for row, (name, j) in enumerate(FEET_N.items(), start=1):
+            ax = axes[row, col]
+            ex.plot_trials(ax, rs, lambda L, j=j: L["lambda_read"][:, j], label="measured",
+                           color="tab:orange", desired=lambda L, j=j: L["lambda_d"][:, j],
+                           desired_label="lambda_d")
+            ax.set_ylabel(f"{name} f_z [N]")
+            ax.legend(loc="lower left", fontsize=7)
+        axes[-1, col].set_xlabel("time [s]")
+    fig.suptitle("Far reach with a 9 kg unmodelled load (paper Fig. 6)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    args = ex.example_parser(__doc__.splitlines()[0], trials=1,
+                             out="out/fig6_far_reach").parse_args(argv)
+    conditions = ex.conditions_with_noise(CONDITIONS, not args.no_noise)
+    jobs = ex.run_trials(SCENARIO, conditions, args.trials, args.out, workers=args.workers,
+                         duration_s=args.duration, progress=not args.quiet)
+    results = ex.load_trials(jobs)
+    summary = ex.summarize(results, KEYS)
+    ex.write_summary(args.out, summary, " ".join(["python"] + sys.argv))
+    figure(results, Path(args.out) / "fig6_far_reach.png")
+    ex.print_summary(summary, KEYS)
+    print(f"wrote {Path(args.out) / 'fig6_far_reach.png'} and {Path(args.out) / 'summary.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
