@@ -21,10 +21,10 @@ import dataclasses
 import zlib
 
 import numpy as np
-from pydrake.common.value import Value
+from pydrake.common.value import AbstractValue, Value
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialForce, SpatialVelocity
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from seiko_drake.errors import ConfigError, ModelError
 from seiko_drake.robot import RobotDescription
@@ -126,14 +126,29 @@ class TalosSensors(LeafSystem):
         self._velocities_port = self.DeclareAbstractInputPort(
             "body_spatial_velocities", Value([SpatialVelocity()]))
 
+        # Every F/T wrench and the IMU from ONE evaluation of the plant's reaction forces,
+        # body poses and velocities (each input Eval converts a list of ~60 Drake values
+        # to Python, ~20 us): [wrench k (6) for k in effectors; w_I (3); quaternion (4)].
+        nw = 6 * len(self._ft)
+        self._raw_gyro, self._raw_quat = slice(nw, nw + 3), slice(nw + 3, nw + 7)
+        self._raw = self.DeclareCacheEntry(
+            description="raw_ft_and_imu",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(BasicVector(nw + 7)),
+                calc=self._calc_raw),
+            prerequisites_of_calc={self._reaction_port.ticket(), self._poses_port.ticket(),
+                                   self._velocities_port.ticket()})
         for k, (name, *_rest) in enumerate(self._ft):
             self.DeclareVectorOutputPort(
-                f"wrench_{name}", 6, lambda ctx, out, k=k: self._calc_wrench(ctx, out, k))
+                f"wrench_{name}", 6, lambda ctx, out, k=k: self._calc_wrench(ctx, out, k),
+                prerequisites_of_calc={self._raw.ticket()})
         self.DeclareVectorOutputPort("joint_position", n, self._calc_joint_position)
         self.DeclareVectorOutputPort("joint_velocity", n, self._calc_joint_velocity)
         self.DeclareVectorOutputPort("joint_torque", n, self._calc_joint_torque)
-        self.DeclareVectorOutputPort("imu_angular_velocity", 3, self._calc_gyro)
-        self.DeclareVectorOutputPort("imu_orientation", 4, self._calc_imu_orientation)
+        self.DeclareVectorOutputPort("imu_angular_velocity", 3, self._calc_gyro,
+                                     prerequisites_of_calc={self._raw.ticket()})
+        self.DeclareVectorOutputPort("imu_orientation", 4, self._calc_imu_orientation,
+                                     prerequisites_of_calc={self._raw.ticket()})
 
     # ------------------------------------------------------------------------------
     def _noisy(self, ctx, value: np.ndarray, noise: NoiseConfig, port_tag: str) -> np.ndarray:
@@ -147,18 +162,40 @@ class TalosSensors(LeafSystem):
             out = out + noise.std * rng.standard_normal(value.shape)
         return out
 
+    def _calc_raw(self, ctx, value) -> None:
+        """The noise-free wrenches and IMU signals (see the cache entry above)."""
+        reaction = self._reaction_port.Eval(ctx)
+        poses = self._poses_port.Eval(ctx)
+        raw = np.empty(6 * len(self._ft) + 7)
+        for k, (_name, joint_index, body_index, mass, p_EEcm, gravity) in enumerate(self._ft):
+            F_CJc = reaction[joint_index]
+            torque = -F_CJc.rotational()
+            force = -F_CJc.translational()
+            if mass > 0.0:
+                # The link's own weight (at its CoM) is tared, as a real F/T sensor's is.
+                f = poses[body_index].rotation().inverse().multiply(mass * gravity)
+                force = force - f
+                p = p_EEcm
+                torque = torque - np.array([p[1] * f[2] - p[2] * f[1],
+                                            p[2] * f[0] - p[0] * f[2],
+                                            p[0] * f[1] - p[1] * f[0]])
+            raw[6 * k:6 * k + 3] = torque
+            raw[6 * k + 3:6 * k + 6] = force
+        V_WI = self._velocities_port.Eval(ctx)[self._imu_index]
+        R_WI = poses[self._imu_index].rotation()
+        raw[self._raw_gyro] = R_WI.inverse().multiply(V_WI.rotational())
+        q = R_WI.ToQuaternion()
+        raw[self._raw_quat] = (q.w(), q.x(), q.y(), q.z())
+        value.get_mutable_value().SetFromVector(raw)
+
+    def _raw_values(self, ctx) -> np.ndarray:
+        return self._raw.Eval(ctx).get_value()
+
     def _calc_wrench(self, ctx, out, k):
-        name, joint_index, body_index, mass, p_EEcm, gravity = self._ft[k]
-        F_CJc = self._reaction_port.Eval(ctx)[joint_index]
-        torque = -np.asarray(F_CJc.rotational())
-        force = -np.asarray(F_CJc.translational())
-        if mass > 0.0:
-            R_WE = self._poses_port.Eval(ctx)[body_index].rotation()
-            f_weight_E = R_WE.inverse().multiply(mass * gravity)
-            force = force - f_weight_E
-            torque = torque - np.cross(p_EEcm, f_weight_E)
-        torque = self._noisy(ctx, torque, self._config.ft_torque, f"{name}_torque")
-        force = self._noisy(ctx, force, self._config.ft_force, f"{name}_force")
+        raw = self._raw_values(ctx)[6 * k:6 * k + 6]
+        name = self._ft[k][0]
+        torque = self._noisy(ctx, raw[:3], self._config.ft_torque, f"{name}_torque")
+        force = self._noisy(ctx, raw[3:], self._config.ft_force, f"{name}_force")
         out.SetFromVector(np.concatenate([torque, force]))
 
     def _calc_joint_position(self, ctx, out):
@@ -174,12 +211,8 @@ class TalosSensors(LeafSystem):
         out.SetFromVector(self._noisy(ctx, u[self._u_idx], self._config.joint_torque, "tau"))
 
     def _calc_gyro(self, ctx, out):
-        V_WI = self._velocities_port.Eval(ctx)[self._imu_index]
-        R_WI = self._poses_port.Eval(ctx)[self._imu_index].rotation()
-        w_I = R_WI.inverse().multiply(V_WI.rotational())
+        w_I = self._raw_values(ctx)[self._raw_gyro]
         out.SetFromVector(self._noisy(ctx, w_I, self._config.gyro, "gyro"))
 
     def _calc_imu_orientation(self, ctx, out):
-        R_WI = self._poses_port.Eval(ctx)[self._imu_index].rotation()
-        q = R_WI.ToQuaternion()
-        out.SetFromVector(np.array([q.w(), q.x(), q.y(), q.z()]))
+        out.SetFromVector(self._raw_values(ctx)[self._raw_quat])
