@@ -10,7 +10,8 @@ coincides with that sole in the goal model q_d (seiko-reference §8, "read model
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from seiko_drake import se3
 from seiko_drake.model import WholeBodyModel
@@ -62,13 +63,28 @@ class ReadModel(LeafSystem):
         self._is_plane = [m.wrench_size(e) == 6 for e in EFFECTORS]
         self._R_WC = [None if p else m.contact_frame_rotation(e)
                       for e, p in zip(EFFECTORS, self._is_plane)]
-        self._memo_key, self._memo = None, None
+        # All eight outputs from one cached evaluation per tick (one poses-only
+        # kinematics pass, each input read once): [contact frames | world] x effectors.
+        sizes = [6 if p else 3 for p in self._is_plane]
+        starts = np.concatenate([[0], np.cumsum(sizes)])
+        self._slices = [slice(int(a), int(b)) for a, b in zip(starts[:-1], starts[1:])]
+        self._half = int(starts[-1])
+        self._cache = self.DeclareCacheEntry(
+            description="read_wrenches",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(BasicVector(2 * self._half)),
+                calc=self._calc_all),
+            prerequisites_of_calc={p.ticket() for p in
+                                   [self._q_port, self._qd_port, self._cs_port, *self._raw]})
         for k, e in enumerate(EFFECTORS):
-            size = 6 if self._is_plane[k] else 3
-            self.DeclareVectorOutputPort(f"wrench_{e}", size,
-                                         lambda ctx, out, k=k: self._calc(ctx, out, k, False))
-            self.DeclareVectorOutputPort(f"wrench_{e}_W", size,
-                                         lambda ctx, out, k=k: self._calc(ctx, out, k, True))
+            for world, suffix in ((False, ""), (True, "_W")):
+                sl = self._slices[k]
+                if world:
+                    sl = slice(sl.start + self._half, sl.stop + self._half)
+                self.DeclareVectorOutputPort(
+                    f"wrench_{e}{suffix}", sizes[k],
+                    lambda ctx, out, sl=sl: out.SetFromVector(self._cache.Eval(ctx).get_value()[sl]),
+                    prerequisites_of_calc={self._cache.ticket()})
 
     @staticmethod
     def support(enabled) -> str:
@@ -100,26 +116,21 @@ class ReadModel(LeafSystem):
         R_c = R_goal[support] @ R_read[support].T
         return R_c @ R_read[[self._eid[e] for e in EFFECTORS]]
 
-    def _rotations(self, ctx) -> np.ndarray:
-        """R_WE of the four effectors in the read model (memoised on the input values:
-        the eight output ports of one tick share one forward-kinematics pass)."""
+    def _calc_all(self, ctx, value) -> None:
         theta = self._q_port.Eval(ctx)
         q_d = self._qd_port.Eval(ctx)
         enabled = self._cs_port.Eval(ctx)[:4]
-        key = (theta.tobytes(), q_d.tobytes(), enabled.tobytes())
-        if self._memo_key != key:
-            self._memo = self._read_rotations(theta, q_d, enabled)
-            self._memo_key = key
-        return self._memo
-
-    def _calc(self, ctx, out, k, world):
-        raw = self._raw[k].Eval(ctx)
-        if self._is_plane[k] and not world:
-            out.SetFromVector(raw)
-            return
-        R_WE = self._rotations(ctx)[k]
-        if self._is_plane[k]:
-            out.SetFromVector(np.concatenate([R_WE @ raw[:3], R_WE @ raw[3:]]))
-        else:
-            f_W = R_WE @ raw[3:]
-            out.SetFromVector(f_W if world else self._R_WC[k].T @ f_W)
+        R = self._read_rotations(theta, q_d, enabled)
+        out = np.empty(2 * self._half)
+        for k in range(len(EFFECTORS)):
+            raw = self._raw[k].Eval(ctx)
+            sl, h = self._slices[k], self._half
+            R_WE = R[k]
+            if self._is_plane[k]:
+                out[sl] = raw
+                out[sl.start + h:sl.stop + h] = np.concatenate([R_WE @ raw[:3], R_WE @ raw[3:]])
+            else:
+                f_W = R_WE @ raw[3:]
+                out[sl] = self._R_WC[k].T @ f_W
+                out[sl.start + h:sl.stop + h] = f_W
+        value.get_mutable_value().SetFromVector(out)
