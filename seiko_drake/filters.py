@@ -439,6 +439,22 @@ class CommandProcessor:
         out[3:12] = out[15:24] = out[30:39] = X[:3, :3].ravel()
         return out
 
+    #: Anchor, low-pass and bang-bang within this of each other (m, and rotation-matrix
+    #: entries) with zero bang-bang velocities = settled (:meth:`at_rest`).
+    rest_tolerance = 1e-12
+
+    @classmethod
+    def at_rest(cls, state) -> bool:
+        """The chain is settled: zero bang-bang velocities, anchor = low-pass = bang-bang
+        (to :attr:`rest_tolerance`); with no command its output then stays the same."""
+        x = state
+        if x[27:30].any() or x[39:42].any():
+            return False
+        tol = cls.rest_tolerance
+        return bool(np.abs(x[12:24] - x[0:12]).max() <= tol
+                    and np.abs(x[24:27] - x[12:15]).max() <= tol
+                    and np.abs(x[30:39] - x[15:24]).max() <= tol)
+
     @staticmethod
     def target(state) -> np.ndarray:
         """X_target (4×4) held in a state."""
@@ -452,12 +468,17 @@ class CommandProcessor:
         nu_op, nu_adm: operator and admittance twists [ω; v] in world (None = 0).
         """
         c, alpha = self.config, self.alpha
-        s = self.unpack(state)
         nu = np.zeros(6)
         if nu_op is not None:
             nu = nu + np.asarray(nu_op, dtype=float)
         if nu_adm is not None:
             nu = nu + np.asarray(nu_adm, dtype=float)
+        x = np.asarray(state, dtype=float)
+        if not nu.any() and self.at_rest(x):
+            # No command and the chain settled: the anchor does not move without a
+            # velocity (step 2), and a low-pass and a bang-bang at their input stay there.
+            return x.copy(), self.target(x)
+        s = self.unpack(state)
         X_desired = np.asarray(X_desired, dtype=float)
         R_d, p_d = X_desired[:3, :3], X_desired[:3, 3]
         # The position chain runs on Python floats (the same operations as the public

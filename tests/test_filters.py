@@ -391,3 +391,32 @@ def test_admittance_velocity_feet_and_hands():
         F.AdmittanceChannel(deadband=-1.0, gain=0.1, max_norm=1.0)
     with pytest.raises(ConfigError, match="hand_force"):
         F.AdmittanceConfig(hand_force=(10.0, 0.003, 0.1))
+
+
+def test_command_processor_rest_shortcut_matches_the_full_chain(monkeypatch):
+    """A settled chain with no command returns its state unchanged; the full chain
+    (shortcut disabled) gives the same output to 1e-12 whatever X_desired does."""
+    from seiko_drake.filters import CommandProcessor
+    cp = CommandProcessor()
+    X = np.eye(4)
+    X[:3, 3] = [0.3, 0.1, 0.9]
+    s = cp.reset(X)
+    assert cp.at_rest(s)
+    for k in range(2000):   # a 1 s rotation + translation command, then settling
+        nu = np.array([0, 0, 0.2, 0.05, 0, 0]) if k < 500 else np.zeros(6)
+        s, X = cp.step(s, X, nu)
+    assert cp.at_rest(s)
+    rng = np.random.default_rng(0)
+    fast, full = s.copy(), s.copy()
+    for _ in range(100):
+        X_d = np.eye(4)
+        X_d[:3, 3] = rng.normal(size=3)
+        fast, X_fast = cp.step(fast, X_d, np.zeros(6), np.zeros(6))
+        monkeypatch.setattr(CommandProcessor, "rest_tolerance", -1.0)
+        full, X_full = cp.step(full, X_d, np.zeros(6), np.zeros(6))
+        monkeypatch.setattr(CommandProcessor, "rest_tolerance", 1e-12)
+        assert np.abs(fast - full).max() < 1e-12 and np.abs(X_fast - X_full).max() < 1e-12
+    assert np.array_equal(fast, s)
+    # Any command, or a moving bang-bang, takes the full chain.
+    moved, _ = cp.step(s, X, np.array([0, 0, 0, 0.01, 0, 0]))
+    assert not cp.at_rest(moved) and not np.array_equal(moved, s)
