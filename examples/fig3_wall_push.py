@@ -29,9 +29,7 @@ HAND_N, LEFT_FOOT_FX = 14, 3   # indices in the stacked 18-vector lambda
 
 
 def figure(results, path: Path) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = ex.pyplot()
     groups = ex.by_condition(results)
     fig, axes = plt.subplots(2, len(groups), figsize=(6 * len(groups), 6.5), sharex=True,
                              sharey="row", squeeze=False)
@@ -50,25 +48,13 @@ def figure(results, path: Path) -> None:
         ax.set_ylabel("left foot sagittal f_x [N]")
         ax.set_xlabel("time [s]")
         ax.legend(loc="lower left", fontsize=8)
-    fig.suptitle("Wall push (paper Fig. 3): hand normal force and foot tangential force")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    ex.save_figure(fig, path, "Wall push (paper Fig. 3): hand normal force and foot tangential force")
 
 
 def main(argv=None) -> int:
-    args = ex.example_parser(__doc__.splitlines()[0], trials=5,
-                             out="out/fig3_wall_push").parse_args(argv)
-    conditions = ex.conditions_with_noise(CONDITIONS, not args.no_noise)
-    jobs = ex.run_trials(SCENARIO, conditions, args.trials, args.out, workers=args.workers,
-                         duration_s=args.duration, progress=not args.quiet)
-    results = ex.load_trials(jobs)
-    summary = ex.summarize(results, KEYS)
-    ex.write_summary(args.out, summary, " ".join(["python"] + sys.argv))
-    figure(results, Path(args.out) / "fig3_wall_push.png")
-    ex.print_summary(summary, KEYS)
-    print(f"wrote {Path(args.out) / 'fig3_wall_push.png'} and {Path(args.out) / 'summary.json'}")
-    return 0
+    return ex.figure_main(argv, description=__doc__.splitlines()[0], name="fig3_wall_push",
+                          scenario=SCENARIO, conditions=CONDITIONS, keys=KEYS,
+                          figure=figure, trials=5)
 
 
 if __name__ == "__main__":

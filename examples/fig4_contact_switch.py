@@ -31,9 +31,7 @@ RIGHT_FOOT_Z = 5   # effector_position columns: 3 k + 2, k = 1
 
 
 def figure(results, path: Path) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = ex.pyplot()
     groups = ex.by_condition(results)
     rows = len(NORMAL) + 1
     fig, axes = plt.subplots(rows, len(groups), figsize=(6 * len(groups), 2.3 * rows + 0.6),
@@ -57,25 +55,13 @@ def figure(results, path: Path) -> None:
         ax.set_ylabel("right foot z - start [m]")
         ax.set_xlabel("time [s]")
         ax.legend(loc="best", fontsize=7)
-    fig.suptitle("Contact switch of the right foot (paper Fig. 4)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    ex.save_figure(fig, path, "Contact switch of the right foot (paper Fig. 4)")
 
 
 def main(argv=None) -> int:
-    args = ex.example_parser(__doc__.splitlines()[0], trials=1,
-                             out="out/fig4_contact_switch").parse_args(argv)
-    conditions = ex.conditions_with_noise(CONDITIONS, not args.no_noise)
-    jobs = ex.run_trials(SCENARIO, conditions, args.trials, args.out, workers=args.workers,
-                         duration_s=args.duration, progress=not args.quiet)
-    results = ex.load_trials(jobs)
-    summary = ex.summarize(results, KEYS)
-    ex.write_summary(args.out, summary, " ".join(["python"] + sys.argv))
-    figure(results, Path(args.out) / "fig4_contact_switch.png")
-    ex.print_summary(summary, KEYS)
-    print(f"wrote {Path(args.out) / 'fig4_contact_switch.png'} and {Path(args.out) / 'summary.json'}")
-    return 0
+    return ex.figure_main(argv, description=__doc__.splitlines()[0], name="fig4_contact_switch",
+                          scenario=SCENARIO, conditions=CONDITIONS, keys=KEYS,
+                          figure=figure, trials=1)
 
 
 if __name__ == "__main__":

@@ -45,9 +45,7 @@ def push_windows(result):
 
 
 def figure(results, path: Path) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = ex.pyplot()
     groups = ex.by_condition(results)
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), gridspec_kw={"width_ratios": [2, 1]})
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
@@ -68,28 +66,17 @@ def figure(results, path: Path) -> None:
     axes[0].set_xlabel("time after the push [s]")
     axes[0].set_ylabel("sagittal IMU rate [rad/s]")
     axes[0].set_title("median and 20-80 % band over the pushes")
-    axes[0].legend(fontsize=8)
+    if axes[0].lines:   # (a run shorter than the first push has none)
+        axes[0].legend(fontsize=8)
     axes[1].set_xlabel("Kd")
     axes[1].set_ylabel("log decrement per push (bar: median)")
-    fig.suptitle("Whole-body damping (paper Fig. 5)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    ex.save_figure(fig, path, "Whole-body damping (paper Fig. 5)")
 
 
 def main(argv=None) -> int:
-    args = ex.example_parser(__doc__.splitlines()[0], trials=1,
-                             out="out/fig5_damping").parse_args(argv)
-    conditions = ex.conditions_with_noise(CONDITIONS, not args.no_noise)
-    jobs = ex.run_trials(SCENARIO, conditions, args.trials, args.out, workers=args.workers,
-                         duration_s=args.duration, progress=not args.quiet)
-    results = ex.load_trials(jobs)
-    summary = ex.summarize(results, KEYS)
-    ex.write_summary(args.out, summary, " ".join(["python"] + sys.argv))
-    figure(results, Path(args.out) / "fig5_damping.png")
-    ex.print_summary(summary, KEYS)
-    print(f"wrote {Path(args.out) / 'fig5_damping.png'} and {Path(args.out) / 'summary.json'}")
-    return 0
+    return ex.figure_main(argv, description=__doc__.splitlines()[0], name="fig5_damping",
+                          scenario=SCENARIO, conditions=CONDITIONS, keys=KEYS,
+                          figure=figure, trials=1)
 
 
 if __name__ == "__main__":

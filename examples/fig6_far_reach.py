@@ -30,9 +30,7 @@ FEET_N = {"left foot": 5, "right foot": 11}
 
 
 def figure(results, path: Path) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = ex.pyplot()
     robot = load_robot_description()
     names = list(robot.joint_names)
     effort = np.asarray(robot.effort)
@@ -59,25 +57,13 @@ def figure(results, path: Path) -> None:
             ax.set_ylabel(f"{name} f_z [N]")
             ax.legend(loc="lower left", fontsize=7)
         axes[-1, col].set_xlabel("time [s]")
-    fig.suptitle("Far reach with a 9 kg unmodelled load (paper Fig. 6)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    ex.save_figure(fig, path, "Far reach with a 9 kg unmodelled load (paper Fig. 6)")
 
 
 def main(argv=None) -> int:
-    args = ex.example_parser(__doc__.splitlines()[0], trials=1,
-                             out="out/fig6_far_reach").parse_args(argv)
-    conditions = ex.conditions_with_noise(CONDITIONS, not args.no_noise)
-    jobs = ex.run_trials(SCENARIO, conditions, args.trials, args.out, workers=args.workers,
-                         duration_s=args.duration, progress=not args.quiet)
-    results = ex.load_trials(jobs)
-    summary = ex.summarize(results, KEYS)
-    ex.write_summary(args.out, summary, " ".join(["python"] + sys.argv))
-    figure(results, Path(args.out) / "fig6_far_reach.png")
-    ex.print_summary(summary, KEYS)
-    print(f"wrote {Path(args.out) / 'fig6_far_reach.png'} and {Path(args.out) / 'summary.json'}")
-    return 0
+    return ex.figure_main(argv, description=__doc__.splitlines()[0], name="fig6_far_reach",
+                          scenario=SCENARIO, conditions=CONDITIONS, keys=KEYS,
+                          figure=figure, trials=1)
 
 
 if __name__ == "__main__":

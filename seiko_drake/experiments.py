@@ -218,3 +218,40 @@ def print_summary(summary: dict, keys: typing.Sequence[str]) -> None:
             vals = ", ".join("-" if v is None else f"{v:.3g}" for v in s["per_trial"])
             mean = "-" if s["mean"] is None else f"{s['mean']:.3g}"
             print(f"  {key}: mean {mean}  [{vals}]")
+
+
+def pyplot():
+    """matplotlib.pyplot on the file-only Agg backend (the scripts run headless)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def save_figure(fig, path: Path, title: str) -> None:
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    pyplot().close(fig)
+
+
+def figure_main(argv, *, description: str, name: str, scenario: str | Path,
+                conditions: typing.Sequence[Condition], keys: typing.Sequence[str],
+                figure: typing.Callable[[list, Path], None], trials: int) -> int:
+    """The whole ``main()`` of a figure script: parse the command line
+    (:func:`example_parser`), run the trials, write ``OUT/summary.json`` and
+    ``OUT/<name>.png`` (``figure(results, path)``) and print the summary."""
+    import sys
+    args = example_parser(description, trials=trials, out=f"out/{name}").parse_args(argv)
+    jobs = run_trials(scenario, conditions_with_noise(conditions, not args.no_noise),
+                      args.trials, args.out, workers=args.workers, duration_s=args.duration,
+                      progress=not args.quiet)
+    results = load_trials(jobs)
+    summary = summarize(results, keys)
+    command = ["python"] + (sys.argv if argv is None else [f"examples/{name}.py", *argv])
+    write_summary(args.out, summary, " ".join(command))
+    png = Path(args.out) / f"{name}.png"
+    figure(results, png)
+    print_summary(summary, keys)
+    print(f"wrote {png} and {Path(args.out) / 'summary.json'}")
+    return 0

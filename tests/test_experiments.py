@@ -64,3 +64,16 @@ def test_fig3_script_smoke_and_resume(tmp_path):
     stamp = m.stat().st_mtime_ns
     assert fig3.main(args) == 0
     assert m.stat().st_mtime_ns == stamp
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["fig4_contact_switch", "fig5_damping", "fig6_far_reach"])
+def test_other_figure_scripts_smoke(tmp_path, name):
+    """0.6 s per condition: the script runs every condition and draws its figure."""
+    script = _script(name)
+    assert script.main(["--trials", "1", "--workers", "1", "--duration", "0.6",
+                        "--out", str(tmp_path), "--quiet"]) == 0
+    assert (tmp_path / f"{name}.png").stat().st_size > 10_000
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert set(summary["summary"]) == {c.name for c in script.CONDITIONS}
+    assert summary["command"].startswith(f"python examples/{name}.py")
