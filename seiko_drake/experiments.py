@@ -15,15 +15,15 @@ condition writes a Meshcat replay (they are ~10 MB each). A finished run (its
 """
 from __future__ import annotations
 
-import concurrent.futures
 import dataclasses
 import json
-import multiprocessing
 import time
 import typing
 from pathlib import Path
 
 import numpy as np
+
+from seiko_drake.parallel import map_unordered
 
 
 @dataclasses.dataclass(frozen=True)
@@ -91,20 +91,7 @@ def run_trials(scenario: str | Path, conditions: typing.Sequence[Condition], tri
         bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), unit="run", desc="trials",
                    smoothing=0.0)
     try:
-        if workers <= 1:
-            for j in todo:
-                _run_one(j)
-                if bar is not None:
-                    bar.update(1)
-        elif todo:
-            ctx = multiprocessing.get_context("spawn")
-            with concurrent.futures.ProcessPoolExecutor(max_workers=workers,
-                                                        mp_context=ctx) as pool:
-                for fut in concurrent.futures.as_completed(
-                        [pool.submit(_run_one, j) for j in todo]):
-                    fut.result()
-                    if bar is not None:
-                        bar.update(1)
+        map_unordered(_run_one, todo, workers=workers, bar=bar)
     finally:
         if bar is not None:
             bar.close()

@@ -29,12 +29,10 @@ trial index) and at the end writes ``OUT/success.csv``, ``OUT/success.md`` and
 :class:`Trial`, so the same function can be mapped on any other executor (Ray, Dask).
 """
 
-import concurrent.futures
 import csv
 import dataclasses
 import functools
 import math
-import multiprocessing
 import time
 import typing
 from pathlib import Path
@@ -43,6 +41,7 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from seiko_drake.errors import ConfigError
+from seiko_drake.parallel import map_unordered
 
 VARIANTS = ("open_loop", "no_torque_limits", "full")
 
@@ -440,25 +439,7 @@ def run_grid(cfg: GridConfig, base_scenario: str | Path, out_dir: str | Path, *,
                    desc="grid", smoothing=0.0)
     appender = _CsvAppender(trials_csv)
     try:
-        if workers <= 1:
-            for t in todo:
-                appender.write(trial_fn(t))
-                if bar is not None:
-                    bar.update(1)
-        elif todo:
-            ctx = multiprocessing.get_context("spawn")
-            with concurrent.futures.ProcessPoolExecutor(max_workers=workers,
-                                                        mp_context=ctx) as pool:
-                futures = {pool.submit(trial_fn, t): t for t in todo}
-                try:
-                    for fut in concurrent.futures.as_completed(futures):
-                        appender.write(fut.result())
-                        if bar is not None:
-                            bar.update(1)
-                except BaseException:
-                    for f in futures:
-                        f.cancel()
-                    raise
+        map_unordered(trial_fn, todo, workers=workers, on_result=appender.write, bar=bar)
     finally:
         appender.close()
         if bar is not None:
