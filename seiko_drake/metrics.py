@@ -42,9 +42,9 @@ def _slope(t: np.ndarray, y: np.ndarray, window_s: float) -> np.ndarray:
     h = max(1, int(round(0.5 * window_s / dt)))
     out = np.full(len(y), np.nan)
     k = np.arange(-h, h + 1) * dt
-    denom = float(k @ k)
-    for i in range(h, len(y) - h):
-        out[i] = float(k @ y[i - h:i + h + 1]) / denom
+    if len(y) > 2 * h:
+        # sum_j k_j y[i + j] for every full window (a correlation: convolve with k reversed)
+        out[h:len(y) - h] = np.convolve(y, k[::-1], mode="valid") / float(k @ k)
     return out
 
 
