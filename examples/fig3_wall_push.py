@@ -35,16 +35,12 @@ def figure(results, path: Path) -> None:
                              sharey="row", squeeze=False)
     for col, rs in enumerate(groups.values()):
         ax = axes[0, col]
-        ex.plot_trials(ax, rs, lambda L: L["lambda_read"][:, HAND_N], label="measured",
-                       color="tab:orange", desired=lambda L: L["lambda_d"][:, HAND_N],
-                       desired_label="lambda_d")
+        ex.plot_wrench_tracking(ax, rs, HAND_N, color="tab:orange")
         ax.set_title(rs[0].condition.label)
         ax.set_ylabel("left hand normal force [N]")
         ax.legend(loc="upper left", fontsize=8)
         ax = axes[1, col]
-        ex.plot_trials(ax, rs, lambda L: L["lambda_read"][:, LEFT_FOOT_FX], label="measured",
-                       color="tab:blue", desired=lambda L: L["lambda_d"][:, LEFT_FOOT_FX],
-                       desired_label="lambda_d")
+        ex.plot_wrench_tracking(ax, rs, LEFT_FOOT_FX, color="tab:blue")
         ax.set_ylabel("left foot sagittal f_x [N]")
         ax.set_xlabel("time [s]")
         ax.legend(loc="lower left", fontsize=8)

@@ -39,9 +39,7 @@ def figure(results, path: Path) -> None:
     for col, rs in enumerate(groups.values()):
         for row, (name, j) in enumerate(NORMAL.items()):
             ax = axes[row, col]
-            ex.plot_trials(ax, rs, lambda L, j=j: L["lambda_read"][:, j], label="measured",
-                           color="tab:orange", desired=lambda L, j=j: L["lambda_d"][:, j],
-                           desired_label="lambda_d")
+            ex.plot_wrench_tracking(ax, rs, j, color="tab:orange")
             ax.set_ylabel(f"{name} f_n [N]")
             if row == 0:
                 ax.set_title(rs[0].condition.label)

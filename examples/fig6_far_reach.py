@@ -51,9 +51,7 @@ def figure(results, path: Path) -> None:
         ax.legend(loc="upper left", fontsize=7)
         for row, (name, j) in enumerate(FEET_N.items(), start=1):
             ax = axes[row, col]
-            ex.plot_trials(ax, rs, lambda L, j=j: L["lambda_read"][:, j], label="measured",
-                           color="tab:orange", desired=lambda L, j=j: L["lambda_d"][:, j],
-                           desired_label="lambda_d")
+            ex.plot_wrench_tracking(ax, rs, j, color="tab:orange")
             ax.set_ylabel(f"{name} f_z [N]")
             ax.legend(loc="lower left", fontsize=7)
         axes[-1, col].set_xlabel("time [s]")

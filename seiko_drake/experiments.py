@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import time
 import typing
 from pathlib import Path
 
@@ -62,15 +61,14 @@ def seed_override(trial: int) -> str:
     return f"station: {{sensors: {{seed: {int(trial)}}}}}"
 
 
-def _run_one(job: TrialRun) -> tuple[str, int, float]:
+def _run_one(job: TrialRun) -> None:
+    """One run into its record folder (its metrics.json is the result)."""
     from seiko_drake.run import run_scenario
     from seiko_drake.scenario import load_scenario
     scenario = load_scenario(job.scenario,
                              overrides=list(job.condition.overrides) + [seed_override(job.trial)])
-    t0 = time.perf_counter()
     run_scenario(scenario, record_dir=job.record_dir, progress=False,
                  duration_s=job.duration_s, replay=job.trial == 0)
-    return job.condition.name, job.trial, time.perf_counter() - t0
 
 
 def run_trials(scenario: str | Path, conditions: typing.Sequence[Condition], trials: int,
@@ -195,6 +193,15 @@ def plot_trials(ax, results: typing.Sequence[TrialResult], signal: typing.Callab
     if desired is not None and results:
         ax.plot(results[0].logs["time"], desired(results[0].logs), "k", lw=1.2,
                 label=desired_label)
+
+
+def plot_wrench_tracking(ax, results: typing.Sequence[TrialResult], index: int, *,
+                         color=None) -> None:
+    """Component ``index`` of the stacked 18-vector wrench: measured (``lambda_read``)
+    per trial and ``lambda_d``."""
+    plot_trials(ax, results, lambda L: L["lambda_read"][:, index], label="measured",
+                color=color, desired=lambda L: L["lambda_d"][:, index],
+                desired_label="lambda_d")
 
 
 def print_summary(summary: dict, keys: typing.Sequence[str]) -> None:
