@@ -22,10 +22,17 @@ station:
 pipeline:
   enabled: true
   initial_contacts: [left_foot, right_foot, right_hand]
+  retargeting:
+    # The feet's wrench-rate limit, lowered from the reference's 60 N/s (§1) so that the
+    # MEASURED transfer stays within 60 N/s: the measured force follows lambda_d with
+    # transients of +10..+30 N/s above its rate (the Kp loop catching up, the hand
+    # sliding on the wall). Measured (smooth switching ramp, noise-free): lambda_d at
+    # 60 N/s -> measured max 82 N/s; 50 -> 63 N/s; 45 -> 55 N/s (removal 9.7 s).
+    foot_force_rate: 45.0
 timeline:
   - !Contact {effector: right_foot, time_s: 3.0, enable: false}
-  # The removal takes >= 420 N / 60 N/s = 7 s; measured (closed loop): the right foot
-  # leaves the contact set at t = 10.02 s (metrics contact_switches), still carrying
+  # The removal takes >= 420 N / 45 N/s = 9.3 s; measured (closed loop): the right foot
+  # leaves the contact set at t = 12.7 s (metrics contact_switches), still carrying
   # ~50 N measured until it is lifted.
   - !Velocity {effector: right_foot, start_s: 14.0, end_s: 16.0, twist: [0, 0, 0, 0, 0, 0.025]}
   # Lower 5.2 cm: 2 mm below the start so that the sole touches the ground. Measured:

@@ -88,6 +88,18 @@ class RetargetingConfig:
     foot_force_rate: float = 60.0          # N/s per axis
     foot_torque_rate: float = 2.4          # N m/s per axis (0.04 * 60)
     hand_force_rate: float = 10.0          # N/s per axis
+    # Addition to §4 (0 turns it off): while a contact is switched its normal-force rate
+    # changes by at most this much per second: a disabling contact accelerates to the
+    # rate limit and brakes (|w_n| <= sqrt(2 a lambda_n)) so that it reaches zero with
+    # zero rate; a contact loading up after an enable accelerates likewise (until its
+    # minimum force reaches the nominal one). Without it the linear ramp of §4 starts and
+    # stops within one tick, and the posture (the CoM) that goes with it too: on the
+    # simulated contact switch the measured foot force then dipped by 22 N within 0.1 s
+    # at the end of the removal and overshot when loading (§11.2: up to 85-90 N/s
+    # measured against lambda_d's 60 N/s). 120 N/s^2 = 0.5 s to reach 60 N/s; the hands'
+    # 100 N/s^2 is the push filter's acceleration limit (§4).
+    foot_force_accel: float = 120.0        # N/s^2
+    hand_force_accel: float = 100.0        # N/s^2
     # Timing (§1).
     startup_ramp_s: float = 2.0
     lookahead_s: float = 0.006
@@ -278,6 +290,7 @@ class SeikoRetargetingCore:
         # Per-effector constants.
         self.normal_index = np.array([sl.stop - 1 for sl in self.w_slices])
         self.rate_limit = np.zeros(self.m)
+        self.force_accel = np.zeros(4)
         self.nominal_f_min = np.zeros(4)
         self.f_max = np.zeros(4)
         self.removal_threshold = np.zeros(4)
@@ -289,12 +302,14 @@ class SeikoRetargetingCore:
                 self.rate_limit[sl] = [c.foot_torque_rate] * 3 + [c.foot_force_rate] * 3
                 self.nominal_f_min[k], self.f_max[k] = c.foot_normal_min, c.foot_normal_max
                 self.removal_threshold[k] = c.dt * c.foot_force_rate  # §1: 0.12 N
+                self.force_accel[k] = c.foot_force_accel
                 self.base_weights.append(np.array(c.plane_wrench_weights, dtype=float))
                 self.enabled_scale[k] = c.foot_enabled_scale
             else:
                 self.rate_limit[sl] = c.hand_force_rate
                 self.nominal_f_min[k], self.f_max[k] = c.hand_normal_min, c.hand_normal_max
                 self.removal_threshold[k] = c.dt * c.hand_force_rate  # §1: 0.02 N
+                self.force_accel[k] = c.hand_force_accel
                 self.base_weights.append(np.array(c.point_wrench_weights, dtype=float))
                 self.enabled_scale[k] = c.hand_enabled_scale
         self.pose_weights = np.array([
@@ -664,6 +679,7 @@ class SeikoRetargetingCore:
             if s.enabled[k] > 0.5:
                 qp.x_lb[cols] = -self.rate_limit[sl]
                 qp.x_ub[cols] = self.rate_limit[sl]
+                self._bound_switching_rate(s, k)
             else:
                 qp.x_lb[cols] = 0.0
                 qp.x_ub[cols] = 0.0
@@ -686,6 +702,26 @@ class SeikoRetargetingCore:
             qp.lb[row:row + nr] = -(C @ lam[sl] + c_k)
             row += nr
         return A, b
+
+
+    def _bound_switching_rate(self, s: RetargetingState, k: int) -> None:
+        """The normal-force rate bounds of a contact being switched (foot_force_accel).
+
+        Only the switched contact is bounded (the others and the posture take up the
+        difference), and only on the side its ramp moves: zero rate stays allowed, so a
+        tick that was feasible without the bound stays feasible.
+        """
+        a = self.force_accel[k]
+        if a <= 0:
+            return
+        qp, dt, j = self.qp, self.config.dt, self.normal_index[k]
+        col = self.nv + j
+        w_prev, fn = float(s.w[j]), float(s.lam[j])
+        if s.disabling[k] > 0.5:
+            brake = math.sqrt(2.0 * a * max(fn, 0.0))
+            qp.x_lb[col] = min(0.0, max(-self.rate_limit[j], w_prev - a * dt, -brake))
+        elif s.f_min[k] < self.nominal_f_min[k]:
+            qp.x_ub[col] = max(0.0, min(self.rate_limit[j], w_prev + a * dt))
 
 
 def _pose(R, p) -> np.ndarray:

@@ -139,14 +139,15 @@ def test_contact_switch_against_open_loop(tmp_path_factory):
     """Fig. 4 (§11.2): with the Controller and the admittance the load transfer is smooth
     (measured 0.5 s slopes of the ReadModel's normal forces) and the foot's touchdown soft;
     the Retargeting alone (no Controller, no admittance: the paper's comparison) transfers
-    the load abruptly. Measured: 74 / 91 N/s (removal / reloading) and a 273 N touchdown
-    with; 237 N/s and 559 N without."""
+    the load abruptly."""
     cl, _ = _experiment("contact_switch", tmp_path_factory)
     ol, _ = _experiment("contact_switch", tmp_path_factory, no_controller=True,
                         extra=("--set", "pipeline: {use_admittance: false}"))
     assert ol["fell"] is False
+    rate = load_scenario(ROOT / "diagrams" / "contact_switch.yaml").pipeline.retargeting \
+        .foot_force_rate
     for foot in ("left_foot", "right_foot"):
-        assert cl["max_vertical_force_rate_n_per_s_desired"][foot] == pytest.approx(60.0, abs=1.0)
+        assert cl["max_vertical_force_rate_n_per_s_desired"][foot] == pytest.approx(rate, abs=1.0)
         assert (cl["max_vertical_force_rate_n_per_s"][foot]
                 < 0.5 * ol["max_vertical_force_rate_n_per_s"][foot])
     assert cl["touchdown_peak_force_n"]["right_foot"] > 20.0   # it did touch down
@@ -155,14 +156,14 @@ def test_contact_switch_against_open_loop(tmp_path_factory):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason="issue #6: the measured transfer rate ripples to "
-                   "74 N/s on removal and bursts to 91 N/s on reloading (the Retargeting's "
-                   "lambda_d ramps at 60 N/s)")
 def test_contact_switch_rate_within_60_n_per_s(tmp_path_factory):
-    """Fig. 4 acceptance: measured transfer rate <= 60 N/s (+5 N/s for the F/T noise)."""
+    """Fig. 4 acceptance: the MEASURED transfer rate (0.5 s slopes of both feet's
+    normal forces while the load moves) stays within 60 N/s. Measured 55 N/s (lambda_d
+    at 45 N/s, see diagrams/contact_switch.yaml); 82 N/s with lambda_d at 60 N/s."""
     m, _ = _experiment("contact_switch", tmp_path_factory)
     rates = m["max_vertical_force_rate_n_per_s"]
-    assert rates["left_foot"] <= 65.0 and rates["right_foot"] <= 65.0
+    assert m["fell"] is False
+    assert rates["left_foot"] <= 60.0 and rates["right_foot"] <= 60.0
 
 
 @pytest.mark.slow

@@ -114,16 +114,41 @@ def test_disabling_a_foot_transfers_its_load_at_the_rate_limit():
             removed_at = i
             break
     assert removed_at is not None, "the right foot was never removed"
-    rates = -np.diff(normal) / core.config.dt
+    dt, a = core.config.dt, core.config.foot_force_accel
+    rates = -np.diff(normal) / dt
     # §1 feet force-rate limit; the tolerance covers the post-solve base-equilibrium
     # projection (changes of ~1e-7 N per tick, i.e. < 1e-4 N/s).
     assert np.max(np.abs(rates)) <= 60.0 + 1e-3
-    # It unloaded close to the limit on average (load / 60 N/s is the minimum time).
-    assert removed_at * core.config.dt < 1.5 * normal[0] / 60.0
+    # The ramp is smooth: its rate changes by at most foot_force_accel per second, it
+    # reaches the limit, and it brakes so that the force arrives at zero with ~zero rate
+    # (the last tick removes the < 0.12 N left, §4; the discrete braking curve
+    # decelerates ~2 % harder than a near its end).
+    assert np.max(np.abs(np.diff(rates[:-1]))) <= 1.05 * a * dt
+    assert np.max(rates) >= 60.0 - 1e-3
+    lam_before = np.asarray(normal[:-2])
+    assert np.all(rates[:-1] <= np.sqrt(2 * a * np.maximum(lam_before, 0.0)) + 1e-3)
+    # It unloaded close to the limit on average: load / 60 N/s is the minimum time, plus
+    # 60 / a for the acceleration and the braking.
+    assert removed_at * dt < normal[0] / 60.0 + 60.0 / a + 0.5
     assert s.enabled[RF] == 0.0 and np.all(s.lam[core.w_slices[RF]] == 0.0)
     # The load went to the left foot and the right hand.
     weight = core.model.total_mass * 9.81
     assert s.lam[5] > 0.7 * weight and s.lam[17] > 10.0
+
+    # Re-enabled where it is, the foot loads up again, its rate growing by at most
+    # foot_force_accel per second while its minimum force is below the nominal one.
+    cmd.contact_desired[RF] = 1.0
+    loading, f_min = [0.0], []
+    for i in range(1500):
+        s, info = core.step(s, cmd)
+        assert info.success, (i, info.status, info.message)
+        loading.append(s.lam[11])
+        f_min.append(s.f_min[RF])
+    rates = np.diff(loading) / dt
+    early = np.asarray(f_min) < core.config.foot_normal_min
+    assert early[0] and np.max(rates) >= 60.0 - 1e-3      # it reached the rate limit
+    assert np.max(np.diff(rates)[early[1:]]) <= a * dt + 1e-3
+    assert loading[-1] > core.config.foot_normal_min
 
 
 def test_removal_the_robot_cannot_balance_without_never_completes():
@@ -198,7 +223,9 @@ def test_daqp_and_clarabel_agree_on_recorded_ticks(disable_foot):
             x_ref = core.qp.Solve("clarabel").x
             assert x_daqp is not None and x_ref is not None
             worst = max(worst, np.max(np.abs(x_daqp - x_ref)) / max(1.0, np.linalg.norm(x_ref)))
-    assert worst <= 1e-6, worst
+    # Measured: <= 1e-6 with the hand moving; <= 1.6e-6 while the foot is disabled with
+    # its switching-rate bound active (3e-5 N/s on a hand wrench rate, Clarabel's side).
+    assert worst <= 5e-6, worst
 
 
 def test_failed_solve_holds_the_state_and_is_counted():
