@@ -703,13 +703,13 @@ class SeikoRetargetingCore:
             row += nr
         return A, b
 
-
     def _bound_switching_rate(self, s: RetargetingState, k: int) -> None:
         """The normal-force rate bounds of a contact being switched (foot_force_accel).
 
         Only the switched contact is bounded (the others and the posture take up the
-        difference), and only on the side its ramp moves: zero rate stays allowed, so a
-        tick that was feasible without the bound stays feasible.
+        difference), and only on the side its ramp moves; a zero rate (holding that
+        contact's force) always stays inside the bounds. Bounding every contact's normal
+        force this way was tried: the QP became infeasible within 117 ticks of a removal.
         """
         a = self.force_accel[k]
         if a <= 0:
