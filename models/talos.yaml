@@ -100,8 +100,6 @@ contact:
   sole_size: [0.20, 0.13, 0.02]       # box, bottom face at the sole frame
   hydroelastic_modulus: 5.0e6          # Pa, well below 1e8 (pydrake-notes §2.7)
   hunt_crossley_dissipation: 1.0      # s/m, as in the standing check of performance-notes
-                                      # (with SAP, 1.0 -> 0.1 changed nothing measurable; the
-                                      # contact relaxation_time, default 0.1 s, damps: README)
   hand_hydroelastic_modulus: 5.0e6
   margin: 1.0e-4                      # m, damps flat-on-flat oscillation (pydrake-notes §4)
   friction: 0.8                       # robot side; the world side sets the surface's own

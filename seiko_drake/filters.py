@@ -559,7 +559,14 @@ class WrenchFilterConfig:
     complementary_cutoff_hz: float = 0.2   # eq. (13): α = 0.997490 at 500 Hz
     derivative_window: float = 0.05        # s, finite-difference horizon τ
     derivative_buffer_size: int = 100      # ring-buffer samples
-    derivative_cutoff_hz: float = 10.0     # α = 0.88177 at 500 Hz
+    # Low-pass of lambda_dot_read (§6.9), changed from the reference's 10 Hz (α = 0.88177)
+    # to 2 Hz (α = 0.97518). The Kd term of (10) damps only through this lag: in rate
+    # form it integrates to an offset proportional to the measured wrench (a softening),
+    # and only its component in quadrature with the sway removes energy. At the
+    # simulated Talos's ~1 Hz sway the 10 Hz filter + 0.05 s differencing lag ~15 deg:
+    # log decrement 0.51 / 0.38 for Kd 0 / 0.05 (it fell); at 2 Hz, ~36 deg:
+    # 0.51 / 0.53 / 0.61 for Kd 0 / 0.01 / 0.05 (damping scenario, 3 pushes each).
+    derivative_cutoff_hz: float = 2.0
 
     def __post_init__(self):
         _positive(self, "dt", "complementary_cutoff_hz", "derivative_window",
@@ -600,7 +607,7 @@ class WrenchDerivative:
 
     raw = (λ(t) − λ(t−τ))/τ, with t−τ the newest sample at least ``window`` old
     (L = 25 ticks), or the oldest one available right after a reset (τ = 0 → 0);
-    then a 10 Hz first-order low-pass. Samples are equally spaced by dt (forced Δt,
+    then a first-order low-pass (derivative_cutoff_hz). Samples are equally spaced by dt (forced Δt,
     §9), so ages are counted in ticks. State (flat) = [rate (size), head, count,
     ring buffer (buffer_size × size)]; all zeros = freshly reset.
     """

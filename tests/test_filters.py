@@ -312,10 +312,11 @@ def test_complementary_pass_through_when_inactive():
 # ---------------------------------------------------------------- derivative (§6.9)
 def test_wrench_derivative_ramp_converges_to_slope():
     d = F.WrenchDerivative(2)
-    assert d.lag == 25 and d.alpha == pytest.approx(0.88177, abs=5e-6)
+    # The default low-pass is 2 Hz (changed from §1's 10 Hz, see WrenchFilterConfig).
+    assert d.lag == 25 and d.alpha == pytest.approx(0.97518, abs=5e-6)
     s = d.initial_state()
     slope = np.array([30.0, -4.0])
-    for k in range(200):
+    for k in range(1000):
         s, rate = d.step(s, np.array([1.0, 2.0]) + slope * k * DT)
         # raw = slope from the 2nd sample on (oldest available right after reset),
         # so rate_k = slope (1 − α^k)

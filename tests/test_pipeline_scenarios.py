@@ -167,6 +167,26 @@ def test_contact_switch_rate_within_60_n_per_s(tmp_path_factory):
 
 
 @pytest.mark.slow
+def test_damping_increases_with_kd(tmp_path):
+    """Fig. 5 acceptance (§11.3): the log decrement of the torso's sagittal rate after
+    a push strictly increases from Kd = 0 to 0.01 to 0.05 (first 3 pushes of the damping
+    scenario each; measured 0.51 / 0.53 / 0.61, and 0.51 / - / 0.38 with the
+    reference's 10 Hz lambda_dot_read filter)."""
+    deltas = []
+    for kd in (0.0, 0.01, 0.05):
+        out = tmp_path / f"kd_{kd}"
+        r = _cli("run", str(ROOT / "diagrams" / "damping.yaml"), "--record", str(out),
+                 "--quiet", "--duration", "15",
+                 "--set", f"pipeline: {{controller: {{Kd: {kd}}}}}", cwd=tmp_path)
+        assert r.returncode == 0, r.stderr
+        m = json.loads((out / "metrics.json").read_text())
+        assert m["fell"] is False and m["qp_failures"] == 0
+        assert len(m["log_decrement_per_push"]) == 3
+        deltas.append(m["log_decrement_median"])
+    assert deltas[0] < deltas[1] < deltas[2], deltas
+
+
+@pytest.mark.slow
 def test_far_reach_acceptance(tmp_path_factory):
     """Fig. 6 (§11.4): 9 kg unmodelled on the reaching hand, trigger ratio 0.6: no fall
     and every joint at most at 0.65 of its effort with the Controller; without it the

@@ -14,7 +14,7 @@ DT = 0.002
 SIZES = {"wrench_left_foot": 6, "wrench_right_foot": 6,
          "wrench_left_hand": 3, "wrench_right_hand": 3}
 ALPHA = lowpass_alpha(0.2, DT)
-ALPHA_D = lowpass_alpha(10.0, DT)
+ALPHA_D = lowpass_alpha(WrenchFilterConfig().derivative_cutoff_hz, DT)
 
 
 def fix_wrenches(sys, ctx, lam):
@@ -143,7 +143,7 @@ def test_simulator_ramp_tracking_rate_and_no_nan():
     sim = Simulator(diagram)
     fctx = filt.GetMyContextFromRoot(sim.get_mutable_context())
     sim.Initialize()
-    for k in range(1, 151):
+    for k in range(1, 1001):   # alpha_d^1000 ~ 1e-11 at the default 2 Hz
         sim.AdvanceTo(k * DT)
         lf, lr = out(filt, fctx)
         # after AdvanceTo(k Δt) the updates at 0 … (k−1)Δt have been applied
