@@ -607,9 +607,9 @@ class WrenchDerivative:
 
     raw = (λ(t) − λ(t−τ))/τ, with t−τ the newest sample at least ``window`` old
     (L = 25 ticks), or the oldest one available right after a reset (τ = 0 → 0);
-    then a first-order low-pass (derivative_cutoff_hz). Samples are equally spaced by dt (forced Δt,
-    §9), so ages are counted in ticks. State (flat) = [rate (size), head, count,
-    ring buffer (buffer_size × size)]; all zeros = freshly reset.
+    then a first-order low-pass (``derivative_cutoff_hz``). Samples are equally spaced
+    by dt (forced Δt, §9), so ages are counted in ticks. State (flat) = [rate (size),
+    head, count, ring buffer (buffer_size × size)]; all zeros = freshly reset.
     """
 
     def __init__(self, size: int, *, config: WrenchFilterConfig | None = None):

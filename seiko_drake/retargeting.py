@@ -706,22 +706,23 @@ class SeikoRetargetingCore:
     def _bound_switching_rate(self, s: RetargetingState, k: int) -> None:
         """The normal-force rate bounds of a contact being switched (foot_force_accel).
 
-        Only the switched contact is bounded (the others and the posture take up the
-        difference), and only on the side its ramp moves; a zero rate (holding that
-        contact's force) always stays inside the bounds. Bounding every contact's normal
-        force this way was tried: the QP became infeasible within 117 ticks of a removal.
+        It only tightens the rate-limit bounds already set on that column, only for the
+        switched contact (the others and the posture take up the difference), and only
+        on the side its ramp moves; a zero rate (holding that contact's force) always
+        stays inside the bounds. Bounding every contact's normal force this way was
+        tried: the QP became infeasible within 117 ticks of a removal.
         """
         a = self.force_accel[k]
         if a <= 0:
             return
         qp, dt, j = self.qp, self.config.dt, self.normal_index[k]
         col = self.nv + j
-        w_prev, fn = float(s.w[j]), float(s.lam[j])
+        w_prev = float(s.w[j])
         if s.disabling[k] > 0.5:
-            brake = math.sqrt(2.0 * a * max(fn, 0.0))
-            qp.x_lb[col] = min(0.0, max(-self.rate_limit[j], w_prev - a * dt, -brake))
+            brake = math.sqrt(2.0 * a * max(float(s.lam[j]), 0.0))
+            qp.x_lb[col] = min(0.0, max(qp.x_lb[col], w_prev - a * dt, -brake))
         elif s.f_min[k] < self.nominal_f_min[k]:
-            qp.x_ub[col] = max(0.0, min(self.rate_limit[j], w_prev + a * dt))
+            qp.x_ub[col] = max(0.0, min(qp.x_ub[col], w_prev + a * dt))
 
 
 def _pose(R, p) -> np.ndarray:
