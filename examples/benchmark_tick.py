@@ -4,13 +4,16 @@
    hand moving forward then up, the right hand forward; SEIKO Controller on): at every
    500 Hz tick the state and inputs of both systems.
 2. Replays the recorded ticks through
-   - the fast path: closed-form equilibrium derivative + daqp (the defaults), and
-   - the reference path: Drake AutoDiffXd derivative + MathematicalProgram/Clarabel,
-   interleaved tick by tick, and prints median / p95 / max of the whole tick and of its
-   phases (model update + derivative, QP assembly, solve, integration), the ratio, and
-   the largest difference between the two paths' next states (they must agree).
+   - the fast path: closed-form equilibrium derivative + daqp + the compiled kernels
+     (the defaults), and
+   - the reference path: Drake AutoDiffXd derivative + MathematicalProgram/Clarabel and
+     the numpy model formulas (``WholeBodyModel(compiled=False)``),
+   alternating in blocks of 50 consecutive ticks (``--block``), and prints median / p95 /
+   max of the whole tick and of its phases (model update + derivative, QP assembly,
+   solve, integration), the ratio, and the largest difference between the two paths'
+   next states (they must agree).
 
-    python examples/benchmark_tick.py [--seconds 3] [--json FILE]
+    python examples/benchmark_tick.py [--seconds 3] [--block 50] [--json FILE]
 
 Speed is measured here, never asserted in tests.
 """
@@ -27,6 +30,7 @@ from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from seiko_drake.controller import ControllerConfig, SeikoControllerCore
+from seiko_drake.model import WholeBodyModel
 from seiko_drake.pipeline import add_seiko_pipeline
 from seiko_drake.qp import kClarabelReferenceOptions
 from seiko_drake.retargeting import RetargetingConfig, SeikoRetargetingCore
@@ -74,35 +78,46 @@ def record(seconds: float):
     return ticks, rtf, wall
 
 
-def replay(ticks, fast_rt, ref_rt, fast_c, ref_c):
-    out = {name: {"total": [], **{ph: [] for ph in PHASES}} for name in
-           ("retargeting", "reference_retargeting", "controller", "reference_controller")}
+def replay(ticks, fast_rt, ref_rt, fast_c, ref_c, block: int = 50):
+    """Replays the ticks through the four paths, alternating in blocks of ``block``
+    consecutive ticks (each path runs a block, then the next path the same block).
+
+    Block-wise rather than tick-by-tick: a real 500 Hz loop runs one path tick after
+    tick, while alternating with the reference path every tick (AutoDiffXd, Clarabel)
+    evicts the fast path's data from the CPU caches between its ticks (measured: the
+    fast Retargeting 1.03 ms interleaved per tick vs 0.94 ms alone, the Controller
+    0.67 vs 0.50-0.59 ms). block=1 gives the tick-by-tick interleaving."""
+    names = ("retargeting", "reference_retargeting", "controller", "reference_controller")
+    out = {name: {"total": [], **{ph: [] for ph in PHASES}} for name in names}
     diff_rt, diff_c = 0.0, 0.0
     failures = {name: 0 for name in out}
-    for s_rt, cmd, s_c, inp in ticks:
-        results, ok = {}, {}
-        for name, core, state, arg in (
-                ("retargeting", fast_rt, s_rt, cmd), ("reference_retargeting", ref_rt, s_rt, cmd),
-                ("controller", fast_c, s_c, inp), ("reference_controller", ref_c, s_c, inp)):
-            t0 = time.perf_counter()
-            nxt, info = core.step(state, arg)
-            out[name]["total"].append(time.perf_counter() - t0)
-            failures[name] += not info.success
-            ok[name] = info.success
-            for ph in PHASES:
-                out[name][ph].append(core.timing[ph])
-            results[name] = nxt
-        # Compared where both paths solved (a failed tick holds its state; counted below).
-        if ok["retargeting"] and ok["reference_retargeting"]:
-            diff_rt = max(diff_rt, np.max(np.abs(results["retargeting"].q
-                                                 - results["reference_retargeting"].q)),
-                          np.max(np.abs(results["retargeting"].lam
-                                        - results["reference_retargeting"].lam)) * 1e-3)
-        if ok["controller"] and ok["reference_controller"]:
-            diff_c = max(diff_c, np.max(np.abs(results["controller"].o
-                                               - results["reference_controller"].o)),
-                         np.max(np.abs(results["controller"].lam
-                                       - results["reference_controller"].lam)) * 1e-3)
+    paths = (("retargeting", fast_rt, 0), ("reference_retargeting", ref_rt, 0),
+             ("controller", fast_c, 2), ("reference_controller", ref_c, 2))
+    for start in range(0, len(ticks), block):
+        chunk = ticks[start:start + block]
+        results = {}
+        for name, core, i in paths:
+            res = []
+            for tick in chunk:
+                t0 = time.perf_counter()
+                nxt, info = core.step(tick[i], tick[i + 1])
+                out[name]["total"].append(time.perf_counter() - t0)
+                failures[name] += not info.success
+                for ph in PHASES:
+                    out[name][ph].append(core.timing[ph])
+                res.append((nxt, info.success))
+            results[name] = res
+        # Compared where both paths solved (a failed tick holds its state; counted).
+        for (a, ok_a), (b, ok_b) in zip(results["retargeting"],
+                                        results["reference_retargeting"]):
+            if ok_a and ok_b:
+                diff_rt = max(diff_rt, np.max(np.abs(a.q - b.q)),
+                              np.max(np.abs(a.lam - b.lam)) * 1e-3)
+        for (a, ok_a), (b, ok_b) in zip(results["controller"],
+                                        results["reference_controller"]):
+            if ok_a and ok_b:
+                diff_c = max(diff_c, np.max(np.abs(a.o - b.o)),
+                             np.max(np.abs(a.lam - b.lam)) * 1e-3)
     return out, diff_rt, diff_c, failures
 
 
@@ -116,16 +131,23 @@ def main(argv=None):
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seconds", type=float, default=3.0, help="recorded seconds")
     parser.add_argument("--json", metavar="FILE")
+    parser.add_argument("--block", type=int, default=50,
+                        help="ticks per path before switching to the next path (1 = "
+                             "interleave tick by tick)")
     args = parser.parse_args(argv)
 
     ticks, rtf, _ = record(args.seconds)
     fast_rt = SeikoRetargetingCore()
-    ref_rt = SeikoRetargetingCore(config=RetargetingConfig(solver="clarabel",
+    # The reference path: AutoDiffXd derivative, Clarabel through MathematicalProgram,
+    # and the numpy model formulas (compiled=False) instead of the numba kernels.
+    ref_rt = SeikoRetargetingCore(model=WholeBodyModel(compiled=False),
+                                  config=RetargetingConfig(solver="clarabel",
                                                            derivative="autodiff"))
     ref_rt.qp.SetSolverOptions("clarabel", {**kClarabelReferenceOptions,
                                             "tol_gap_abs": 1e-14, "tol_gap_rel": 1e-14})
     fast_c = SeikoControllerCore()
-    ref_c = SeikoControllerCore(config=ControllerConfig(solver="clarabel",
+    ref_c = SeikoControllerCore(model=WholeBodyModel(compiled=False),
+                                config=ControllerConfig(solver="clarabel",
                                                         derivative="autodiff"))
     # kClarabelReferenceOptions (1e-12) stall on most Controller ticks (Clarabel
     # "InsufficientProgress", the tick then holds its state and the comparison below would
@@ -133,7 +155,7 @@ def main(argv=None):
     # daqp to ~5e-11.
     ref_c.qp.SetSolverOptions("clarabel", {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10,
                                            "tol_feas": 1e-10, "tol_ktratio": 1e-8})
-    out, diff_rt, diff_c, failures = replay(ticks, fast_rt, ref_rt, fast_c, ref_c)
+    out, diff_rt, diff_c, failures = replay(ticks, fast_rt, ref_rt, fast_c, ref_c, args.block)
 
     print(f"{len(ticks)} recorded ticks; machine: {platform.processor() or platform.machine()}, "
           f"Python {sys.version.split()[0]}")
@@ -167,6 +189,7 @@ def main(argv=None):
         "phases_ms_median": {name: {ph: _stats(d[ph])[0] for ph in PHASES}
                              for name, d in out.items()},
         "ticks": len(ticks),
+        "block": args.block,
     }
     if args.json:
         with open(args.json, "w") as f:

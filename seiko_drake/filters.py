@@ -31,6 +31,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from seiko_drake import compiled
 from seiko_drake.errors import ConfigError
 
 # Stacked wrench layout shared by the systems (order of models/talos.yaml effectors):
@@ -409,6 +410,11 @@ class CommandProcessor:
             raise ConfigError(f"config must be a CommandFilterConfig (got {type(config).__name__})")
         self.config = config
         self.alpha = lowpass_alpha(config.lowpass_cutoff_hz, config.dt)
+        self._kernel_params = (config.dt, self.alpha, config.anchor_radius_position,
+                               config.anchor_radius_rotation, config.max_linear_velocity,
+                               config.max_linear_acceleration, config.max_angular_velocity,
+                               config.max_angular_acceleration)
+        compiled.warm_up()
 
     # state packing
     @staticmethod
@@ -466,7 +472,34 @@ class CommandProcessor:
 
         X_desired: current desired pose of the effector in the goal model (ball centre).
         nu_op, nu_adm: operator and admittance twists [ω; v] in world (None = 0).
+
+        Runs the compiled kernel :func:`seiko_drake.compiled.command_step` (~5 us
+        instead of ~60 us); :meth:`step_reference` is the same chain written with the
+        public numpy functions of this module, and the two agree to rounding
+        (tests/test_compiled.py).
         """
+        x, X_desired, nu = self._step_inputs(state, X_desired, nu_op, nu_adm)
+        return compiled.command_step(x, X_desired, nu, *self._kernel_params,
+                                     self.rest_tolerance)
+
+    def _step_inputs(self, state, X_desired, nu_op, nu_adm):
+        nu = np.zeros(6)
+        if nu_op is not None:
+            nu = nu + np.asarray(nu_op, dtype=float)
+        if nu_adm is not None:
+            nu = nu + np.asarray(nu_adm, dtype=float)
+        x = np.ascontiguousarray(state, dtype=float)
+        if x.shape != (self.state_size,):
+            raise ValueError(f"CommandProcessor state must have shape (42,), got {x.shape}")
+        X_desired = np.ascontiguousarray(X_desired, dtype=float)
+        if X_desired.shape != (4, 4) or nu.shape != (6,):
+            raise ValueError(f"CommandProcessor.step: X_desired must be 4x4 and the twists "
+                             f"6-vectors (got {X_desired.shape}, {nu.shape})")
+        return x, X_desired, nu
+
+    def step_reference(self, state, X_desired, nu_op=None, nu_adm=None):
+        """:meth:`step` written with this module's public numpy functions (the readable
+        definition of the chain and the test reference of the compiled kernel)."""
         c, alpha = self.config, self.alpha
         nu = np.zeros(6)
         if nu_op is not None:

@@ -45,6 +45,7 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, JointIndex
 
+from seiko_drake import compiled as compiled_kernels
 from seiko_drake import se3
 from seiko_drake.errors import ConfigError, ModelError
 from seiko_drake.robot import EffectorSpec, RobotDescription, load_robot_description
@@ -121,8 +122,13 @@ class WholeBodyModel:
             origin with identity orientation (§3.6).
     """
 
-    def __init__(self, robot: RobotDescription | None = None):
+    def __init__(self, robot: RobotDescription | None = None, *, compiled: bool = True):
+        """compiled: use the numba kernels of :mod:`seiko_drake.compiled` for the math
+        after Drake's forward kinematics (the default, ~7x faster there); False runs the
+        numpy formulas of this class (the readable reference the kernels are tested
+        against, to rounding)."""
         self.robot = robot if robot is not None else load_robot_description()
+        self.compiled = bool(compiled)
         plant = MultibodyPlant(0.0)
         instance = add_robot_to_plant(plant, self.robot, with_visuals=False)
         plant.Finalize()
@@ -144,10 +150,31 @@ class WholeBodyModel:
         self._plant_ad = None
         self._q = None
         self._q_in = None
+        self._kernel_arrays()
         self.default_q = self.default_configuration()
         self.set_configuration(self.default_q)
+        if self.compiled:
+            # Compile or load every model kernel now, never inside a control tick.
+            compiled_kernels.warm_up()
+            self.gravity_vector()
+            self.contact_jacobians()
+            self.centroidal_momentum_matrix()
+            self._derivative(self.contact_layout(self.effector_names),
+                             np.zeros(self._m_all))
 
     # ------------------------------------------------------------------ construction
+    def _kernel_arrays(self):
+        """The constant arrays the compiled kernels take (contiguous, fixed dtypes)."""
+        c = np.ascontiguousarray
+        self._k_eff_mem_T = c(self._eff_mem_T[:, 0, :], dtype=float)
+        self._k_R_WC = c(np.nan_to_num(self._R_WC), dtype=float)   # planes: unused
+        self._k_is_plane = c(self._eff_is_plane, dtype=np.bool_)
+        self._k_anc = c(self._neg_anc_f != 0.0)
+        self._k_strict = c(self._neg_strict_f != 0.0)
+        self._k_ext_idx = c(self._ext_idx, dtype=np.int64)
+        self._k_eff_root = c(self._eff_root, dtype=np.int64)
+        self._k_contact_rows = c(self._contact_rows, dtype=np.int64)
+
     def _build_indices(self):
         plant, robot = self.plant, self.robot
         floating = [plant.get_joint(JointIndex(i)) for i in range(plant.num_joints())
@@ -532,6 +559,15 @@ class WholeBodyModel:
         plant.SetPositions(ctx, q)
         X = np.array([plant.EvalBodyPoseInWorld(ctx, b).GetAsMatrix34()
                       for b in self._mob_bodies])
+        self._JW = None     # frame Jacobians of all effectors, (ne, 6, nv)
+        self._JC = None     # their contact Jacobians, stacked in effector order (m, nv)
+        self._g = None
+        self._cmm = None
+        if self.compiled:
+            (self._R, self._p, self._com, self._R_E, self._p_E, self._A, self._B,
+             self._mc_sub) = compiled_kernels.post_fk(
+                X, self._Y_ext, self._k_ext_idx, self._k_eff_root, self._mem, self._m_r)
+            return
         R = X[:, :, :3]
         p = X[:, :, 3]
         self._R = R
@@ -557,10 +593,6 @@ class WholeBodyModel:
         self._B = B
         # Per-DOF subtree first moments sum_b m_b c_b.
         self._mc_sub = self._mem @ (self._m_r[:, None] * self._com)
-        self._JW = None     # frame Jacobians of all effectors, (ne, 6, nv)
-        self._JC = None     # their contact Jacobians, stacked in effector order (m, nv)
-        self._g = None
-        self._cmm = None
 
     def _is_current(self, q) -> bool:
         """True if q is (bitwise) the configuration of the caches."""
@@ -613,7 +645,10 @@ class WholeBodyModel:
         world origin) of the subtree of DOF k (mass m_k, CoM c_k).
         """
         self._maybe_set(q)
-        if self._g is None:
+        if self._g is None and self.compiled:
+            self._g = compiled_kernels.gravity(self._A, self._B, self._mc_sub,
+                                               self.gravity_W, self._m_sub)
+        elif self._g is None:
             gv = self.gravity_W
             mc = self._mc_sub
             n_grav = _cross(mc, gv)
@@ -664,7 +699,10 @@ class WholeBodyModel:
 
     def _frame_jacobians(self) -> np.ndarray:
         """All effectors at once, computed once per configuration."""
-        if self._JW is None:
+        if self._JW is None and self.compiled:
+            self._JW = compiled_kernels.frame_jac(self._A, self._B, self._p_E,
+                                                  self._k_eff_mem_T)
+        elif self._JW is None:
             mask = self._eff_mem_T                                       # (ne, 1, nv)
             J = np.empty((len(self.effector_names), 6, self.nv))
             # Angular rows a_k; linear rows b_k + a_k x p_WE = b_k - [p_WE]x a_k.
@@ -702,7 +740,11 @@ class WholeBodyModel:
         frame Jacobian's angular and linear blocks rotated into the contact frame (the
         sole frame R_WS of a plane contact; the fixed frame C of a point contact, whose
         angular block is then dropped)."""
-        if self._JC is None:
+        if self._JC is None and self.compiled:
+            self._JC = compiled_kernels.contact_jac(
+                self._frame_jacobians(), self._R_E, self._k_R_WC, self._k_is_plane,
+                self._k_contact_rows)
+        elif self._JC is None:
             R_C = np.where(self._eff_is_plane[:, None, None], self._R_E, self._R_WC)
             JW = self._frame_jacobians().reshape(-1, 2, 3, self.nv)     # (ne, 2, 3, nv)
             rotated = R_C.transpose(0, 2, 1)[:, None] @ JW
@@ -732,7 +774,11 @@ class WholeBodyModel:
         L_k = m_k b_k + a_k x mc_k, H_O,k = J_k a_k + mc_k x b_k, H_G,k = H_O,k - p_G x L_k.
         """
         self._maybe_set(q)
-        if self._cmm is None:
+        if self._cmm is None and self.compiled:
+            self._cmm = compiled_kernels.cmm(self._R, self._com, self._m_r, self._I_r,
+                                             self._mem, self._A, self._B, self._mc_sub,
+                                             self._m_sub, self.total_mass)
+        elif self._cmm is None:
             R, com, m = self._R, self._com, self._m_r
             I_W = R @ self._I_r @ R.transpose(0, 2, 1)
             cc = np.einsum("ri,rj->rij", com, com)
@@ -801,6 +847,11 @@ class WholeBodyModel:
         return self._derivative(lay, lam)
 
     def _derivative(self, lay: ContactLayout, lam: np.ndarray) -> np.ndarray:
+        if self.compiled:
+            return compiled_kernels.derivative(
+                self._A, self._B, self.gravity_W, self._mc_sub, self._F_grav, self._p_E,
+                self._R_E, lam, lay.point_map, lay.point_eff, lay.point_mem,
+                lay.plane_eff, lay.plane_idx, lay.plane_mem, self._k_anc, self._k_strict)
         A, B = self._A, self._B
         gv = self.gravity_W
         mc = self._mc_sub

@@ -1,0 +1,117 @@
+"""The compiled (numba) kernels agree with the numpy formulas they replace."""
+import numpy as np
+import pytest
+
+from seiko_drake import compiled
+from seiko_drake import filters as F
+from seiko_drake.model import WholeBodyModel
+
+EFFECTORS = ["left_foot", "right_foot", "left_hand", "right_hand"]
+
+
+@pytest.fixture(scope="module")
+def models():
+    return WholeBodyModel(), WholeBodyModel(compiled=False)
+
+
+def _rel(a, b):
+    return np.abs(np.asarray(a) - np.asarray(b)).max() / max(np.abs(b).max(), 1e-300)
+
+
+def test_model_kernels_match_numpy_on_random_configurations(models):
+    fast, ref = models
+    assert fast.compiled and not ref.compiled
+    rng = np.random.default_rng(3)
+    layouts = [(EFFECTORS, 18), (["right_hand", "left_foot"], 9), (["left_hand"], 3),
+               (["right_foot"], 6)]
+    worst = {}
+    for _ in range(100):
+        q = ref.random_configuration(rng)
+        for m in models:
+            m.set_configuration(q)
+        checks = {
+            "g": lambda m: m.gravity_vector(),
+            "J_C": lambda m: m.contact_jacobians(),
+            "J_W": lambda m: m.frame_jacobians(),
+            "A_G": lambda m: m.centroidal_momentum_matrix(),
+            "p_WE": lambda m: m.effector_poses()[1],
+            "R_WE": lambda m: m.effector_poses()[0],
+            "p_WG": lambda m: m.com_position(),
+        }
+        for contacts, size in layouts:
+            lam = rng.normal(size=size) * 200.0
+            checks[f"D{len(contacts)}{size}"] = \
+                lambda m, c=contacts, lam=lam: m.equilibrium_derivative(c, lam)
+        for name, f in checks.items():
+            worst[name] = max(worst.get(name, 0.0), _rel(f(fast), f(ref)))
+    # measured <= 1e-14 (rounding of reordered sums)
+    assert max(worst.values()) < 1e-12, worst
+
+
+def test_compiled_derivative_matches_autodiff(models):
+    """The kernel against the independent Drake AutoDiffXd reference, not only numpy."""
+    fast, _ = models
+    rng = np.random.default_rng(4)
+    q = fast.random_configuration(rng)
+    lam = rng.normal(size=18) * 100.0
+    D = fast.equilibrium_derivative(EFFECTORS, lam, q=q)
+    D_ad = fast.equilibrium_derivative_autodiff(EFFECTORS, lam, q=q)
+    assert _rel(D, D_ad) < 1e-10
+
+
+def _random_rotation(rng, angle):
+    w = rng.normal(size=3)
+    return F.rotvec_exp(angle * w / np.linalg.norm(w))
+
+
+def test_command_kernel_matches_reference_chain_tick_by_tick():
+    """Random commands, desired poses that jump (anchor outside the ball, pulled back)
+    and rest phases: every tick from the same state gives the same state to 1e-12."""
+    cp = F.CommandProcessor()
+    rng = np.random.default_rng(5)
+    X0 = F.pose(_random_rotation(rng, 0.5), [0.3, 0.1, 0.9])
+    s = cp.reset(X0)
+    worst, rest_ticks = 0.0, 0
+    for k in range(6000):   # per 3000 ticks: 600 commanded, 300 jumping X_d, then rest
+        phase = k % 3000
+        nu = rng.normal(size=6) * (0.8 if phase < 600 else 0.0)
+        X_d = X0.copy()
+        if phase < 900:
+            X_d[:3, :3] = _random_rotation(rng, 0.25) @ X0[:3, :3]
+            X_d[:3, 3] += rng.normal(size=3) * 0.03
+        new_ref, X_ref = cp.step_reference(s, X_d, nu)
+        new, X = cp.step(s, X_d, nu)
+        rest_ticks += cp.at_rest(s) and not nu.any()
+        worst = max(worst, np.abs(new - new_ref).max(), np.abs(X - X_ref).max())
+        s = new_ref
+    assert worst < 1e-12
+    assert rest_ticks > 10   # the settled shortcut was exercised too
+
+
+def test_command_kernel_admittance_and_input_checks():
+    cp = F.CommandProcessor()
+    X0 = F.pose(np.eye(3), [0.2, 0.3, 1.0])
+    s = cp.reset(X0)
+    nu = np.array([0.1, 0.0, 0.3, 0.05, 0.0, -0.02])
+    a, _ = cp.step(s, X0, nu_op=nu, nu_adm=nu)
+    b, _ = cp.step_reference(s, X0, nu_op=nu, nu_adm=nu)
+    assert np.abs(a - b).max() < 1e-15 or np.allclose(a, b, atol=1e-12)
+    with pytest.raises(ValueError, match="shape"):
+        cp.step(np.zeros(41), X0)
+    with pytest.raises(ValueError, match="4x4"):
+        cp.step(s, np.eye(3))
+
+
+@pytest.mark.parametrize("angle", [0.0, 1e-8, 0.3, 2.0, 3.0, np.pi - 1e-6, np.pi])
+def test_kernel_log_exp_match_numpy_including_near_pi(angle):
+    rng = np.random.default_rng(int(angle * 1000))
+    for _ in range(20):
+        w = rng.normal(size=3)
+        w *= angle / np.linalg.norm(w)
+        R = F.rotvec_exp(w)
+        E = np.empty((3, 3))
+        compiled._exp(w[0], w[1], w[2], E)
+        assert np.abs(E - R).max() < 1e-15
+        out = np.empty(3)
+        compiled._log(R, out)
+        assert np.abs(out - F.rotvec_log(R)).max() < 1e-12
