@@ -8,8 +8,8 @@ reference (tests/test_compiled.py): the kernels must agree with it to rounding.
 
 Compilation: each kernel is compiled on its first call, or loaded from numba's on-disk
 cache (``cache=True``): ~10 s once per checkout and numba version, then ~0.3 s per
-process. The classes that use a kernel call :func:`warm_up` when they are constructed,
-so that this never happens inside a simulation tick. Set ``NUMBA_DISABLE_JIT=1`` to run them as
+process. The classes that use a kernel call :func:`warm_up` (or their own first
+call) when they are constructed, so that this never happens inside a simulation tick. Set ``NUMBA_DISABLE_JIT=1`` to run them as
 plain Python (slow; for debugging). ``NUMBA_CACHE_DIR`` moves the cache if the package
 directory is read-only (numba otherwise falls back to a user cache directory itself).
 
@@ -580,6 +580,86 @@ def derivative(A, B, gv, mc, F_grav, p_E, R_E, lam,
             elif strict[k, j]:
                 D[k, j] = -(q0 * A[j, 0] + q1 * A[j, 1] + q2 * A[j, 2])
     return D
+
+
+@njit(cache=True)
+def forward_kinematics(q, q_joint, parent, T, U, axis):
+    """X_WB (nb, 3, 4) of the mobilized bodies (WholeBodyModel._mob_bodies), the values
+    of Drake's EvalBodyPoseInWorld to rounding, without its per-body Python calls.
+
+    Body 0: the quaternion floating base, q[0:4] = (w, x, y, z) unit, q[4:7] = p_WB.
+    Body r >= 1: child of a revolute joint (angle q[q_joint[r]], unit axis[r] in its
+    frames F and M), X_WC = X_WP T_r R_FM(angle) U_r with the constant T_r = X_PF (the
+    parent's composite frame to F) and U_r = X_MC; parent[r] < r.
+    """
+    nb = parent.shape[0]
+    X = np.empty((nb, 3, 4))
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    tx, ty, tz = 2.0 * x, 2.0 * y, 2.0 * z
+    twx, twy, twz = tx * w, ty * w, tz * w
+    txx, txy, txz = tx * x, ty * x, tz * x
+    tyy, tyz, tzz = ty * y, tz * y, tz * z
+    X[0, 0, 0] = 1.0 - (tyy + tzz)
+    X[0, 0, 1] = txy - twz
+    X[0, 0, 2] = txz + twy
+    X[0, 1, 0] = txy + twz
+    X[0, 1, 1] = 1.0 - (txx + tzz)
+    X[0, 1, 2] = tyz - twx
+    X[0, 2, 0] = txz - twy
+    X[0, 2, 1] = tyz + twx
+    X[0, 2, 2] = 1.0 - (txx + tyy)
+    X[0, 0, 3], X[0, 1, 3], X[0, 2, 3] = q[4], q[5], q[6]
+    J = np.empty((3, 3))     # R_FM
+    M = np.empty((3, 4))     # T_r R_FM U_r (parent composite -> child)
+    for r in range(1, nb):
+        th = q[q_joint[r]]
+        c, s_ = math.cos(th), math.sin(th)
+        c1 = 1.0 - c
+        ax, ay, az = axis[r, 0], axis[r, 1], axis[r, 2]
+        J[0, 0] = c + ax * ax * c1
+        J[0, 1] = ax * ay * c1 - az * s_
+        J[0, 2] = ax * az * c1 + ay * s_
+        J[1, 0] = ay * ax * c1 + az * s_
+        J[1, 1] = c + ay * ay * c1
+        J[1, 2] = ay * az * c1 - ax * s_
+        J[2, 0] = az * ax * c1 - ay * s_
+        J[2, 1] = az * ay * c1 + ax * s_
+        J[2, 2] = c + az * az * c1
+        # K = T_R J;  M = [K U_R, T_p + K U_p]
+        for i in range(3):
+            k0 = T[r, i, 0] * J[0, 0] + T[r, i, 1] * J[1, 0] + T[r, i, 2] * J[2, 0]
+            k1 = T[r, i, 0] * J[0, 1] + T[r, i, 1] * J[1, 1] + T[r, i, 2] * J[2, 1]
+            k2 = T[r, i, 0] * J[0, 2] + T[r, i, 1] * J[1, 2] + T[r, i, 2] * J[2, 2]
+            for j in range(4):
+                M[i, j] = k0 * U[r, 0, j] + k1 * U[r, 1, j] + k2 * U[r, 2, j]
+            M[i, 3] += T[r, i, 3]
+        P = parent[r]
+        for i in range(3):
+            for j in range(4):
+                X[r, i, j] = (X[P, i, 0] * M[0, j] + X[P, i, 1] * M[1, j]
+                              + X[P, i, 2] * M[2, j])
+            X[r, i, 3] += X[P, i, 3]
+    return X
+
+
+@njit(cache=True)
+def effector_poses(X, Y_eff, eff_root):
+    """(R_WE (ne, 3, 3), p_WE (ne, 3)) from the body poses X: X_WE = X_WR [R_RE | p_RE]
+    (WholeBodyModel.effector_poses_at)."""
+    ne = eff_root.shape[0]
+    R_E = np.empty((ne, 3, 3))
+    p_E = np.empty((ne, 3))
+    for e in range(ne):
+        r = eff_root[e]
+        for i in range(3):
+            for j in range(4):
+                v = (X[r, i, 0] * Y_eff[e, 0, j] + X[r, i, 1] * Y_eff[e, 1, j]
+                     + X[r, i, 2] * Y_eff[e, 2, j])
+                if j < 3:
+                    R_E[e, i, j] = v
+                else:
+                    p_E[e, i] = v + X[r, i, 3]
+    return R_E, p_E
 
 
 _warm = False

@@ -161,6 +161,9 @@ class WholeBodyModel:
             self.centroidal_momentum_matrix()
             self._derivative(self.contact_layout(self.effector_names),
                              np.zeros(self._m_all))
+            q = self.default_q.copy()
+            q[6] += 1.0
+            self.effector_poses_at(q)
 
     # ------------------------------------------------------------------ construction
     def _kernel_arrays(self):
@@ -174,6 +177,40 @@ class WholeBodyModel:
         self._k_ext_idx = c(self._ext_idx, dtype=np.int64)
         self._k_eff_root = c(self._eff_root, dtype=np.int64)
         self._k_contact_rows = c(self._contact_rows, dtype=np.int64)
+        self._k_Y_eff = c(self._Y_eff, dtype=float)
+        # Forward kinematics (compiled.forward_kinematics): per mobilized body r >= 1,
+        # T_r = X_{R P} X_PF (its parent composite R to the joint's frame F, through
+        # welded bodies), U_r = X_MC, the unit axis in F and the joint's q index.
+        plant, ctx, nb = self.plant, self.plant.CreateDefaultContext(), self._nb
+        X_WR = [plant.EvalBodyPoseInWorld(ctx, b) for b in self._mob_bodies]
+        T, U = np.zeros((nb, 3, 4)), np.zeros((nb, 3, 4))
+        axis, q_joint = np.zeros((nb, 3)), np.zeros(nb, dtype=np.int64)
+        fj = self._floating_joint
+        self._k_fk = bool(np.all(self._parent[1:] < np.arange(1, nb))) and all(
+            np.array_equal(f.GetFixedPoseInBodyFrame().GetAsMatrix4(), np.eye(4))
+            for f in (fj.frame_on_parent(), fj.frame_on_child()))
+        for r in range(1, nb):
+            j = self._revolute_by_dof[r + 5]
+            X_RP = X_WR[self._parent[r]].inverse().multiply(
+                plant.EvalBodyPoseInWorld(ctx, j.parent_body()))
+            T[r] = X_RP.multiply(j.frame_on_parent().GetFixedPoseInBodyFrame()).GetAsMatrix34()
+            U[r] = j.frame_on_child().GetFixedPoseInBodyFrame().inverse().GetAsMatrix34()
+            axis[r] = j.revolute_axis()
+            q_joint[r] = j.position_start()
+        self._k_T, self._k_U, self._k_axis, self._k_q_joint = T, U, axis, q_joint
+        self._k_parent = c(self._parent, dtype=np.int64)
+
+    def _body_poses(self, q: np.ndarray, ctx) -> np.ndarray:
+        """X_WB (nb, 3, 4) of the mobilized bodies at q (set on ``ctx`` too): the compiled
+        kernel (~3 us, matches Drake to ~1e-15, tests/test_compiled.py), or Drake's
+        EvalBodyPoseInWorld body by body (~35 us: one Python call per body)."""
+        plant = self.plant
+        plant.SetPositions(ctx, q)
+        if self.compiled and self._k_fk:
+            return compiled_kernels.forward_kinematics(q, self._k_q_joint, self._k_parent,
+                                                       self._k_T, self._k_U, self._k_axis)
+        return np.array([plant.EvalBodyPoseInWorld(ctx, b).GetAsMatrix34()
+                         for b in self._mob_bodies])
 
     def _build_indices(self):
         plant, robot = self.plant, self.robot
@@ -555,10 +592,7 @@ class WholeBodyModel:
         q = self._unit_quaternion(q_in)
         self._q_in = key
         self._q = q
-        plant, ctx = self.plant, self._context
-        plant.SetPositions(ctx, q)
-        X = np.array([plant.EvalBodyPoseInWorld(ctx, b).GetAsMatrix34()
-                      for b in self._mob_bodies])
+        X = self._body_poses(q, self._context)
         self._JW = None     # frame Jacobians of all effectors, (ne, 6, nv)
         self._JC = None     # their contact Jacobians, stacked in effector order (m, nv)
         self._g = None
@@ -615,13 +649,17 @@ class WholeBodyModel:
         """(R_WE (ne, 3, 3), p_WE (ne, 3)) of all effectors at q (new arrays), WITHOUT
         changing the current configuration or its caches.
 
-        For callers that only need poses (a goal model, a read model): Drake evaluates
-        the bodies of the effectors only, on a context of its own, a fraction of the
-        cost of :meth:`set_configuration`. Same formulas, same values.
+        For callers that only need poses (a goal model, a read model): the compiled
+        forward kinematics then only the effector products (or, with compiled=False,
+        Drake evaluates the bodies of the effectors only), on a context of its own, a
+        fraction of the cost of :meth:`set_configuration`. Same formulas, same values.
         """
         if self._is_current(q):
             return self._R_E.copy(), self._p_E.copy()
         q = self._unit_quaternion(self._vec(q, self.nq, "q"))
+        if self.compiled and self._k_fk:
+            return compiled_kernels.effector_poses(
+                self._body_poses(q, self._pose_context), self._k_Y_eff, self._k_eff_root)
         plant, ctx = self.plant, self._pose_context
         plant.SetPositions(ctx, q)
         X = np.array([plant.EvalBodyPoseInWorld(ctx, b).GetAsMatrix34()

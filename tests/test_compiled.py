@@ -115,3 +115,25 @@ def test_kernel_log_exp_match_numpy_including_near_pi(angle):
         out = np.empty(3)
         compiled._log(R, out)
         assert np.abs(out - F.rotvec_log(R)).max() < 1e-12
+
+
+def test_compiled_forward_kinematics_matches_drake(models):
+    """The kernel's body poses against Drake's EvalBodyPoseInWorld (random q, joints
+    beyond their limits and random base poses included)."""
+    fast, ref = models
+    assert fast._k_fk
+    plant, ctx = ref.plant, ref.plant.CreateDefaultContext()
+    rng = np.random.default_rng(6)
+    worst = 0.0
+    for _ in range(100):
+        q = ref.random_configuration(rng)
+        q[ref.q_index] += rng.normal(size=ref.n)
+        plant.SetPositions(ctx, q)
+        X_drake = np.array([plant.EvalBodyPoseInWorld(ctx, b).GetAsMatrix34()
+                            for b in ref._mob_bodies])
+        X = fast._body_poses(q, fast.plant.CreateDefaultContext())
+        worst = max(worst, np.abs(X - X_drake).max() / max(1.0, np.abs(X_drake).max()))
+        R, p = fast.effector_poses_at(q)
+        R_ref, p_ref = ref.effector_poses_at(q)
+        worst = max(worst, np.abs(R - R_ref).max(), np.abs(p - p_ref).max())
+    assert worst < 1e-13   # measured 9e-16
