@@ -70,6 +70,7 @@ class TrialProtocol:
     hold_s: float = 0.5            # at the target, before the way back
     settle_s: float = 2.0          # after the hand is back, before the end
     load_time_s: float = 2.5       # when the hand load is attached (sim time)
+    load_at: str = "hand"          # HandLoad.at: "hand" (the hand point) or "wrist"
 
 
 @dataclasses.dataclass
@@ -129,6 +130,8 @@ class GridConfig:
             bad("seed", f"must be >= 0, got {self.seed}")
         if p.effector != "left_hand":
             bad("protocol.effector", f"must be 'left_hand' (§11.5), got {p.effector!r}")
+        if p.load_at not in ("hand", "wrist"):
+            bad("protocol.load_at", f"must be 'hand' or 'wrist', got {p.load_at!r}")
         if len(p.direction) != 3 or not np.linalg.norm(p.direction) > 0:
             bad("protocol.direction", f"must be a non-zero 3-vector, got {p.direction}")
         if (len(p.distance_m) != 2 or not 0 < p.distance_m[0] <= p.distance_m[1]):
@@ -226,6 +229,7 @@ class Trial:
     settle_s: float
     load_time_s: float
     effector: str = "left_hand"
+    load_at: str = "hand"
 
     @property
     def key(self) -> tuple:
@@ -281,7 +285,7 @@ def enumerate_trials(cfg: GridConfig, base_scenario: str | Path) -> list[Trial]:
                 for m in cfg.masses_kg:
                     trials.append(Trial(variant, float(v), float(m), i, str(base_scenario),
                                         d, u, p.start_s, p.hold_s, p.settle_s,
-                                        p.load_time_s, p.effector))
+                                        p.load_time_s, p.effector, p.load_at))
     return trials
 
 
@@ -294,7 +298,8 @@ def trial_overrides(trial: Trial) -> str:
     out = [0, 0, 0] + [v * c for c in trial.direction]
     back = [0, 0, 0] + [-v * c for c in trial.direction]
     loads = (f"[{{effector: {trial.effector}, mass_kg: {trial.mass_kg!r}, "
-             f"time_s: {trial.load_time_s!r}}}]" if trial.mass_kg > 0 else "[]")
+             f"time_s: {trial.load_time_s!r}, at: {trial.load_at}}}]"
+             if trial.mass_kg > 0 else "[]")
     ctrl = VARIANT_CONTROLLER[trial.variant]
     name = (f"grid_{trial.variant}_v{trial.velocity_cm_s:g}_m{trial.mass_kg:g}"
             f"_t{trial.trial}")

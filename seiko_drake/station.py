@@ -41,11 +41,21 @@ PropConfig = typing.Union[Wall, SideWall, Stairs, Slope, Table, Handrail]
 
 @dataclasses.dataclass
 class HandLoad:
-    """An unmodelled load carried by a hand, upstream of its F/T sensor (at the wrist), so
-    the hand's contact sensor does not see it, as with the paper's load on the ball hand."""
+    """An unmodelled load carried by a hand, upstream of its F/T sensor, so the hand's
+    contact sensor does not see it, as with the paper's load on the ball hand.
+
+    ``at``: ``"hand"`` puts it at the hand's sensor frame (the effector's point, e.g.
+    0.2425 m below the left wrist flange arm_left_7_link); ``"wrist"`` at the origin of
+    the last moving link before the hand (on the last wrist joint's axis), so that the
+    wrist joints do not carry its moment and the load acts on the elbow and shoulder.
+    The left wrist's last two joints have 8 N m effort limits: at ``"hand"`` a 3 kg load
+    already saturates arm_left_7_joint (measured: at 100 % from 0.03 s after the load is
+    attached, for the rest of a robustness-grid trial).
+    """
     effector: str = "right_hand"
     mass_kg: float = 0.0
     time_s: float = 0.0  # when it is attached (0: from the start)
+    at: str = "hand"
 
 
 @dataclasses.dataclass
@@ -92,6 +102,9 @@ class StationConfig:
                 raise ConfigError(f"model_errors.hand_loads[{i}].mass_kg must be >= 0")
             if not (math.isfinite(load.time_s) and load.time_s >= 0):
                 raise ConfigError(f"model_errors.hand_loads[{i}].time_s must be >= 0")
+            if load.at not in ("hand", "wrist"):
+                raise ConfigError(f"model_errors.hand_loads[{i}].at = {load.at!r}: expected "
+                                  "'hand' or 'wrist'")
         self.sensors.validate()
 
 
@@ -103,6 +116,17 @@ def _compliant(modulus: float, dissipation: float, margin: float, friction: floa
     props.AddProperty("hydroelastic", "margin", margin)
     props.AddProperty("material", "coulomb_friction", CoulombFriction(friction, friction))
     return props
+
+
+def _last_moving_link(plant, body):
+    """The nearest body at or above ``body`` whose inboard joint moves (the composite of
+    welded links it belongs to): for a hand, the link after the last wrist joint."""
+    while True:
+        joint = next((plant.get_joint(j) for j in plant.GetJointIndices(body.model_instance())
+                      if plant.get_joint(j).child_body().index() == body.index()), None)
+        if joint is None or joint.num_velocities() > 0:
+            return body
+        body = joint.parent_body()
 
 
 def _load_inertia(mass: float) -> SpatialInertia:
@@ -228,6 +252,8 @@ class TalosStation:
             eff = self.robot.effector(load.effector)
             joint = plant.GetJointByName(eff.sensor_joint, self.instance)
             parent = joint.frame_on_parent()
+            if load.at == "wrist":
+                parent = _last_moving_link(plant, parent.body()).body_frame()
             mass0 = load.mass_kg if load.time_s == 0.0 else 0.0
             body = plant.AddRigidBody(
                 f"{load.effector}_load_{i}", self.instance,

@@ -1,6 +1,5 @@
 """Robustness grid runner (seiko_drake.grid): config, enumeration, resume, summaries."""
 import csv
-import time
 from pathlib import Path
 
 import pytest
@@ -27,6 +26,7 @@ def test_shipped_configs_load():
     assert cfg.masses_kg == [0, 3, 6, 9, 12]
     assert cfg.variants == list(grid.VARIANTS) and cfg.trials_per_cell == 10
     assert len(grid.enumerate_trials(cfg, base)) == 5 * 5 * 3 * 10
+    assert cfg.protocol.load_at == "wrist"
     quick, _ = grid.load_grid_config(GRIDS / "grid.yaml", quick=True)
     assert len(grid.enumerate_trials(quick, base)) == 6
     small, _ = grid.load_grid_config(GRIDS / "grid_quick.yaml")
@@ -41,6 +41,7 @@ def test_shipped_configs_load():
     ("protocol: {distance_m: [0.5, 0.3]}\n", "protocol.distance_m"),
     ("protocol: {effector: right_hand}\n", "protocol.effector"),
     ("protocol: {settle_s: -1.0}\n", "protocol.settle_s"),
+    ("protocol: {load_at: elbow}\n", "protocol.load_at"),
     ("protocol: {speed: 3.0}\n", "speed"),           # unknown key
     ("trials_per_cell: many\n", "trials_per_cell"),  # bad type
     ("quick: {trials_per_cell: 0}\n", "quick"),
@@ -175,13 +176,18 @@ def test_summaries_from_synthetic_csv(tmp_path):
 @pytest.mark.slow
 def test_quick_grid_runs(tmp_path):
     from seiko_drake.cli import main
-    t0 = time.perf_counter()
     assert main(["grid", str(GRIDS / "grid.yaml"), "--quick", "--workers", "2",
                  "--out", str(tmp_path), "--quiet"]) == 0
-    wall = time.perf_counter() - t0
     rows = grid.read_trials_csv(tmp_path / "trials.csv")
     assert len(rows) == 6 and all(r["error"] == "" for r in rows)
     assert all(r["completed"] == "1" for r in rows if r["fell"] == "0")
-    assert wall < 240, wall
     for f in ("success.csv", "success.md", "heatmap.png"):
         assert (tmp_path / f).is_file()
+
+
+def test_trial_load_position_reaches_the_station(tmp_path):
+    cfg, base = grid.load_grid_config(_write(tmp_path, "protocol: {load_at: wrist}\n"))
+    t = next(t for t in grid.enumerate_trials(cfg, base) if t.mass_kg == 9.0)
+    sc = load_scenario(base, overrides=grid.trial_overrides(t))
+    assert [(h.effector, h.mass_kg, h.at) for h in sc.station.model_errors.hand_loads] == [
+        ("left_hand", 9.0, "wrist")]

@@ -165,6 +165,24 @@ def test_hand_load_attached_at_time(robot):
     assert station.plant.CalcTotalMass(ctx) == pytest.approx(m0 + 9.0)
 
 
+def test_hand_load_at_the_wrist_or_the_hand(robot):
+    """at="wrist" welds the load to the link after the last wrist joint, at="hand" to the
+    hand's sensor-frame parent; a bad value names the field."""
+    welded = {}
+    for at in ("hand", "wrist"):
+        station = TalosStation(StationConfig(model_errors=ModelErrors(
+            hand_loads=[HandLoad(effector="left_hand", mass_kg=3.0, at=at)])))
+        plant = station.plant
+        _, body = station.hand_load_bodies[0]
+        joint = next(plant.get_joint(j) for j in plant.GetJointIndices(body.model_instance())
+                     if plant.get_joint(j).child_body().index() == body.index())
+        welded[at] = joint.parent_body().name()
+    assert welded == {"hand": "gripper_left_base_link", "wrist": "arm_left_7_link"}
+    with pytest.raises(ConfigError, match=r"hand_loads\[0\].at"):
+        TalosStation(StationConfig(model_errors=ModelErrors(
+            hand_loads=[HandLoad(effector="left_hand", mass_kg=1.0, at="elbow")])))
+
+
 def test_torso_extra_mass(robot):
     base = TalosStation()
     heavy = TalosStation(StationConfig(model_errors=ModelErrors(torso_extra_mass_kg=6.3)))

@@ -3,7 +3,8 @@
 # the edge of feasibility (direction and distance drawn per trial from `seed`; trial i has
 # the same target in every cell), holds it hold_s, and drives it back at v for the same
 # time (to the initial posture). Duration = start_s + 2 d/v + hold_s + settle_s.
-# Unmodelled left-hand mass: a station HandLoad on left_hand attached at load_time_s.
+# Unmodelled left-hand mass: a station HandLoad on left_hand attached at load_time_s
+# (at the wrist flange, load_at).
 # Success = no fall (base drop > 0.25 m or tilt > 45 deg, FallCriteria) and the sequence
 # completed (the simulation reached its end without an error).
 # The text of the paper gives only the end points of the axes: levels chosen here are
@@ -19,6 +20,14 @@ protocol:
   hold_s: 0.5
   settle_s: 2.0
   load_time_s: 2.5                # at the motion start
+  # Where the unmodelled mass sits (station HandLoad.at). "wrist": at the origin of
+  # arm_left_7_link, on the last wrist axis, so the elbow, shoulder and legs carry it
+  # (the paper's "loses authority at full extension"). "hand" (the ball-hand point,
+  # 0.2425 m further) makes the 8 N m wrist joints carry its moment: measured in the
+  # first 400 trials (examples/results/grid_hand_load/): arm_left_7_joint at 100 % effort
+  # from 0.03 s after even a 3 kg load attaches, max torque ratio 1.0 in every loaded
+  # trial of every variant, so those cells measured the wrist, not the controllers.
+  load_at: wrist
 velocities_cm_s: [2.0, 5.0, 10.0, 20.0, 40.0]
 masses_kg: [0.0, 3.0, 6.0, 9.0, 12.0]
 variants: [open_loop, no_torque_limits, full]

@@ -13,6 +13,7 @@ protocol:
   hold_s: 0.0
   settle_s: 1.0
   load_time_s: 2.5
+  load_at: wrist
 velocities_cm_s: [10.0]
 masses_kg: [0.0, 12.0]
 variants: [open_loop, no_torque_limits, full]
