@@ -12,8 +12,11 @@
    max of the whole tick and of its phases (model update + derivative, QP assembly,
    solve, integration), the ratio, and the largest difference between the two paths'
    next states (they must agree).
+3. Times 10 s of the wall push (diagrams/wall_push.yaml, no recording) for the closed
+   loop's real-time factor and the cores' medians inside the loop.
 
-    python examples/benchmark_tick.py [--seconds 3] [--block 50] [--json FILE]
+    python examples/benchmark_tick.py [--seconds 3] [--block 50] [--wall-push-seconds 10]
+                                      [--json FILE]
 
 Speed is measured here, never asserted in tests.
 """
@@ -121,6 +124,20 @@ def replay(ticks, fast_rt, ref_rt, fast_c, ref_c, block: int = 50):
     return out, diff_rt, diff_c, failures
 
 
+def wall_push(seconds: float) -> dict:
+    """The closed loop on diagrams/wall_push.yaml (no recording): real-time factor and
+    the SEIKO cores' per-tick medians inside the loop (StepTimer)."""
+    from pathlib import Path
+
+    from seiko_drake.run import run_scenario
+    from seiko_drake.scenario import load_scenario
+    path = Path(__file__).resolve().parents[1] / "diagrams" / "wall_push.yaml"
+    m = run_scenario(load_scenario(path), progress=False, duration_s=seconds, replay=False)
+    return {"realtime_factor": m["realtime_factor"],
+            "retargeting_ms_median": m["retargeting_ms_median"],
+            "controller_ms_median": m["controller_ms_median"]}
+
+
 def _stats(x):
     x = 1e3 * np.asarray(x)
     return np.median(x), np.percentile(x, 95), np.max(x)
@@ -131,6 +148,9 @@ def main(argv=None):
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seconds", type=float, default=3.0, help="recorded seconds")
     parser.add_argument("--json", metavar="FILE")
+    parser.add_argument("--wall-push-seconds", type=float, default=10.0,
+                        help="simulated seconds of the wall push timed for the real-time "
+                             "factor (0 = skip)")
     parser.add_argument("--block", type=int, default=50,
                         help="ticks per path before switching to the next path (1 = "
                              "interleave tick by tick)")
@@ -174,7 +194,14 @@ def main(argv=None):
     # path that fails often is both faster and not comparable on those ticks.
     print("failed solves (state held): " + ", ".join(
         f"{name} {n}/{len(ticks)}" for name, n in failures.items()))
-    print(f"closed-loop realtime factor (station + pipeline): {rtf:.2f}")
+    print(f"closed-loop realtime factor of the recorded scenario: {rtf:.2f}")
+    wp = wall_push(args.wall_push_seconds) if args.wall_push_seconds > 0 else None
+    if wp is not None:
+        med = {k: "n/a" if wp[k] is None else f"{wp[k]:.3f} ms"
+               for k in ("retargeting_ms_median", "controller_ms_median")}
+        print(f"wall push ({args.wall_push_seconds:g} s, no recording): realtime factor "
+              f"{wp['realtime_factor']:.2f}, in-loop medians retargeting "
+              f"{med['retargeting_ms_median']}, controller {med['controller_ms_median']}")
     result = {
         "retargeting_ms_median": _stats(out["retargeting"]["total"])[0],
         "retargeting_ms_p95": _stats(out["retargeting"]["total"])[1],
@@ -182,7 +209,9 @@ def main(argv=None):
         "controller_ms_p95": _stats(out["controller"]["total"])[1],
         "reference_retargeting_ms_median": _stats(out["reference_retargeting"]["total"])[0],
         "reference_controller_ms_median": _stats(out["reference_controller"]["total"])[0],
-        "realtime_factor_wall_push": rtf,
+        "realtime_factor_wall_push": None if wp is None else wp["realtime_factor"],
+        "wall_push_in_loop_ms_median": wp,
+        "realtime_factor_recorded_scenario": rtf,
         "max_state_difference_retargeting": diff_rt,
         "max_state_difference_controller": diff_c,
         "failed_solves": failures,
