@@ -55,7 +55,8 @@ VARIANT_CONTROLLER = {
 TRIAL_COLUMNS = ("variant", "velocity_cm_s", "mass_kg", "trial", "success", "fell",
                  "fell_at_s", "completed", "sim_time_s", "duration_s", "wall_time_s",
                  "distance_m", "direction_x", "direction_y", "direction_z",
-                 "min_base_height_m", "max_base_tilt_deg", "max_torque_ratio", "commit", "error")
+                 "min_base_height_m", "max_base_tilt_deg", "final_base_drop_m",
+                 "max_torque_ratio", "commit", "error")
 
 
 @dataclasses.dataclass
@@ -71,6 +72,9 @@ class TrialProtocol:
     settle_s: float = 2.0          # after the hand is back, before the end
     load_time_s: float = 2.5       # when the hand load is attached (sim time)
     load_at: str = "hand"          # HandLoad.at: "hand" (the hand point) or "wrist"
+    # Success also needs the base within this of its initial height at the end: a fall
+    # already under way when the trial ends is not a success (0 = no such check).
+    standing_drop_m: float = 0.0
 
 
 @dataclasses.dataclass
@@ -138,7 +142,7 @@ class GridConfig:
             bad("protocol.distance_m", f"must be [min, max] with 0 < min <= max, got "
                 f"{p.distance_m}")
         for field in ("start_s", "hold_s", "settle_s", "load_time_s", "yaw_spread_deg",
-                      "pitch_spread_deg"):
+                      "pitch_spread_deg", "standing_drop_m"):
             v = getattr(p, field)
             if not (math.isfinite(v) and v >= 0):
                 bad(f"protocol.{field}", f"must be >= 0, got {v!r}")
@@ -230,6 +234,7 @@ class Trial:
     load_time_s: float
     effector: str = "left_hand"
     load_at: str = "hand"
+    standing_drop_m: float = 0.0
 
     @property
     def key(self) -> tuple:
@@ -285,7 +290,8 @@ def enumerate_trials(cfg: GridConfig, base_scenario: str | Path) -> list[Trial]:
                 for m in cfg.masses_kg:
                     trials.append(Trial(variant, float(v), float(m), i, str(base_scenario),
                                         d, u, p.start_s, p.hold_s, p.settle_s,
-                                        p.load_time_s, p.effector, p.load_at))
+                                        p.load_time_s, p.effector, p.load_at,
+                                        p.standing_drop_m))
     return trials
 
 
@@ -341,10 +347,13 @@ def trial_row(trial: Trial, m: dict, *, wall_time_s: float) -> dict:
     completed = (not m.get("error")) and (
         float(m.get("sim_time_s", 0.0)) >= trial.duration_s - 1e-6)
     fell = bool(m.get("fell"))
+    drop = m.get("final_base_drop_m")
+    standing = (trial.standing_drop_m <= 0 or drop is None
+                or float(drop) <= trial.standing_drop_m)
     return {
         "variant": trial.variant, "velocity_cm_s": trial.velocity_cm_s,
         "mass_kg": trial.mass_kg, "trial": trial.trial,
-        "success": int(completed and not fell), "fell": int(fell),
+        "success": int(completed and not fell and standing), "fell": int(fell),
         "fell_at_s": "" if m.get("fell_at_s") is None else m["fell_at_s"],
         "completed": int(completed), "sim_time_s": m.get("sim_time_s", 0.0),
         "duration_s": trial.duration_s, "wall_time_s": round(wall_time_s, 3),
@@ -352,6 +361,7 @@ def trial_row(trial: Trial, m: dict, *, wall_time_s: float) -> dict:
         "direction_y": trial.direction[1], "direction_z": trial.direction[2],
         "min_base_height_m": m.get("min_base_height_m", ""),
         "max_base_tilt_deg": m.get("max_base_tilt_deg", ""),
+        "final_base_drop_m": "" if drop is None else drop,
         "max_torque_ratio": m.get("max_torque_ratio", ""),
         "commit": _git_commit(),
         "error": m.get("error") or "",

@@ -253,6 +253,8 @@ def run_scenario(scenario: Scenario, *, meshcat=None, record_dir: str | Path | N
         "initial_base_height_m": h0,
         "min_base_height_m": min_height,
         "max_base_tilt_deg": math.degrees(max_tilt),
+        # at the end of the run (a fall in progress when it ends shows here)
+        "final_base_drop_m": h0 - station.base_height(plant_ctx),
     }
     logs = _collect_logs(built, root)
     metrics.update(_standing_metrics(station, logs))

@@ -27,6 +27,7 @@ def test_shipped_configs_load():
     assert cfg.variants == list(grid.VARIANTS) and cfg.trials_per_cell == 10
     assert len(grid.enumerate_trials(cfg, base)) == 5 * 5 * 3 * 10
     assert cfg.protocol.load_at == "wrist"
+    assert cfg.protocol.settle_s == 4.0 and cfg.protocol.standing_drop_m == 0.05
     quick, _ = grid.load_grid_config(GRIDS / "grid.yaml", quick=True)
     assert len(grid.enumerate_trials(quick, base)) == 6
     small, _ = grid.load_grid_config(GRIDS / "grid_quick.yaml")
@@ -191,3 +192,17 @@ def test_trial_load_position_reaches_the_station(tmp_path):
     sc = load_scenario(base, overrides=grid.trial_overrides(t))
     assert [(h.effector, h.mass_kg, h.at) for h in sc.station.model_errors.hand_loads] == [
         ("left_hand", 9.0, "wrist")]
+
+
+def test_success_needs_the_base_standing_at_the_end(tmp_path):
+    """A trial that ends with a fall under way (base already down, thresholds not yet
+    crossed) is not a success when protocol.standing_drop_m is set."""
+    cfg, base = grid.load_grid_config(_write(tmp_path, "protocol: {standing_drop_m: 0.05}\n"))
+    t = grid.enumerate_trials(cfg, base)[0]
+    m = {"fell": False, "fell_at_s": None, "error": None, "sim_time_s": t.duration_s}
+    assert grid.trial_row(t, {**m, "final_base_drop_m": 0.01}, wall_time_s=0.0)["success"] == 1
+    row = grid.trial_row(t, {**m, "final_base_drop_m": 0.07}, wall_time_s=0.0)
+    assert row["success"] == 0 and row["fell"] == 0 and row["final_base_drop_m"] == 0.07
+    cfg0, _ = grid.load_grid_config(_write(tmp_path, "protocol: {settle_s: 1.0}\n", "h.yaml"))
+    t0 = grid.enumerate_trials(cfg0, base)[0]
+    assert grid.trial_row(t0, {**m, "final_base_drop_m": 0.07}, wall_time_s=0.0)["success"] == 1

@@ -5,8 +5,9 @@
 # time (to the initial posture). Duration = start_s + 2 d/v + hold_s + settle_s.
 # Unmodelled left-hand mass: a station HandLoad on left_hand attached at load_time_s
 # (at the wrist flange, load_at).
-# Success = no fall (base drop > 0.25 m or tilt > 45 deg, FallCriteria) and the sequence
-# completed (the simulation reached its end without an error).
+# Success = no fall (base drop > 0.25 m or tilt > 45 deg, FallCriteria), the sequence
+# completed (the simulation reached its end without an error) and, at the end, the base
+# within standing_drop_m of its initial height (no fall under way).
 # The text of the paper gives only the end points of the axes: levels chosen here are
 # {2, 5, 10, 20, 40} cm/s x {0, 3, 6, 9, 12} kg.
 base_scenario: ../far_reach.yaml     # relative to this file; its hand loads and timeline are replaced
@@ -18,7 +19,12 @@ protocol:
   pitch_spread_deg: 10.0
   distance_m: [0.35, 0.45]        # per trial: uniform in [min, max]
   hold_s: 0.5
-  settle_s: 2.0
+  # After the return: long enough for the heel-toe rocking (~3 s period) of a loaded,
+  # marginal trial to end in a fall or settle. Measured: a no_torque_limits trial at
+  # 20 cm/s, 12 kg (load at the wrist) ended "standing" with 2.0 s while its base was
+  # already 7 cm down, and fell 0.11 s after that end.
+  settle_s: 4.0
+  standing_drop_m: 0.05           # and at the end the base within 5 cm of its start
   load_time_s: 2.5                # at the motion start
   # Where the unmodelled mass sits (station HandLoad.at). "wrist": at the origin of
   # arm_left_7_link, on the last wrist axis, so the elbow, shoulder and legs carry it

@@ -14,6 +14,7 @@ protocol:
   settle_s: 1.0
   load_time_s: 2.5
   load_at: wrist
+  standing_drop_m: 0.05
 velocities_cm_s: [10.0]
 masses_kg: [0.0, 12.0]
 variants: [open_loop, no_torque_limits, full]
