@@ -164,13 +164,13 @@ def command_at_rest(x, tol):
         if x[i] != 0.0:
             return False
     for i in range(12):
-        if abs(x[12 + i] - x[i]) > tol:
+        if not abs(x[12 + i] - x[i]) <= tol:   # (NaN: not at rest)
             return False
     for i in range(3):
-        if abs(x[24 + i] - x[12 + i]) > tol:
+        if not abs(x[24 + i] - x[12 + i]) <= tol:
             return False
     for i in range(9):
-        if abs(x[30 + i] - x[15 + i]) > tol:
+        if not abs(x[30 + i] - x[15 + i]) <= tol:
             return False
     return True
 

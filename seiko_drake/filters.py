@@ -410,10 +410,12 @@ class CommandProcessor:
             raise ConfigError(f"config must be a CommandFilterConfig (got {type(config).__name__})")
         self.config = config
         self.alpha = lowpass_alpha(config.lowpass_cutoff_hz, config.dt)
-        self._kernel_params = (config.dt, self.alpha, config.anchor_radius_position,
-                               config.anchor_radius_rotation, config.max_linear_velocity,
-                               config.max_linear_acceleration, config.max_angular_velocity,
-                               config.max_angular_acceleration)
+        # Python floats (an int field would make numba compile another version).
+        self._kernel_params = tuple(float(v) for v in (
+            config.dt, self.alpha, config.anchor_radius_position,
+            config.anchor_radius_rotation, config.max_linear_velocity,
+            config.max_linear_acceleration, config.max_angular_velocity,
+            config.max_angular_acceleration))
         compiled.warm_up()
 
     # state packing
@@ -488,10 +490,12 @@ class CommandProcessor:
             nu = nu + np.asarray(nu_op, dtype=float)
         if nu_adm is not None:
             nu = nu + np.asarray(nu_adm, dtype=float)
-        x = np.ascontiguousarray(state, dtype=float)
+        # Contiguous, writeable float64 (what the kernel was compiled for; a read-only
+        # array, e.g. a Drake state vector, is copied instead of compiling anew).
+        x = np.require(state, dtype=float, requirements=["C", "W"])
         if x.shape != (self.state_size,):
             raise ValueError(f"CommandProcessor state must have shape (42,), got {x.shape}")
-        X_desired = np.ascontiguousarray(X_desired, dtype=float)
+        X_desired = np.require(X_desired, dtype=float, requirements=["C", "W"])
         if X_desired.shape != (4, 4) or nu.shape != (6,):
             raise ValueError(f"CommandProcessor.step: X_desired must be 4x4 and the twists "
                              f"6-vectors (got {X_desired.shape}, {nu.shape})")
@@ -501,18 +505,12 @@ class CommandProcessor:
         """:meth:`step` written with this module's public numpy functions (the readable
         definition of the chain and the test reference of the compiled kernel)."""
         c, alpha = self.config, self.alpha
-        nu = np.zeros(6)
-        if nu_op is not None:
-            nu = nu + np.asarray(nu_op, dtype=float)
-        if nu_adm is not None:
-            nu = nu + np.asarray(nu_adm, dtype=float)
-        x = np.asarray(state, dtype=float)
+        x, X_desired, nu = self._step_inputs(state, X_desired, nu_op, nu_adm)
         if not nu.any() and self.at_rest(x):
             # No command and the chain settled: the anchor does not move without a
             # velocity (step 2), and a low-pass and a bang-bang at their input stay there.
             return x.copy(), self.target(x)
-        s = self.unpack(state)
-        X_desired = np.asarray(X_desired, dtype=float)
+        s = self.unpack(x)
         R_d, p_d = X_desired[:3, :3], X_desired[:3, 3]
         # The position chain runs on Python floats (the same operations as the public
         # numpy functions named in the comments, without numpy's per-call overhead).

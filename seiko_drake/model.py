@@ -497,7 +497,9 @@ class WholeBodyModel:
 
     def _lambda(self, lay: ContactLayout, lambda_) -> np.ndarray:
         try:
-            lam = np.asarray(lambda_, dtype=float)
+            # contiguous writeable float64: the compiled kernels' signature (a read-only or
+            # strided lambda would otherwise compile another version of them)
+            lam = np.require(lambda_, dtype=float, requirements=["C", "W"])
         except (TypeError, ValueError) as e:
             raise ConfigError(f"lambda_: expected a float vector, got {lambda_!r}") from e
         if lam.shape != (lay.size,):

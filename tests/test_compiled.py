@@ -137,3 +137,33 @@ def test_compiled_forward_kinematics_matches_drake(models):
         R_ref, p_ref = ref.effector_poses_at(q)
         worst = max(worst, np.abs(R - R_ref).max(), np.abs(p - p_ref).max())
     assert worst < 1e-13   # measured 9e-16
+
+
+def test_command_kernel_nan_state_is_not_at_rest():
+    """A NaN in a settled-looking state must not be hidden by the rest shortcut: both
+    paths then return a non-finite target (found in review: abs(a - b) > tol is False
+    for NaN)."""
+    cp = F.CommandProcessor()
+    for i in range(24):
+        x = cp.reset(np.eye(4))
+        x[i] = np.nan
+        assert not np.isfinite(cp.step(x, np.eye(4))[1]).all(), i
+        assert not np.isfinite(cp.step_reference(x, np.eye(4))[1]).all(), i
+
+
+def test_kernel_inputs_of_other_layouts_use_the_compiled_version(models):
+    """Read-only / strided inputs are normalised, so no new numba version is compiled
+    (a compile inside a control tick would take seconds)."""
+    fast, _ = models
+    cp = F.CommandProcessor(config=F.CommandFilterConfig(max_linear_velocity=1))
+    kernels = [compiled.command_step, compiled.derivative]
+    before = [len(k.signatures) for k in kernels]
+    x = cp.reset(np.eye(4))
+    x.flags.writeable = False
+    X = np.eye(4)
+    X.flags.writeable = False
+    cp.step(x, X, np.ones(6))
+    lam = np.zeros(36)[::2]
+    lam.flags.writeable = False
+    fast.equilibrium_derivative(EFFECTORS, lam)
+    assert [len(k.signatures) for k in kernels] == before
