@@ -512,8 +512,9 @@ def write_summaries(out: str | Path, cfg: GridConfig | None = None) -> dict:
 
 def success_markdown(summary: dict) -> str:
     lines = ["# Robustness grid (seiko-reference §11.5, paper Fig. 7)", "",
-             "Success = no fall (base drop > 0.25 m or tilt > 45 deg, `FallCriteria`) and "
-             "the sequence completed. Cells: successes/trials.", ""]
+             "Success = no fall (base drop > 0.25 m or tilt > 45 deg, `FallCriteria`), "
+             "the sequence completed and, if the protocol sets `standing_drop_m`, the base "
+             "within it of its initial height at the end. Cells: successes/trials.", ""]
     for variant, cells in summary.items():
         vs, ms = _axes(cells)
         s, n = overall(cells)
