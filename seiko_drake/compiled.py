@@ -8,8 +8,9 @@ reference (tests/test_compiled.py): the kernels must agree with it to rounding.
 
 Compilation: each kernel is compiled on its first call, or loaded from numba's on-disk
 cache (``cache=True``): ~10 s once per checkout and numba version, then ~0.3 s per
-process. The classes that use a kernel call :func:`warm_up` (or their own first
-call) when they are constructed, so that this never happens inside a simulation tick. Set ``NUMBA_DISABLE_JIT=1`` to run them as
+process. The classes that use a kernel call it once when they are constructed
+(:func:`warm_up` for the command chain; WholeBodyModel for the model kernels), so that
+this never happens inside a simulation tick. Set ``NUMBA_DISABLE_JIT=1`` to run them as
 plain Python (slow; for debugging). ``NUMBA_CACHE_DIR`` moves the cache if the package
 directory is read-only (numba otherwise falls back to a user cache directory itself).
 
@@ -20,7 +21,6 @@ import math
 
 import numpy as np
 from numba import njit
-
 
 
 # --------------------------------------------------------------------------- SO(3)
@@ -254,11 +254,12 @@ def _cross3(a0, a1, a2, b0, b1, b2):
 
 # ---------------------------------------------------------------- whole-body model
 @njit(cache=True)
-def _post_fk_core(X, Y_ext, ext_idx, eff_root, nv):
-    """X (nb, 3, 4) body poses -> R, p, com, R_E, p_E, A, B (the batched products of
-    WholeBodyModel.set_configuration)."""
+def post_fk(X, Y_ext, eff_root, mem, m_r):
+    """WholeBodyModel.set_configuration after the body poses X (nb, 3, 4): R, p, com,
+    R_E, p_E, A, B and the subtree first moments mc_sub. Y_ext: per body its axis, joint
+    origin and CoM columns, then per effector [R_RE | p_RE] (WholeBodyModel._Y_ext)."""
     nb = X.shape[0]
-    ne = eff_root.shape[0]
+    nv = mem.shape[0]
     R = np.empty((nb, 3, 3))
     p = np.empty((nb, 3))
     for r in range(nb):
@@ -306,41 +307,15 @@ def _post_fk_core(X, Y_ext, ext_idx, eff_root, nv):
             B[k, 0] = c0
             B[k, 1] = c1
             B[k, 2] = c2
-    R_E = np.empty((ne, 3, 3))
-    p_E = np.empty((ne, 3))
-    for e in range(ne):
-        rr = ext_idx[nb + e]
-        for i in range(3):
-            for j in range(4):
-                s = 0.0
-                for l in range(3):
-                    s += R[rr, i, l] * Y_ext[nb + e, l, j]
-                if j < 3:
-                    R_E[e, i, j] = s
-                else:
-                    p_E[e, i] = p[eff_root[e], i] + s
-    return R, p, com, R_E, p_E, A, B
-
-
-@njit(cache=True)
-def post_fk(X, Y_ext, ext_idx, eff_root, mem, m_r):
-    """WholeBodyModel.set_configuration after Drake's body poses X (nb, 3, 4):
-    R, p, com, R_E, p_E, A, B and the subtree first moments mc_sub."""
-    nb = X.shape[0]
-    nv = mem.shape[0]
-    R, p, com, R_E, p_E, A, B = _post_fk_core(X, Y_ext, ext_idx, eff_root, nv)
-    mcom = np.empty((nb, 3))
-    for r in range(nb):
-        for i in range(3):
-            mcom[r, i] = m_r[r] * com[r, i]
+    R_E, p_E = effector_poses(X, Y_ext[nb:], eff_root)
     mc_sub = np.zeros((nv, 3))
     for k in range(nv):
         for r in range(nb):
-            w = mem[k, r]
+            w = mem[k, r] * m_r[r]
             if w != 0.0:
-                mc_sub[k, 0] += w * mcom[r, 0]
-                mc_sub[k, 1] += w * mcom[r, 1]
-                mc_sub[k, 2] += w * mcom[r, 2]
+                mc_sub[k, 0] += w * com[r, 0]
+                mc_sub[k, 1] += w * com[r, 1]
+                mc_sub[k, 2] += w * com[r, 2]
     return R, p, com, R_E, p_E, A, B, mc_sub
 
 
@@ -666,7 +641,8 @@ _warm = False
 
 
 def warm_up() -> None:
-    """Compiles (or loads from the cache) every kernel once, on dummy data."""
+    """Compiles (or loads from the cache) the command-chain kernel once, on dummy data
+    (WholeBodyModel's constructor does the same for the model kernels)."""
     global _warm
     if _warm:
         return

@@ -174,7 +174,6 @@ class WholeBodyModel:
         self._k_is_plane = c(self._eff_is_plane, dtype=np.bool_)
         self._k_anc = c(self._neg_anc_f != 0.0)
         self._k_strict = c(self._neg_strict_f != 0.0)
-        self._k_ext_idx = c(self._ext_idx, dtype=np.int64)
         self._k_eff_root = c(self._eff_root, dtype=np.int64)
         self._k_contact_rows = c(self._contact_rows, dtype=np.int64)
         self._k_Y_eff = c(self._Y_eff, dtype=float)
@@ -602,7 +601,7 @@ class WholeBodyModel:
         if self.compiled:
             (self._R, self._p, self._com, self._R_E, self._p_E, self._A, self._B,
              self._mc_sub) = compiled_kernels.post_fk(
-                X, self._Y_ext, self._k_ext_idx, self._k_eff_root, self._mem, self._m_r)
+                X, self._Y_ext, self._k_eff_root, self._mem, self._m_r)
             return
         R = X[:, :, :3]
         p = X[:, :, 3]
