@@ -107,10 +107,19 @@ def _renorm(R):
 
 # --------------------------------------------------------------------------- filters
 @njit(cache=True)
-def _bangbang(p0, v0, target, v_max, a_max, dt):
-    """(position, velocity) after dt of the minimum-time plan to (target, 0)
-    (filters._bangbang_plan + filters._bangbang_scalar, same formulas)."""
-    v0 = min(max(v0, -v_max), v_max)
+def bangbang_plan(p0, v0, target, v_max, a_max):
+    """Minimum-time plan from (p0, v0) to (target, 0), |v| <= v_max, |a| <= a_max
+    (scalar; seiko-reference section 5 step 5): (s, D, u0, vc, t1, t2, t3, x1).
+
+    Works in "s-oriented" coordinates: s = +-1 is the direction of the cruise phase,
+    chosen as the side of the target relative to the immediate-stop point
+    p0 + v0|v0|/(2a). This is equivalent to the reference's "retry with the
+    acceleration sign flipped if a phase time is negative" (overshoot-and-return).
+    Phases: +a (t1) up to vc, cruise at vc (t2, only if vc = v_max), -a (t3) to rest.
+    Peak speed of the 2-phase plan v_p = sqrt((v0^2 + v1^2)/2 + a d), v1 = 0.
+    Also called from Python through filters._bangbang_plan (floats).
+    """
+    v0 = min(max(v0, -v_max), v_max)  # section 5: clamp the velocity first
     d = target - p0
     s = 1.0 if d - v0 * abs(v0) / (2.0 * a_max) >= 0.0 else -1.0
     D, u0 = s * d, s * v0
@@ -125,15 +134,23 @@ def _bangbang(p0, v0, target, v_max, a_max, dt):
         t2 = max(D - x1 - x3, 0.0) / v_max
     t1 = max((vc - u0) / a_max, 0.0)
     t3 = vc / a_max
+    return s, D, u0, vc, t1, t2, t3, x1
+
+
+@njit(cache=True)
+def bangbang_scalar(p0, v0, target, v_max, a_max, dt):
+    """(position, velocity) after dt of :func:`bangbang_plan`; re-planning every tick
+    from the returned state follows the same optimal trajectory."""
+    s, D, u0, vc, t1, t2, t3, x1 = bangbang_plan(p0, v0, target, v_max, a_max)
     T = t1 + t2 + t3
     tau = dt
-    if tau >= T - 1e-9 * dt:  # ends within this tick
+    if tau >= T - 1e-9 * dt:  # ends within this tick (tolerant to rounding)
         return target, 0.0
-    if tau <= t1:
+    if tau <= t1:  # accelerate
         x, u = u0 * tau + 0.5 * a_max * tau * tau, u0 + a_max * tau
-    elif tau <= t1 + t2:
+    elif tau <= t1 + t2:  # cruise
         x, u = x1 + vc * (tau - t1), vc
-    else:
+    else:  # decelerate, written from the end: r = time left
         r = T - tau
         x, u = D - 0.5 * a_max * r * r, a_max * r
     return p0 + s * x, s * u
@@ -233,12 +250,12 @@ def command_step(x, X_d, nu, dt, alpha, r_pos, r_rot, v_max, a_max, w_max, dw_ma
     new[15:24] = lR.ravel()
     # step 5: bang-bang (position; rotation on the log components from 0)
     for i in range(3):
-        new[24 + i], new[27 + i] = _bangbang(x[24 + i], x[27 + i], new[12 + i],
-                                             v_max, a_max, dt)
+        new[24 + i], new[27 + i] = bangbang_scalar(x[24 + i], x[27 + i], new[12 + i],
+                                                   v_max, a_max, dt)
     _log(_mmt(lR, bR), e)
     d = np.empty(3)
     for i in range(3):
-        d[i], new[39 + i] = _bangbang(0.0, x[39 + i], e[i], w_max, dw_max, dt)
+        d[i], new[39 + i] = bangbang_scalar(0.0, x[39 + i], e[i], w_max, dw_max, dt)
     _exp(d[0], d[1], d[2], E)
     bR = _mm(E, bR)
     new[30:39] = bR.ravel()
@@ -641,7 +658,7 @@ _warm = False
 
 
 def warm_up() -> None:
-    """Compiles (or loads from the cache) the command-chain kernel once, on dummy data
+    """Compiles (or loads from the cache) the command-chain kernels once, on dummy data
     (WholeBodyModel's constructor does the same for the model kernels)."""
     global _warm
     if _warm:
@@ -649,4 +666,6 @@ def warm_up() -> None:
     x = np.zeros(42)
     x[3:12] = x[15:24] = x[30:39] = np.eye(3).ravel()
     command_step(x, np.eye(4), np.ones(6), 0.002, 0.9, 0.03, 0.2, 0.2, 2.0, 1.0, 3.0, 1e-12)
+    bangbang_scalar(0.0, 0.0, 1.0, 0.2, 2.0, 0.002)   # the Python-called filters
+    bangbang_plan(0.0, 0.0, 1.0, 0.2, 2.0)
     _warm = True

@@ -182,47 +182,19 @@ def lowpass_rotation_step(R_y, R_x, alpha: float) -> np.ndarray:
 
 # --------------------------------------------------------------------------- bang-bang
 def _bangbang_plan(p0: float, v0: float, target: float, v_max: float, a_max: float):
-    """Minimum-time plan from (p0, v0) to (target, 0), |v| ≤ v_max, |a| ≤ a_max (scalar).
-
-    Works in "s-oriented" coordinates: s = ±1 is the direction of the cruise phase,
-    chosen as the side of the target relative to the immediate-stop point
-    p0 + v0|v0|/(2a). This is equivalent to the reference's "retry with the
-    acceleration sign flipped if a phase time is negative" (overshoot-and-return).
-    Phases: +a (t1) up to vc, cruise at vc (t2, only if vc = v_max), −a (t3) to rest.
-    Peak speed of the 2-phase plan v_p = sqrt((v0² + v1²)/2 + a d), v1 = 0 (§5 step 5).
-    """
-    v0 = min(max(v0, -v_max), v_max)  # §5: clamp the velocity first
-    d = target - p0
-    s = 1.0 if d - v0 * abs(v0) / (2.0 * a_max) >= 0.0 else -1.0
-    D, u0 = s * d, s * v0
-    vc = math.sqrt(max(0.5 * u0 * u0 + a_max * D, 0.0))
-    t2 = 0.0
-    x3 = vc * vc / (2.0 * a_max)
-    x1 = x3 - 0.5 * u0 * u0 / a_max
-    if vc > v_max:  # 3 phases
-        vc = v_max
-        x3 = vc * vc / (2.0 * a_max)
-        x1 = x3 - 0.5 * u0 * u0 / a_max
-        t2 = max(D - x1 - x3, 0.0) / v_max
-    t1 = max((vc - u0) / a_max, 0.0)
-    t3 = vc / a_max
-    return s, D, u0, vc, t1, t2, t3, x1
+    """Minimum-time plan from (p0, v0) to (target, 0), |v| ≤ v_max, |a| ≤ a_max (scalar):
+    (s, D, u0, vc, t1, t2, t3, x1). One implementation, compiled, shared with the
+    compiled command chain: :func:`seiko_drake.compiled.bangbang_plan` (the formulas and
+    their derivation are documented there)."""
+    return compiled.bangbang_plan(float(p0), float(v0), float(target), float(v_max),
+                                  float(a_max))
 
 
 def _bangbang_scalar(p0, v0, target, v_max, a_max, dt):
-    s, D, u0, vc, t1, t2, t3, x1 = _bangbang_plan(p0, v0, target, v_max, a_max)
-    T = t1 + t2 + t3
-    tau = dt
-    if tau >= T - 1e-9 * dt:  # ends within this tick (tolerant to rounding)
-        return target, 0.0
-    if tau <= t1:  # accelerate
-        x, u = u0 * tau + 0.5 * a_max * tau * tau, u0 + a_max * tau
-    elif tau <= t1 + t2:  # cruise
-        x, u = x1 + vc * (tau - t1), vc
-    else:  # decelerate, written from the end: r = time left
-        r = T - tau
-        x, u = D - 0.5 * a_max * r * r, a_max * r
-    return p0 + s * x, s * u
+    """(position, velocity) after dt of :func:`_bangbang_plan`
+    (:func:`seiko_drake.compiled.bangbang_scalar`)."""
+    return compiled.bangbang_scalar(float(p0), float(v0), float(target), float(v_max),
+                                    float(a_max), float(dt))
 
 
 def bangbang_min_time(pos, vel, target, v_max: float, a_max: float) -> np.ndarray:
