@@ -5,10 +5,12 @@ unknown key or a bad value stops with a :class:`~seiko_drake.errors.ConfigError`
 the field) gives the base scenario, the trial protocol and the grid axes:
 
 * protocol: double support (the base scenario's ``initial_contacts``); the **left hand**
-  is driven by a ``!Velocity`` at ``v`` toward a distant target (direction and distance
-  drawn per trial from ``seed``), held ``hold_s``, then driven back at ``v`` for the same
-  time, i.e. to its initial position; the scenario lasts ``start_s + 2 d/v + hold_s +
-  settle_s`` (no longer: the motion and a short settle);
+  is driven by a ``!Velocity`` at ``v`` toward a distant target (direction drawn per
+  trial from ``seed``; distance ``reach: edge``: at the edge of feasibility, where the
+  Retargeting alone stops the hand, :func:`edge_reach`, or ``reach: uniform``: drawn in
+  ``distance_m``), held ``hold_s``, then driven back at ``v`` for the same time, i.e. to
+  its initial position; the scenario lasts ``start_s + 2 d/v + hold_s + settle_s`` (no
+  longer: the motion and a short settle);
 * axes: hand speed ``velocities_cm_s`` x unmodelled left-hand mass ``masses_kg`` (a
   station ``HandLoad`` on ``left_hand``, attached at ``load_time_s``) x ``variants``:
   ``open_loop`` (``pipeline.controller.enabled: false``, Retargeting only),
@@ -44,6 +46,7 @@ from seiko_drake.errors import ConfigError
 from seiko_drake.parallel import map_unordered
 
 VARIANTS = ("open_loop", "no_torque_limits", "full")
+REACH_MODES = ("uniform", "edge")
 
 #: The overrides of the base scenario's controller for each variant.
 VARIANT_CONTROLLER = {
@@ -67,7 +70,14 @@ class TrialProtocol:
     direction: typing.List[float] = dataclasses.field(default_factory=lambda: [1.0, 0.0, 0.0])
     yaw_spread_deg: float = 20.0   # direction: yaw, pitch uniform in +- spread about it
     pitch_spread_deg: float = 10.0
+    # How far: "uniform" draws the distance uniform in distance_m; "edge" puts the
+    # target at the edge of feasibility (§11.5): the reach of the Retargeting alone along
+    # the trial's direction (see edge_reach) minus edge_margin_m.
+    reach: str = "uniform"
     distance_m: typing.List[float] = dataclasses.field(default_factory=lambda: [0.35, 0.45])
+    edge_margin_m: float = 0.02    # "edge": so the hand arrives, and comes back to its start
+    edge_probe_speed_cm_s: float = 10.0  # "edge": the probe's hand speed
+    edge_probe_max_m: float = 1.0  # "edge": the probe's commanded distance
     hold_s: float = 0.5            # at the target, before the way back
     settle_s: float = 2.0          # after the hand is back, before the end
     load_time_s: float = 2.5       # when the hand load is attached (sim time)
@@ -83,6 +93,7 @@ class QuickGrid:
     velocities_cm_s: typing.List[float] = dataclasses.field(default_factory=lambda: [10.0])
     masses_kg: typing.List[float] = dataclasses.field(default_factory=lambda: [0.0, 12.0])
     trials_per_cell: int = 1
+    reach: str = "uniform"
     distance_m: typing.List[float] = dataclasses.field(default_factory=lambda: [0.1, 0.1])
     hold_s: float = 0.0
     settle_s: float = 1.0
@@ -138,6 +149,16 @@ class GridConfig:
             bad("protocol.load_at", f"must be 'hand' or 'wrist', got {p.load_at!r}")
         if len(p.direction) != 3 or not np.linalg.norm(p.direction) > 0:
             bad("protocol.direction", f"must be a non-zero 3-vector, got {p.direction}")
+        if p.reach not in REACH_MODES:
+            bad("protocol.reach", f"must be one of {list(REACH_MODES)}, got {p.reach!r}")
+        if not (math.isfinite(p.edge_probe_speed_cm_s) and p.edge_probe_speed_cm_s > 0):
+            bad("protocol.edge_probe_speed_cm_s", f"must be > 0, got "
+                f"{p.edge_probe_speed_cm_s!r}")
+        if not (math.isfinite(p.edge_margin_m) and p.edge_margin_m >= 0):
+            bad("protocol.edge_margin_m", f"must be >= 0, got {p.edge_margin_m!r}")
+        if not (math.isfinite(p.edge_probe_max_m) and p.edge_probe_max_m > p.edge_margin_m):
+            bad("protocol.edge_probe_max_m", f"must be > edge_margin_m, got "
+                f"{p.edge_probe_max_m!r}")
         if (len(p.distance_m) != 2 or not 0 < p.distance_m[0] <= p.distance_m[1]):
             bad("protocol.distance_m", f"must be [min, max] with 0 < min <= max, got "
                 f"{p.distance_m}")
@@ -153,7 +174,8 @@ class GridConfig:
         cfg = dataclasses.replace(
             self, velocities_cm_s=list(q.velocities_cm_s), masses_kg=list(q.masses_kg),
             trials_per_cell=q.trials_per_cell,
-            protocol=dataclasses.replace(self.protocol, distance_m=list(q.distance_m),
+            protocol=dataclasses.replace(self.protocol, reach=q.reach,
+                                         distance_m=list(q.distance_m),
                                          hold_s=q.hold_s, settle_s=q.settle_s))
         try:
             cfg.validate()
@@ -255,8 +277,87 @@ def trial_key(variant, velocity_cm_s, mass_kg, trial) -> tuple:
             int(trial))
 
 
-def trial_target(cfg: GridConfig, trial: int) -> tuple[float, tuple]:
-    """Distance and unit direction of trial ``trial`` (the same in every cell)."""
+@dataclasses.dataclass(frozen=True)
+class EdgeReach:
+    """Where the Retargeting alone (its unloaded model and its own constraints) stops a
+    hand driven along a direction: the edge of feasibility of seiko-reference §11.5."""
+    reach_m: float           # the hand's largest progress along the direction
+    stalled: bool            # it had stopped (< 10 % of the probe speed over the last 0.5 s)
+    max_torque_ratio: float  # max |tau_d| / URDF effort at the end (the Retargeting's
+    max_torque_joint: str    # own bound is retargeting.torque_ratio, 0.65)
+    qp_failures: int
+
+
+@functools.lru_cache(maxsize=128)
+def edge_reach(base_scenario: str, direction: tuple, *, effector: str = "left_hand",
+               start_s: float = 2.5, speed_m_s: float = 0.1,
+               max_m: float = 1.0) -> EdgeReach:
+    """Drives ``effector`` of the base scenario's Retargeting (no plant, no Controller:
+    the planner alone, as configured in ``pipeline.retargeting``, from its initial
+    double-support state) along the unit ``direction`` at ``speed_m_s`` for ``max_m``,
+    after ``start_s`` at rest (its start ramp), and returns how far the hand got.
+
+    Deterministic (the Retargeting is a pure function of its commands); ~3 s for 1 m at
+    10 cm/s. The hand stops where the Retargeting's constraints bind: measured for the
+    grid's directions, the hip pitch joints at its 0.65 torque bound with the arm
+    stretched, 0.62-0.72 m from the start.
+    """
+    from seiko_drake.model import WholeBodyModel
+    from seiko_drake.retargeting import EFFECTORS, RetargetingCommand, SeikoRetargetingCore
+    from seiko_drake.robot import load_robot_description
+    from seiko_drake.scenario import load_scenario
+    if effector not in EFFECTORS:
+        raise ConfigError(f"edge_reach: unknown effector {effector!r}")
+    if not (speed_m_s > 0 and max_m > 0 and start_s >= 0):
+        raise ConfigError(f"edge_reach: needs speed_m_s > 0, max_m > 0, start_s >= 0, got "
+                          f"{speed_m_s!r}, {max_m!r}, {start_s!r}")
+    u = np.asarray(direction, float)
+    if u.shape != (3,) or not abs(np.linalg.norm(u) - 1.0) < 1e-6:
+        raise ConfigError(f"edge_reach: direction must be a unit 3-vector, got {direction!r}")
+    sc = load_scenario(base_scenario)
+    model = WholeBodyModel(load_robot_description(sc.station.robot_file or None))
+    core = SeikoRetargetingCore(model, sc.pipeline.retargeting)
+    s = core.initial_state(contacts=sc.pipeline.initial_contacts)
+    k, dt = EFFECTORS.index(effector), core.config.dt
+    cmd = RetargetingCommand.zero()
+    failures = 0
+    for _ in range(round(start_s / dt)):
+        s, info = core.step(s, cmd)
+        failures += not info.success
+    model.set_configuration(s.q)
+    p0 = model.effector_pose(effector)[1].copy()
+    cmd.velocity[k, 3:] = speed_m_s * u
+    every = max(1, round(0.1 / dt))       # a progress sample every 0.1 s
+    along = [0.0]
+    for i in range(round(max_m / speed_m_s / dt)):
+        s, info = core.step(s, cmd)
+        failures += not info.success
+        if (i + 1) % every == 0:
+            model.set_configuration(s.q)
+            along.append(float((model.effector_pose(effector)[1] - p0) @ u))
+    window = min(5, len(along) - 1)       # the last 0.5 s
+    stalled = along[-1] - along[-1 - window] < 0.1 * speed_m_s * window * every * dt
+    ratio = np.abs(s.tau) / model.effort
+    j = int(np.argmax(ratio))
+    return EdgeReach(max(along), bool(stalled), float(ratio[j]), model.joint_names[j],
+                     int(failures))
+
+
+def protocol_edge_reach(p: TrialProtocol, direction, base_scenario) -> EdgeReach:
+    """:func:`edge_reach` along ``direction`` with the protocol's probe settings."""
+    unit = tuple(float(x) for x in np.asarray(direction, float) / np.linalg.norm(direction))
+    return edge_reach(str(base_scenario), unit, effector=p.effector, start_s=p.start_s,
+                      speed_m_s=p.edge_probe_speed_cm_s / 100.0, max_m=p.edge_probe_max_m)
+
+
+def trial_target(cfg: GridConfig, trial: int, base_scenario: str | Path | None = None
+                 ) -> tuple[float, tuple]:
+    """Distance and unit direction of trial ``trial`` (the same in every cell).
+
+    ``protocol.reach == "edge"`` needs ``base_scenario`` (the Retargeting probed by
+    :func:`edge_reach`); the random draws are the same in both modes, so a trial index
+    has the same direction either way.
+    """
     p = cfg.protocol
     rng = np.random.default_rng([cfg.seed, trial])
     d = float(rng.uniform(p.distance_m[0], p.distance_m[1]))
@@ -271,7 +372,43 @@ def trial_target(cfg: GridConfig, trial: int) -> tuple[float, tuple]:
     az = math.atan2(u[1], u[0])
     u = np.array([math.cos(elev) * math.cos(az), math.cos(elev) * math.sin(az),
                   math.sin(elev)])
-    return d, tuple(round(float(x), 9) for x in u)
+    u = tuple(round(float(x), 9) for x in u)
+    if p.reach == "edge":
+        if base_scenario is None:
+            raise ConfigError("trial_target: protocol.reach 'edge' needs the base scenario")
+        edge = protocol_edge_reach(p, u, base_scenario)
+        if edge.qp_failures:
+            raise RuntimeError(f"trial {trial}: the edge probe's Retargeting QP failed "
+                               f"{edge.qp_failures} times")
+        d = round(edge.reach_m - p.edge_margin_m, 4)
+        if d <= 0:
+            raise ConfigError(f"trial {trial}: the edge of feasibility along {u} is "
+                              f"{edge.reach_m:.3f} m, not beyond edge_margin_m")
+    return d, u
+
+
+TARGET_COLUMNS = ("trial", "distance_m", "direction_x", "direction_y", "direction_z",
+                  "edge_reach_m", "edge_stalled", "edge_max_torque_ratio",
+                  "edge_max_torque_joint")
+
+
+def write_targets_csv(path: Path, cfg: GridConfig, base_scenario: str | Path) -> None:
+    """One row per trial index: its target and, with ``reach: edge``, what the probe
+    found (the edge reach and the Retargeting's most loaded joint there)."""
+    p = cfg.protocol
+    with Path(path).open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=TARGET_COLUMNS)
+        w.writeheader()
+        for i in range(cfg.trials_per_cell):
+            d, u = trial_target(cfg, i, base_scenario)
+            row = {"trial": i, "distance_m": d, "direction_x": u[0], "direction_y": u[1],
+                   "direction_z": u[2]}
+            if p.reach == "edge":
+                e = protocol_edge_reach(p, u, base_scenario)   # cached: no new probe
+                row.update(edge_reach_m=round(e.reach_m, 4), edge_stalled=int(e.stalled),
+                           edge_max_torque_ratio=round(e.max_torque_ratio, 3),
+                           edge_max_torque_joint=e.max_torque_joint)
+            w.writerow(row)
 
 
 def enumerate_trials(cfg: GridConfig, base_scenario: str | Path) -> list[Trial]:
@@ -283,7 +420,7 @@ def enumerate_trials(cfg: GridConfig, base_scenario: str | Path) -> list[Trial]:
     """
     p = cfg.protocol
     trials = []
-    targets = [trial_target(cfg, i) for i in range(cfg.trials_per_cell)]
+    targets = [trial_target(cfg, i, base_scenario) for i in range(cfg.trials_per_cell)]
     for i, (d, u) in enumerate(targets):
         for variant in cfg.variants:
             for v in cfg.velocities_cm_s:
@@ -442,6 +579,7 @@ def run_grid(cfg: GridConfig, base_scenario: str | Path, out_dir: str | Path, *,
     _check_same_grid(out, cfg)
     trials_csv = out / "trials.csv"
     trials = enumerate_trials(cfg, base_scenario)
+    write_targets_csv(out / "targets.csv", cfg, base_scenario)
     done = done_keys(read_trials_csv(trials_csv))
     todo = [t for t in trials if t.key not in done]
     skipped = len(trials) - len(todo)

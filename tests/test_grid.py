@@ -1,6 +1,9 @@
 """Robustness grid runner (seiko_drake.grid): config, enumeration, resume, summaries."""
 import csv
+import dataclasses
 from pathlib import Path
+
+import numpy as np
 
 import pytest
 
@@ -21,11 +24,15 @@ def _write(tmp_path, text, name="g.yaml"):
 
 def test_shipped_configs_load():
     cfg, base = grid.load_grid_config(GRIDS / "grid.yaml")
-    assert base == DIAGRAMS / "far_reach.yaml"
+    assert base == GRIDS / "grid_base.yaml"
     assert cfg.velocities_cm_s == [2, 5, 10, 20, 40]
     assert cfg.masses_kg == [0, 3, 6, 9, 12]
     assert cfg.variants == list(grid.VARIANTS) and cfg.trials_per_cell == 10
-    assert len(grid.enumerate_trials(cfg, base)) == 5 * 5 * 3 * 10
+    assert cfg.protocol.reach == "edge"
+    # (The count without the 10 edge probes, ~35 s: test_edge_reach_* probe one.)
+    uniform = dataclasses.replace(cfg, protocol=dataclasses.replace(cfg.protocol,
+                                                                    reach="uniform"))
+    assert len(grid.enumerate_trials(uniform, base)) == 5 * 5 * 3 * 10
     assert cfg.protocol.load_at == "wrist"
     assert cfg.protocol.settle_s == 4.0 and cfg.protocol.standing_drop_m == 0.05
     quick, _ = grid.load_grid_config(GRIDS / "grid.yaml", quick=True)
@@ -43,6 +50,9 @@ def test_shipped_configs_load():
     ("protocol: {effector: right_hand}\n", "protocol.effector"),
     ("protocol: {settle_s: -1.0}\n", "protocol.settle_s"),
     ("protocol: {load_at: elbow}\n", "protocol.load_at"),
+    ("protocol: {reach: far}\n", "protocol.reach"),
+    ("protocol: {edge_margin_m: -0.1}\n", "protocol.edge_margin_m"),
+    ("protocol: {edge_probe_speed_cm_s: 0.0}\n", "protocol.edge_probe_speed_cm_s"),
     ("protocol: {speed: 3.0}\n", "speed"),           # unknown key
     ("trials_per_cell: many\n", "trials_per_cell"),  # bad type
     ("quick: {trials_per_cell: 0}\n", "quick"),
@@ -206,3 +216,59 @@ def test_success_needs_the_base_standing_at_the_end(tmp_path):
     cfg0, _ = grid.load_grid_config(_write(tmp_path, "protocol: {settle_s: 1.0}\n", "h.yaml"))
     t0 = grid.enumerate_trials(cfg0, base)[0]
     assert grid.trial_row(t0, {**m, "final_base_drop_m": 0.07}, wall_time_s=0.0)["success"] == 1
+
+
+def test_edge_reach_is_where_the_retargeting_stops_the_hand(tmp_path):
+    """reach: edge puts the target where the Retargeting alone (unloaded model) stops the
+    hand: the hand tracks the probe up to there, then stalls on the Retargeting's own
+    bounds (measured: the hip pitch at its 0.65 torque bound, arm stretched)."""
+    cfg, base = grid.load_grid_config(GRIDS / "grid.yaml")
+    d, u = grid.trial_target(cfg, 1, base)
+    e = grid.protocol_edge_reach(cfg.protocol, u, base)
+    assert e.qp_failures == 0 and e.stalled
+    assert 0.55 < e.reach_m < 0.8          # well past the old uniform [0.35, 0.45] m
+    assert d == pytest.approx(e.reach_m - cfg.protocol.edge_margin_m, abs=1e-4)
+    # The Retargeting's torque bound (retargeting.torque_ratio) binds at the edge.
+    assert e.max_torque_ratio == pytest.approx(0.65, abs=0.01)
+    assert e.max_torque_joint in ("leg_left_3_joint", "leg_right_3_joint")
+    # The same direction as in the uniform mode (the same random draws).
+    uniform = dataclasses.replace(cfg, protocol=dataclasses.replace(cfg.protocol,
+                                                                    reach="uniform"))
+    assert grid.trial_target(uniform, 1, base)[1] == u
+    # A probe shorter than the edge has not stalled and reports the hand's progress.
+    short = grid.edge_reach(str(base), tuple(np.asarray(u) / np.linalg.norm(u)),
+                            speed_m_s=0.1, max_m=0.2)
+    assert not short.stalled and 0.15 < short.reach_m < 0.2
+    grid.write_targets_csv(tmp_path / "targets.csv", dataclasses.replace(
+        cfg, trials_per_cell=2), base)
+    rows = list(csv.DictReader((tmp_path / "targets.csv").open()))
+    assert [r["trial"] for r in rows] == ["0", "1"]
+    assert float(rows[1]["distance_m"]) == d and rows[1]["edge_stalled"] == "1"
+
+
+def test_grid_base_lets_the_hand_reach_40_cm_s():
+    """The grid's top speed is realised: with the reference's teleoperation filters
+    (0.2 m/s bang-bang, 0.03 m anchor ball) a 0.4 m/s command moves the hand at ~0.19
+    m/s; grid_base.yaml's filters let it move at the commanded speed."""
+    from seiko_drake.retargeting import (EFFECTORS, RetargetingCommand, RetargetingConfig,
+                                         SeikoRetargetingCore)
+    sc = load_scenario(GRIDS / "grid_base.yaml")
+    k = EFFECTORS.index("left_hand")
+
+    def hand_speed(config):
+        core = SeikoRetargetingCore(config=config)
+        m, s, cmd = core.model, core.initial_state(), RetargetingCommand.zero()
+        for _ in range(1250):              # the 2 s start ramp, then 0.5 s at rest
+            s, _ = core.step(s, cmd)
+        cmd.velocity[k, 3] = 0.4
+        xs = []
+        for i in range(550):               # 1.1 s forward (the hand is at the edge at ~1.5 s)
+            s, _ = core.step(s, cmd)
+            if (i + 1) % 50 == 0:
+                m.set_configuration(s.q)
+                xs.append(m.effector_pose("left_hand")[1][0])
+        return max(np.diff(xs)) / 0.1       # the top speed over 0.1 s windows
+
+    assert hand_speed(RetargetingConfig()) < 0.22
+    # Measured: 0.22 m/s after 0.1 s, 0.36 after 0.5 s, 0.41 at 0.9-1.1 s.
+    assert hand_speed(sc.pipeline.retargeting) == pytest.approx(0.4, abs=0.03)

@@ -2,7 +2,7 @@
 # 1 trial, a 10 cm reach out and back at 10 cm/s (5.5 s of simulation per trial).
 # The protocol is that of grid.yaml; `seiko-drake grid diagrams/grids/grid.yaml --quick` runs
 # the same grid.
-base_scenario: ../far_reach.yaml
+base_scenario: grid_base.yaml
 protocol:
   effector: left_hand
   start_s: 2.5
