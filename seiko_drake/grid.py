@@ -300,7 +300,7 @@ def edge_reach(base_scenario: str, direction: tuple, *, effector: str = "left_ha
     Deterministic (the Retargeting is a pure function of its commands); ~3 s for 1 m at
     10 cm/s. The hand stops where the Retargeting's constraints bind: measured for the
     grid's directions, the hip pitch joints at its 0.65 torque bound with the arm
-    stretched, 0.62-0.72 m from the start.
+    stretched, 0.64-0.74 m from the start (diagrams/grids/grid_base.yaml).
     """
     from seiko_drake.model import WholeBodyModel
     from seiko_drake.retargeting import EFFECTORS, RetargetingCommand, SeikoRetargetingCore
