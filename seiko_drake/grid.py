@@ -358,6 +358,13 @@ def trial_target(cfg: GridConfig, trial: int, base_scenario: str | Path | None =
     :func:`edge_reach`); the random draws are the same in both modes, so a trial index
     has the same direction either way.
     """
+    d, u, _edge = _trial_target_and_edge(cfg, trial, base_scenario)
+    return d, u
+
+
+def _trial_target_and_edge(cfg: GridConfig, trial: int, base_scenario
+                           ) -> tuple[float, tuple, EdgeReach | None]:
+    """:func:`trial_target` and, with ``reach: edge``, the probe it used (else None)."""
     p = cfg.protocol
     rng = np.random.default_rng([cfg.seed, trial])
     d = float(rng.uniform(p.distance_m[0], p.distance_m[1]))
@@ -373,6 +380,7 @@ def trial_target(cfg: GridConfig, trial: int, base_scenario: str | Path | None =
     u = np.array([math.cos(elev) * math.cos(az), math.cos(elev) * math.sin(az),
                   math.sin(elev)])
     u = tuple(round(float(x), 9) for x in u)
+    edge = None
     if p.reach == "edge":
         if base_scenario is None:
             raise ConfigError("trial_target: protocol.reach 'edge' needs the base scenario")
@@ -384,7 +392,7 @@ def trial_target(cfg: GridConfig, trial: int, base_scenario: str | Path | None =
         if d <= 0:
             raise ConfigError(f"trial {trial}: the edge of feasibility along {u} is "
                               f"{edge.reach_m:.3f} m, not beyond edge_margin_m")
-    return d, u
+    return d, u, edge
 
 
 TARGET_COLUMNS = ("trial", "distance_m", "direction_x", "direction_y", "direction_z",
@@ -395,16 +403,14 @@ TARGET_COLUMNS = ("trial", "distance_m", "direction_x", "direction_y", "directio
 def write_targets_csv(path: Path, cfg: GridConfig, base_scenario: str | Path) -> None:
     """One row per trial index: its target and, with ``reach: edge``, what the probe
     found (the edge reach and the Retargeting's most loaded joint there)."""
-    p = cfg.protocol
     with Path(path).open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=TARGET_COLUMNS)
         w.writeheader()
         for i in range(cfg.trials_per_cell):
-            d, u = trial_target(cfg, i, base_scenario)
+            d, u, e = _trial_target_and_edge(cfg, i, base_scenario)
             row = {"trial": i, "distance_m": d, "direction_x": u[0], "direction_y": u[1],
                    "direction_z": u[2]}
-            if p.reach == "edge":
-                e = protocol_edge_reach(p, u, base_scenario)   # cached: no new probe
+            if e is not None:
                 row.update(edge_reach_m=round(e.reach_m, 4), edge_stalled=int(e.stalled),
                            edge_max_torque_ratio=round(e.max_torque_ratio, 3),
                            edge_max_torque_joint=e.max_torque_joint)
