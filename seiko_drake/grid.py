@@ -611,9 +611,7 @@ def run_grid(cfg: GridConfig, base_scenario: str | Path, out_dir: str | Path, *,
 # -- summaries --------------------------------------------------------------------------
 def summarize(rows: typing.Iterable[dict], cfg: GridConfig | None = None) -> dict:
     """{variant: {(velocity, mass): (successes, trials)}} over the rows (one per key)."""
-    seen = {}
-    for r in rows:
-        seen[trial_key(r["variant"], r["velocity_cm_s"], r["mass_kg"], r["trial"])] = r
+    seen = _latest_by_key(rows)
     table: dict = {}
     if cfg is not None:  # every cell of the grid, also those without a trial yet
         for variant in cfg.variants:
@@ -629,6 +627,56 @@ def summarize(rows: typing.Iterable[dict], cfg: GridConfig | None = None) -> dic
             for variant, cells in table.items()}
 
 
+def _latest_by_key(rows: typing.Iterable[dict]) -> dict:
+    """{trial key: row}, the last row of a key winning (as :func:`summarize` counts)."""
+    return {trial_key(r["variant"], r["velocity_cm_s"], r["mass_kg"], r["trial"]): r
+            for r in rows}
+
+
+def mcnemar_exact_p(a_only: int, b_only: int) -> float:
+    """Two-sided exact McNemar (sign) test on the discordant pairs of a paired design.
+
+    Under "a and b are equally robust" each discordant pair goes either way with
+    probability 1/2, so the count one way is Binomial(a_only + b_only, 1/2).
+    """
+    if a_only < 0 or b_only < 0:
+        raise ValueError(f"discordant counts must be >= 0, got {a_only}, {b_only}")
+    n = a_only + b_only
+    if n == 0:
+        return 1.0
+    tail = sum(math.comb(n, j) for j in range(min(a_only, b_only) + 1))
+    return min(1.0, 2.0 * tail / 2.0 ** n)
+
+
+def paired_comparison(rows: typing.Iterable[dict], a: str, b: str) -> dict:
+    """Variant ``a`` against ``b`` on the trials both ran (same speed, mass and trial
+    index, hence the same target: the grid's common random numbers).
+
+    Returns ``pairs`` (how many such trials), ``both`` / ``neither`` (both stood, both
+    fell), ``a_only`` / ``b_only`` (the keys ``(velocity, mass, trial)`` where only that
+    variant stood) and ``p_value``, the exact McNemar test on the discordant pairs.
+    """
+    latest = _latest_by_key(rows)
+    ok = {k: bool(int(float(r["success"]))) for k, r in latest.items()}
+    a_only, b_only, both, neither, pairs = [], [], 0, 0, 0
+    for (variant, v, m, i), sa in sorted(ok.items()):
+        if variant != a or (b, v, m, i) not in ok:
+            continue
+        sb = ok[(b, v, m, i)]
+        pairs += 1
+        if sa and sb:
+            both += 1
+        elif sa:
+            a_only.append((v, m, i))
+        elif sb:
+            b_only.append((v, m, i))
+        else:
+            neither += 1
+    return {"a": a, "b": b, "pairs": pairs, "both": both, "neither": neither,
+            "a_only": a_only, "b_only": b_only,
+            "p_value": mcnemar_exact_p(len(a_only), len(b_only))}
+
+
 def _axes(cells: dict) -> tuple[list, list]:
     return sorted({k[0] for k in cells}), sorted({k[1] for k in cells})
 
@@ -640,7 +688,8 @@ def overall(cells: dict) -> tuple[int, int]:
 def write_summaries(out: str | Path, cfg: GridConfig | None = None) -> dict:
     """success.csv, success.md and heatmap.png from out/trials.csv."""
     out = Path(out)
-    summary = summarize(read_trials_csv(out / "trials.csv"), cfg)
+    rows = read_trials_csv(out / "trials.csv")
+    summary = summarize(rows, cfg)
     with (out / "success.csv").open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["variant", "velocity_cm_s", "mass_kg", "successes", "trials",
@@ -649,12 +698,15 @@ def write_summaries(out: str | Path, cfg: GridConfig | None = None) -> dict:
             for (v, m), (s, n) in sorted(cells.items()):
                 w.writerow([variant, f"{v:g}", f"{m:g}", s, n,
                             f"{s / n:.3f}" if n else ""])
-    (out / "success.md").write_text(success_markdown(summary))
+    variants = list(summary)
+    pairs = [paired_comparison(rows, a, b) for i, a in enumerate(variants)
+             for b in variants[:i]]
+    (out / "success.md").write_text(success_markdown(summary, pairs))
     write_heatmap(summary, out / "heatmap.png")
     return summary
 
 
-def success_markdown(summary: dict) -> str:
+def success_markdown(summary: dict, pairs: typing.Sequence[dict] = ()) -> str:
     lines = ["# Robustness grid (seiko-reference §11.5, paper Fig. 7)", "",
              "Success = no fall (base drop > 0.25 m or tilt > 45 deg, `FallCriteria`), "
              "the sequence completed and, if the protocol sets `standing_drop_m`, the base "
@@ -672,6 +724,27 @@ def success_markdown(summary: dict) -> str:
                 cs, cn = cells.get((v, m), (0, 0))
                 row.append(f"{cs}/{cn}" if cn else "-")
             lines.append(f"| {m:g} | " + " | ".join(row) + " |")
+        lines.append("")
+    if pairs:
+        lines += ["## Paired comparison", "",
+                  "Each trial index has the same target in every cell, so two variants "
+                  "are compared trial by trial. Discordant pairs: trials where only one "
+                  "of the two stood. p: two-sided exact McNemar test on those (the "
+                  "chance of a split at least this uneven if the two were equally "
+                  "robust).", "",
+                  "| a vs b | pairs | both stood | both fell | only a stood | "
+                  "only b stood | p |", "|---|---|---|---|---|---|---|"]
+        for c in pairs:
+            lines.append(f"| {c['a']} vs {c['b']} | {c['pairs']} | {c['both']} | "
+                         f"{c['neither']} | {len(c['a_only'])} | {len(c['b_only'])} | "
+                         f"{c['p_value']:.2g} |")
+        lines.append("")
+        for c in pairs:
+            for who, keys in ((c["a"], c["a_only"]), (c["b"], c["b_only"])):
+                if keys and len(keys) <= 12:
+                    where = ", ".join(f"{v:g} cm/s {m:g} kg #{i}" for v, m, i in keys)
+                    other = c["b"] if who == c["a"] else c["a"]
+                    lines.append(f"- only {who} stood (vs {other}): {where}")
         lines.append("")
     return "\n".join(lines)
 

@@ -184,6 +184,36 @@ def test_summaries_from_synthetic_csv(tmp_path):
     assert "## open_loop: 8/12 = 67%" in md and "| 12 | 1/3 | 1/3 |" in md
     assert "## full: 12/12 = 100%" in md
     assert (tmp_path / "heatmap.png").read_bytes()[:4] == b"\x89PNG"
+    # full stands in the four loaded trials 1-2 where open_loop falls, never the reverse
+    assert "| full vs open_loop | 12 | 8 | 0 | 4 | 0 | 0.12 |" in md
+    assert "- only full stood (vs open_loop): 2 cm/s 12 kg #1, 2 cm/s 12 kg #2" in md
+
+
+def test_mcnemar_exact_p_values():
+    assert grid.mcnemar_exact_p(0, 0) == 1.0
+    assert grid.mcnemar_exact_p(5, 0) == pytest.approx(2 / 32)  # 2 * 0.5**5
+    assert grid.mcnemar_exact_p(3, 1) == pytest.approx(2 * (1 + 4) / 16)
+    assert grid.mcnemar_exact_p(1, 3) == grid.mcnemar_exact_p(3, 1)
+    assert grid.mcnemar_exact_p(2, 2) == 1.0  # capped: both tails overlap
+    assert grid.mcnemar_exact_p(40, 0) < 1e-11
+    with pytest.raises(ValueError, match="discordant"):
+        grid.mcnemar_exact_p(-1, 2)
+
+
+def test_paired_comparison_pairs_only_common_trials():
+    def row(variant, v, m, i, ok):
+        return {"variant": variant, "velocity_cm_s": str(v), "mass_kg": str(m),
+                "trial": str(i), "success": str(ok)}
+    rows = [row("full", 2, 9, 0, 1), row("no_torque_limits", 2, 9, 0, 0),
+            row("full", 5, 9, 2, 0), row("no_torque_limits", 5, 9, 2, 1),
+            row("full", 2, 9, 1, 1), row("no_torque_limits", 2, 9, 1, 1),
+            row("full", 40, 12, 0, 0), row("no_torque_limits", 40, 12, 0, 0),
+            row("full", 2, 0, 7, 1),  # no partner trial: not a pair
+            row("no_torque_limits", 2, 9, 0, 1)]  # a later row of a key wins
+    c = grid.paired_comparison(rows, "full", "no_torque_limits")
+    assert (c["pairs"], c["both"], c["neither"]) == (4, 2, 1)
+    assert c["a_only"] == [] and c["b_only"] == [(5.0, 9.0, 2)]
+    assert c["p_value"] == 1.0
 
 
 @pytest.mark.slow
