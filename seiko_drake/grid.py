@@ -26,7 +26,9 @@ sequence completed (the simulation reached the scenario's end without an error).
 The runner (:func:`run_grid`) runs the trials in a process pool (each worker builds its
 own Diagrams), appends one row per finished trial to ``OUT/trials.csv`` (an interrupted
 run resumes: trials already in the file are skipped, keyed by variant / velocity / mass /
-trial index) and at the end writes ``OUT/success.csv``, ``OUT/success.md`` and
+trial index; it reads the trial targets back from ``OUT/targets.csv`` rather than probing
+again, and refuses to go on if the trials already run used other targets) and at the end
+writes ``OUT/success.csv``, ``OUT/success.md`` and
 ``OUT/heatmap.png``. The trial function is a plain picklable function of a
 :class:`Trial`, so the same function can be mapped on any other executor (Ray, Dask).
 """
@@ -362,9 +364,8 @@ def trial_target(cfg: GridConfig, trial: int, base_scenario: str | Path | None =
     return d, u
 
 
-def _trial_target_and_edge(cfg: GridConfig, trial: int, base_scenario
-                           ) -> tuple[float, tuple, EdgeReach | None]:
-    """:func:`trial_target` and, with ``reach: edge``, the probe it used (else None)."""
+def _seeded_target(cfg: GridConfig, trial: int) -> tuple[float, tuple]:
+    """Trial ``trial``'s seeded draws: the ``reach: uniform`` distance and the direction."""
     p = cfg.protocol
     rng = np.random.default_rng([cfg.seed, trial])
     d = float(rng.uniform(p.distance_m[0], p.distance_m[1]))
@@ -379,7 +380,14 @@ def _trial_target_and_edge(cfg: GridConfig, trial: int, base_scenario
     az = math.atan2(u[1], u[0])
     u = np.array([math.cos(elev) * math.cos(az), math.cos(elev) * math.sin(az),
                   math.sin(elev)])
-    u = tuple(round(float(x), 9) for x in u)
+    return d, tuple(round(float(x), 9) for x in u)
+
+
+def _trial_target_and_edge(cfg: GridConfig, trial: int, base_scenario
+                           ) -> tuple[float, tuple, EdgeReach | None]:
+    """:func:`trial_target` and, with ``reach: edge``, the probe it used (else None)."""
+    p = cfg.protocol
+    d, u = _seeded_target(cfg, trial)
     edge = None
     if p.reach == "edge":
         if base_scenario is None:
@@ -400,14 +408,18 @@ TARGET_COLUMNS = ("trial", "distance_m", "direction_x", "direction_y", "directio
                   "edge_max_torque_joint")
 
 
-def write_targets_csv(path: Path, cfg: GridConfig, base_scenario: str | Path) -> None:
+def write_targets_csv(path: Path, cfg: GridConfig, base_scenario: str | Path
+                      ) -> list[tuple[float, tuple]]:
     """One row per trial index: its target and, with ``reach: edge``, what the probe
-    found (the edge reach and the Retargeting's most loaded joint there)."""
+    found (the edge reach and the Retargeting's most loaded joint there). Returns the
+    targets ``[(distance, direction)]`` by trial index."""
+    targets = []
     with Path(path).open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=TARGET_COLUMNS)
         w.writeheader()
         for i in range(cfg.trials_per_cell):
             d, u, e = _trial_target_and_edge(cfg, i, base_scenario)
+            targets.append((d, u))
             row = {"trial": i, "distance_m": d, "direction_x": u[0], "direction_y": u[1],
                    "direction_z": u[2]}
             if e is not None:
@@ -415,18 +427,64 @@ def write_targets_csv(path: Path, cfg: GridConfig, base_scenario: str | Path) ->
                            edge_max_torque_ratio=round(e.max_torque_ratio, 3),
                            edge_max_torque_joint=e.max_torque_joint)
             w.writerow(row)
+    return targets
 
 
-def enumerate_trials(cfg: GridConfig, base_scenario: str | Path) -> list[Trial]:
+def read_targets_csv(path: Path, cfg: GridConfig) -> list[tuple[float, tuple]] | None:
+    """The targets of a ``targets.csv`` written for ``cfg``, by trial index, or None when
+    the file is missing or is not this grid's (other trial indices, other directions)."""
+    path = Path(path)
+    if not path.is_file():
+        return None
+    try:
+        with path.open(newline="") as f:
+            by_index = {int(r["trial"]): (float(r["distance_m"]),
+                                          tuple(float(r[f"direction_{c}"]) for c in "xyz"))
+                        for r in csv.DictReader(f)}
+    except (KeyError, TypeError, ValueError):
+        return None
+    if sorted(by_index) != list(range(cfg.trials_per_cell)):
+        return None
+    for i, (_, u) in by_index.items():
+        if not np.allclose(u, _seeded_target(cfg, i)[1], atol=1e-6):
+            return None
+    return [by_index[i] for i in range(cfg.trials_per_cell)]
+
+
+def check_rows_used_targets(rows: typing.Iterable[dict],
+                            targets: typing.Sequence[tuple[float, tuple]]) -> None:
+    """A resumed grid must give each trial index the target its earlier trials had."""
+    for r in rows:
+        i = int(r["trial"])
+        if not 0 <= i < len(targets):
+            raise ConfigError(f"trials.csv: trial index {i} is not in this grid "
+                              f"(trials_per_cell {len(targets)})")
+        d, u = targets[i]
+        used = (float(r["distance_m"]), tuple(float(r[f"direction_{c}"]) for c in "xyz"))
+        if abs(used[0] - d) > 1e-6 or not np.allclose(used[1], u, atol=1e-6):
+            raise ConfigError(
+                f"trials.csv: trial {i} ({r['variant']}, {r['velocity_cm_s']} cm/s, "
+                f"{r['mass_kg']} kg) ran with distance_m {used[0]} and direction "
+                f"{used[1]}, but this grid now gives trial {i} {d} and {u} (the edge "
+                f"probe's code or base scenario changed since commit "
+                f"{r.get('commit') or '?'}): resume with that code or use another --out")
+
+
+def enumerate_trials(cfg: GridConfig, base_scenario: str | Path,
+                     targets: typing.Sequence[tuple[float, tuple]] | None = None
+                     ) -> list[Trial]:
     """Every trial of the grid, trial-index-major (trial index, variant, velocity, mass).
 
     Trial 0 of every cell comes first, then trial 1 of every cell, ...: a grid run in
     parts (interrupted and resumed) covers every cell at each stage, with the same number
-    of trials per cell (within one).
+    of trials per cell (within one). ``targets``: the ``[(distance, direction)]`` by
+    trial index when already known (:func:`read_targets_csv`); else
+    :func:`trial_target` computes them (with ``reach: edge``, one probe per index).
     """
     p = cfg.protocol
     trials = []
-    targets = [trial_target(cfg, i, base_scenario) for i in range(cfg.trials_per_cell)]
+    if targets is None:
+        targets = [trial_target(cfg, i, base_scenario) for i in range(cfg.trials_per_cell)]
     for i, (d, u) in enumerate(targets):
         for variant in cfg.variants:
             for v in cfg.velocities_cm_s:
@@ -584,9 +642,16 @@ def run_grid(cfg: GridConfig, base_scenario: str | Path, out_dir: str | Path, *,
     out.mkdir(parents=True, exist_ok=True)
     _check_same_grid(out, cfg)
     trials_csv = out / "trials.csv"
-    trials = enumerate_trials(cfg, base_scenario)
-    write_targets_csv(out / "targets.csv", cfg, base_scenario)
-    done = done_keys(read_trials_csv(trials_csv))
+    rows = read_trials_csv(trials_csv)
+    # Resuming (trials already in the folder, its config checked equal above): the
+    # targets those trials used, from targets.csv, without probing again (~3.5 s per
+    # trial index with reach: edge). Else computed (probed) and written.
+    targets = read_targets_csv(out / "targets.csv", cfg) if rows else None
+    if targets is None:
+        targets = write_targets_csv(out / "targets.csv", cfg, base_scenario)
+    check_rows_used_targets(rows, targets)
+    trials = enumerate_trials(cfg, base_scenario, targets)
+    done = done_keys(rows)
     todo = [t for t in trials if t.key not in done]
     skipped = len(trials) - len(todo)
     if limit is not None:

@@ -304,3 +304,64 @@ def test_grid_base_lets_the_hand_reach_40_cm_s():
     assert hand_speed(RetargetingConfig()) < 0.22
     # Measured: 0.22 m/s after 0.1 s, 0.36 after 0.5 s, 0.41 at 0.9-1.1 s.
     assert hand_speed(sc.pipeline.retargeting) == pytest.approx(0.4, abs=0.03)
+
+
+def _edge_grid_folder(tmp_path, distances=(0.61, 0.66)):
+    """An edge grid (2 trial indices, 3 cells each) and a folder resumed from it: its
+    config, a targets.csv with made-up distances and one trial that used them."""
+    cfg, base = grid.load_grid_config(_write(
+        tmp_path, "velocities_cm_s: [5.0]\nmasses_kg: [0.0]\ntrials_per_cell: 2\n"
+                  "protocol: {reach: edge}\n"))
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "grid_config.yaml").write_text(grid.yaml_dump_typed(cfg))
+    targets = [(d, grid._seeded_target(cfg, i)[1]) for i, d in enumerate(distances)]
+    with (out / "targets.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=grid.TARGET_COLUMNS)
+        w.writeheader()
+        for i, (d, u) in enumerate(targets):
+            w.writerow({"trial": i, "distance_m": d, "direction_x": u[0],
+                        "direction_y": u[1], "direction_z": u[2]})
+    first = grid.enumerate_trials(cfg, base, targets)[0]
+    with (out / "trials.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=grid.TRIAL_COLUMNS)
+        w.writeheader()
+        w.writerow(_fake_trial(first))
+    return cfg, base, out
+
+
+def test_resumed_edge_grid_reads_its_targets_instead_of_probing(tmp_path, monkeypatch):
+    cfg, base, out = _edge_grid_folder(tmp_path)
+
+    def no_probe(*args, **kwargs):
+        raise AssertionError("a resumed grid probed the edge again")
+    monkeypatch.setattr(grid, "protocol_edge_reach", no_probe)
+    ran = []
+
+    def counting(trial):
+        ran.append(trial)
+        return _fake_trial(trial)
+    r = grid.run_grid(cfg, base, out, workers=1, trial_fn=counting, progress=False)
+    assert r["skipped"] == 1 and r["ran"] == 5
+    assert {(t.trial, t.distance_m) for t in ran} == {(0, 0.61), (1, 0.66)}
+    assert grid.read_targets_csv(out / "targets.csv", cfg)[1][0] == 0.66
+    # not this grid's targets: other directions, or another number of trial indices
+    other = dataclasses.replace(cfg, seed=cfg.seed + 1)
+    assert grid.read_targets_csv(out / "targets.csv", other) is None
+    more = dataclasses.replace(cfg, trials_per_cell=3)
+    assert grid.read_targets_csv(out / "targets.csv", more) is None
+    assert grid.read_targets_csv(out / "missing.csv", cfg) is None
+
+
+def test_resume_refuses_trials_run_with_other_targets(tmp_path, monkeypatch):
+    cfg, base, out = _edge_grid_folder(tmp_path)
+    rows = grid.read_trials_csv(out / "trials.csv")
+    rows[0]["distance_m"] = "0.5"  # as if the edge probe had changed since that trial
+    with (out / "trials.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=grid.TRIAL_COLUMNS)
+        w.writeheader()
+        w.writerows(rows)
+    with pytest.raises(ConfigError, match=r"trial 0 .* ran with distance_m 0.5"):
+        grid.run_grid(cfg, base, out, workers=1, trial_fn=_fake_trial, progress=False)
+    with pytest.raises(ConfigError, match="trial index 2 is not in this grid"):
+        grid.check_rows_used_targets([dict(rows[0], trial="2")], [(0.61, (1, 0, 0))] * 2)
