@@ -719,10 +719,19 @@ def paired_comparison(rows: typing.Iterable[dict], a: str, b: str) -> dict:
 
     Returns ``pairs`` (how many such trials), ``both`` / ``neither`` (both stood, both
     fell), ``a_only`` / ``b_only`` (the keys ``(velocity, mass, trial)`` where only that
-    variant stood) and ``p_value``, the exact McNemar test on the discordant pairs.
+    variant stood), ``p_value``, the exact McNemar test on the discordant pairs, and
+    ``fall_delay_s``: for the pairs where both fell (at a recorded time), a's fall time
+    minus b's (> 0: a fell later).
     """
     latest = _latest_by_key(rows)
     ok = {k: bool(int(float(r["success"]))) for k, r in latest.items()}
+
+    def fell_at(key):
+        r = latest[key]
+        fell = str(r.get("fell", "")).strip() not in ("", "0")
+        t = str(r.get("fell_at_s", "")).strip()
+        return float(t) if fell and t else None
+    fall_delay_s = []
     a_only, b_only, both, neither, pairs = [], [], 0, 0, 0
     for (variant, v, m, i), sa in sorted(ok.items()):
         if variant != a or (b, v, m, i) not in ok:
@@ -737,9 +746,13 @@ def paired_comparison(rows: typing.Iterable[dict], a: str, b: str) -> dict:
             b_only.append((v, m, i))
         else:
             neither += 1
+        ta, tb = fell_at((variant, v, m, i)), fell_at((b, v, m, i))
+        if ta is not None and tb is not None:
+            fall_delay_s.append(ta - tb)
     return {"a": a, "b": b, "pairs": pairs, "both": both, "neither": neither,
             "a_only": a_only, "b_only": b_only,
-            "p_value": mcnemar_exact_p(len(a_only), len(b_only))}
+            "p_value": mcnemar_exact_p(len(a_only), len(b_only)),
+            "fall_delay_s": fall_delay_s}
 
 
 def _axes(cells: dict) -> tuple[list, list]:
@@ -796,13 +809,18 @@ def success_markdown(summary: dict, pairs: typing.Sequence[dict] = ()) -> str:
                   "are compared trial by trial. Discordant pairs: trials where only one "
                   "of the two stood. p: two-sided exact McNemar test on those (the "
                   "chance of a split at least this uneven if the two were equally "
-                  "robust).", "",
+                  "robust). When both fell: in how many pairs a fell later / earlier "
+                  "than b, and the median of a's fall time minus b's.", "",
                   "| a vs b | pairs | both stood | both fell | only a stood | "
-                  "only b stood | p |", "|---|---|---|---|---|---|---|"]
+                  "only b stood | p | both fell: a later / earlier, median |",
+                  "|---|---|---|---|---|---|---|---|"]
         for c in pairs:
+            dt = c["fall_delay_s"]
+            delay = (f"{sum(x > 0 for x in dt)} / {sum(x < 0 for x in dt)}, "
+                     f"{float(np.median(dt)):+.2f} s" if dt else "-")
             lines.append(f"| {c['a']} vs {c['b']} | {c['pairs']} | {c['both']} | "
                          f"{c['neither']} | {len(c['a_only'])} | {len(c['b_only'])} | "
-                         f"{c['p_value']:.2g} |")
+                         f"{c['p_value']:.2g} | {delay} |")
         lines.append("")
         for c in pairs:
             for who, keys in ((c["a"], c["a_only"]), (c["b"], c["b_only"])):

@@ -185,7 +185,7 @@ def test_summaries_from_synthetic_csv(tmp_path):
     assert "## full: 12/12 = 100%" in md
     assert (tmp_path / "heatmap.png").read_bytes()[:4] == b"\x89PNG"
     # full stands in the four loaded trials 1-2 where open_loop falls, never the reverse
-    assert "| full vs open_loop | 12 | 8 | 0 | 4 | 0 | 0.12 |" in md
+    assert "| full vs open_loop | 12 | 8 | 0 | 4 | 0 | 0.12 | - |" in md
     assert "- only full stood (vs open_loop): 2 cm/s 12 kg #1, 2 cm/s 12 kg #2" in md
 
 
@@ -207,13 +207,20 @@ def test_paired_comparison_pairs_only_common_trials():
     rows = [row("full", 2, 9, 0, 1), row("no_torque_limits", 2, 9, 0, 0),
             row("full", 5, 9, 2, 0), row("no_torque_limits", 5, 9, 2, 1),
             row("full", 2, 9, 1, 1), row("no_torque_limits", 2, 9, 1, 1),
-            row("full", 40, 12, 0, 0), row("no_torque_limits", 40, 12, 0, 0),
+            dict(row("full", 40, 12, 0, 0), fell="1", fell_at_s="10.5"),
+            dict(row("no_torque_limits", 40, 12, 0, 0), fell="1", fell_at_s="10.0"),
+            # fell without a recorded time (an error): no fall delay
+            dict(row("full", 40, 12, 1, 0), fell="1", fell_at_s=""),
+            dict(row("no_torque_limits", 40, 12, 1, 0), fell="1", fell_at_s="9.0"),
             row("full", 2, 0, 7, 1),  # no partner trial: not a pair
             row("no_torque_limits", 2, 9, 0, 1)]  # a later row of a key wins
     c = grid.paired_comparison(rows, "full", "no_torque_limits")
-    assert (c["pairs"], c["both"], c["neither"]) == (4, 2, 1)
+    assert (c["pairs"], c["both"], c["neither"]) == (5, 2, 2)
     assert c["a_only"] == [] and c["b_only"] == [(5.0, 9.0, 2)]
     assert c["p_value"] == 1.0
+    assert c["fall_delay_s"] == [pytest.approx(0.5)]  # full fell 0.5 s later
+    md = grid.success_markdown({"full": {}, "no_torque_limits": {}}, [c])
+    assert "| full vs no_torque_limits | 5 | 2 | 2 | 0 | 1 | 1 | 1 / 0, +0.50 s |" in md
 
 
 @pytest.mark.slow
