@@ -430,6 +430,11 @@ def write_targets_csv(path: Path, cfg: GridConfig, base_scenario: str | Path
     return targets
 
 
+def _row_target(r: dict) -> tuple[float, tuple]:
+    """``(distance_m, direction)`` of a targets.csv or trials.csv row (same columns)."""
+    return float(r["distance_m"]), tuple(float(r[f"direction_{c}"]) for c in "xyz")
+
+
 def read_targets_csv(path: Path, cfg: GridConfig) -> list[tuple[float, tuple]] | None:
     """The targets of a ``targets.csv`` written for ``cfg``, by trial index, or None when
     the file is missing or is not this grid's (other trial indices, other directions)."""
@@ -438,9 +443,7 @@ def read_targets_csv(path: Path, cfg: GridConfig) -> list[tuple[float, tuple]] |
         return None
     try:
         with path.open(newline="") as f:
-            by_index = {int(r["trial"]): (float(r["distance_m"]),
-                                          tuple(float(r[f"direction_{c}"]) for c in "xyz"))
-                        for r in csv.DictReader(f)}
+            by_index = {int(r["trial"]): _row_target(r) for r in csv.DictReader(f)}
     except (KeyError, TypeError, ValueError):
         return None
     if sorted(by_index) != list(range(cfg.trials_per_cell)):
@@ -460,7 +463,7 @@ def check_rows_used_targets(rows: typing.Iterable[dict],
             raise ConfigError(f"trials.csv: trial index {i} is not in this grid "
                               f"(trials_per_cell {len(targets)})")
         d, u = targets[i]
-        used = (float(r["distance_m"]), tuple(float(r[f"direction_{c}"]) for c in "xyz"))
+        used = _row_target(r)
         if abs(used[0] - d) > 1e-6 or not np.allclose(used[1], u, atol=1e-6):
             raise ConfigError(
                 f"trials.csv: trial {i} ({r['variant']}, {r['velocity_cm_s']} cm/s, "

@@ -108,6 +108,14 @@ def test_trial_targets_and_scenario(tmp_path):
     assert sc.station.model_errors.hand_loads == []
 
 
+def _write_trials_csv(path, rows):
+    """A trials.csv as the runner writes it (missing columns left empty)."""
+    with Path(path).open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=grid.TRIAL_COLUMNS, restval="")
+        w.writeheader()
+        w.writerows(rows)
+
+
 def _fake_trial(trial):
     """No simulation: falls when fast and heavy, except the full variant."""
     fell = (trial.velocity_cm_s * trial.mass_kg > 100 and trial.variant != "full")
@@ -128,11 +136,7 @@ def test_run_grid_resumes(tmp_path):
 
     first = grid.enumerate_trials(cfg, base)[:5]
     out.mkdir()
-    with (out / "trials.csv").open("w", newline="") as f:  # an interrupted earlier run
-        w = csv.DictWriter(f, fieldnames=grid.TRIAL_COLUMNS)
-        w.writeheader()
-        for t in first:
-            w.writerow(_fake_trial(t))
+    _write_trials_csv(out / "trials.csv", [_fake_trial(t) for t in first])  # interrupted
     # an earlier run of this grid left its config behind
     (out / "grid_config.yaml").write_text(grid.yaml_dump_typed(cfg))
     # A part of 7 trials: the next ones in order (trial index 0 of the last 7 cells).
@@ -169,10 +173,7 @@ def test_summaries_from_synthetic_csv(tmp_path):
                     rows.append({"variant": variant, "velocity_cm_s": v, "mass_kg": m,
                                  "trial": i, "success": int(i < ok or m == 0)})
     rows.append(dict(rows[0]))  # a duplicate row counts once
-    with (tmp_path / "trials.csv").open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=grid.TRIAL_COLUMNS, restval="")
-        w.writeheader()
-        w.writerows(rows)
+    _write_trials_csv(tmp_path / "trials.csv", rows)
     s = grid.write_summaries(tmp_path)
     assert s["open_loop"][(2.0, 12.0)] == (1, 3) and s["open_loop"][(40.0, 0.0)] == (3, 3)
     assert grid.overall(s["open_loop"]) == (8, 12) and grid.overall(s["full"]) == (12, 12)
@@ -330,10 +331,7 @@ def _edge_grid_folder(tmp_path, distances=(0.61, 0.66)):
             w.writerow({"trial": i, "distance_m": d, "direction_x": u[0],
                         "direction_y": u[1], "direction_z": u[2]})
     first = grid.enumerate_trials(cfg, base, targets)[0]
-    with (out / "trials.csv").open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=grid.TRIAL_COLUMNS)
-        w.writeheader()
-        w.writerow(_fake_trial(first))
+    _write_trials_csv(out / "trials.csv", [_fake_trial(first)])
     return cfg, base, out
 
 
@@ -360,14 +358,11 @@ def test_resumed_edge_grid_reads_its_targets_instead_of_probing(tmp_path, monkey
     assert grid.read_targets_csv(out / "missing.csv", cfg) is None
 
 
-def test_resume_refuses_trials_run_with_other_targets(tmp_path, monkeypatch):
+def test_resume_refuses_trials_run_with_other_targets(tmp_path):
     cfg, base, out = _edge_grid_folder(tmp_path)
     rows = grid.read_trials_csv(out / "trials.csv")
     rows[0]["distance_m"] = "0.5"  # as if the edge probe had changed since that trial
-    with (out / "trials.csv").open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=grid.TRIAL_COLUMNS)
-        w.writeheader()
-        w.writerows(rows)
+    _write_trials_csv(out / "trials.csv", rows)
     with pytest.raises(ConfigError, match=r"trial 0 .* ran with distance_m 0.5"):
         grid.run_grid(cfg, base, out, workers=1, trial_fn=_fake_trial, progress=False)
     with pytest.raises(ConfigError, match="trial index 2 is not in this grid"):
