@@ -689,10 +689,15 @@ def summarize(rows: typing.Iterable[dict], cfg: GridConfig | None = None) -> dic
                                                    round(float(m), 6))] = [0, 0]
     for (variant, v, m, _), r in seen.items():
         cell = table.setdefault(variant, {}).setdefault((v, m), [0, 0])
-        cell[0] += int(float(r["success"]))
+        cell[0] += _flag(r["success"])
         cell[1] += 1
     return {variant: {k: tuple(c) for k, c in cells.items()}
             for variant, cells in table.items()}
+
+
+def _flag(value) -> bool:
+    """A trials.csv 0/1 column (``success``, ``fell``) as a bool."""
+    return bool(int(float(value)))
 
 
 def _latest_by_key(rows: typing.Iterable[dict]) -> dict:
@@ -727,13 +732,12 @@ def paired_comparison(rows: typing.Iterable[dict], a: str, b: str) -> dict:
     minus b's (> 0: a fell later).
     """
     latest = _latest_by_key(rows)
-    ok = {k: bool(int(float(r["success"]))) for k, r in latest.items()}
+    ok = {k: _flag(r["success"]) for k, r in latest.items()}
 
     def fell_at(key):
         r = latest[key]
-        fell = str(r.get("fell", "")).strip() not in ("", "0")
         t = str(r.get("fell_at_s", "")).strip()
-        return float(t) if fell and t else None
+        return float(t) if _flag(r.get("fell") or 0) and t else None
     fall_delay_s = []
     a_only, b_only, both, neither, pairs = [], [], 0, 0, 0
     for (variant, v, m, i), sa in sorted(ok.items()):
