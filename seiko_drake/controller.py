@@ -27,34 +27,42 @@ import time
 import numpy as np
 
 from seiko_drake import se3
-from seiko_drake.errors import ConfigError
+from seiko_drake import terms as T
+from seiko_drake.contact_cones import ContactConeParams
+from seiko_drake.contacts import make_contacts, pose_error
+from seiko_drake.errors import ConfigError, InputError
+from seiko_drake.layout import EffectorLayout
 from seiko_drake.model import WholeBodyModel
 from seiko_drake.qp import (
-    DenseQp, InitialQpDiagnostics, LeastSquaresStack, QpDiagnostics, QpResult,
-    kDiagnosticsSize,
+    DenseQp, InitialQpDiagnostics, QpDiagnostics, QpResult, kDiagnosticsSize,
 )
-from seiko_drake.retargeting import EFFECTORS, StateCodec, fill_fixed_contact_rows
+from seiko_drake.state import Field, StateCodec
+from seiko_drake.terms import QpAssembly, assemble
 
-_FIELDS = (
-    ("q", None),              # q_flex (nq)
-    ("lam", 18),              # lambda_flex, stacked like the Retargeting's
-    ("w", 18),                # last wrench rate of lambda_flex (for the filter, eq. 13)
-    ("o", None),              # command offset (n)
-    ("o_dot", None),          # last offset rate (n)
-    ("o_hold", None),         # offset frozen at the last crossfade start (n)
-    ("crossfade", 1),         # 0 -> 1 over crossfade_s after a reset / contact switch
-    ("tau_max", None),        # adaptive torque limits tau~_max (n), eq. (12)
-    ("tau_read_filtered", None),  # 2 Hz low-pass of the measured torques (n)
-    ("tau_f", None),          # tau_flex = K (theta_cmd - theta_flex) (n)
-    ("enabled", 4),
-    ("contact_target", 48),   # flex-model pose of each contact at its switch: R 9, p 3
-    ("initialized", 1),
-    ("ticks", 1),             # updates since reset (capped), see ControllerCore.step
-    ("diagnostics", kDiagnosticsSize),
-)
+__all__ = ["ControllerConfig", "ControllerInput", "ControllerState", "ControllerTick",
+           "SeikoControllerCore", "STARTUP_TICKS"]
 
 
-_NAMES = tuple(name for name, _ in _FIELDS)
+def _state_fields(m: WholeBodyModel, layout: EffectorLayout) -> list[Field]:
+    n, ne, nw = m.n, layout.count, layout.wrench_size
+    return [
+        Field("q", m.nq),               # q_flex
+        Field("lam", nw),               # lambda_flex, stacked like the Retargeting's
+        Field("w", nw),                 # last wrench rate of lambda_flex (filter, eq. 13)
+        Field("o", n),                  # command offset
+        Field("o_dot", n),              # last offset rate
+        Field("o_hold", n),             # offset frozen at the last crossfade start
+        Field("crossfade", 1),          # 0 -> 1 over crossfade_s after a reset / switch
+        Field("tau_max", n),            # adaptive torque limits tau~_max, eq. (12)
+        Field("tau_read_filtered", n),  # low-pass of the measured torques
+        Field("tau_f", n),              # tau_flex = K (theta_cmd - theta_flex)
+        Field("enabled", ne, flag=True),
+        Field("contact_target", 12 * ne, (ne, 12)),  # flex-model pose at its switch
+        Field("initialized", 1, flag=True),
+        Field("ticks", 1),              # updates since reset (capped), see step
+        Field("diagnostics", kDiagnosticsSize),
+    ]
+
 
 #: Ticks after a reset before the wrench feedback and the filter's integration start.
 STARTUP_TICKS = 2
@@ -145,9 +153,9 @@ class ControllerInput:
     theta_d_rate: np.ndarray
     lambda_d: np.ndarray
     lambda_d_rate: np.ndarray
-    enabled: np.ndarray          # (4,) the Retargeting's contact set
-    lambda_read: np.ndarray      # (18,) filtered measured wrenches (eq. 13)
-    lambda_read_rate: np.ndarray  # (18,) their derivative
+    enabled: np.ndarray          # (ne,) bool, the Retargeting's contact set
+    lambda_read: np.ndarray      # (m,) filtered measured wrenches (eq. 13)
+    lambda_read_rate: np.ndarray  # (m,) their derivative
     tau_read: np.ndarray         # (n,) measured joint torques
 
 
@@ -170,7 +178,8 @@ class ControllerState:
     diagnostics: np.ndarray
 
     def copy(self) -> "ControllerState":
-        return ControllerState(**{name: getattr(self, name).copy() for name in _NAMES})
+        return ControllerState(**{f.name: getattr(self, f.name).copy()
+                                  for f in dataclasses.fields(self)})
 
 
 @dataclasses.dataclass
@@ -178,12 +187,19 @@ class ControllerTick:
     success: bool
     status: str
     message: str
-    effort_rate: np.ndarray      # lambda_dot_eff (18,)
+    effort_rate: np.ndarray      # lambda_dot_eff (m,)
     switched: bool
 
 
+class ControllerQpContext:
+    """What the Controller's QP terms read for one tick (seiko_drake.terms.controller)."""
+    __slots__ = ("s", "effort", "theta_cmd", "theta_flex", "O", "o0", "T_J", "t_J",
+                 "eq_A", "eq_b", "J_W", "R_E", "p_E", "R_d", "p_d", "enabled",
+                 "contact_target", "contacts", "dt", "u_cols")
+
+
 class SeikoControllerCore:
-    """QP (11) and its state (seiko-reference §6)."""
+    """QP (11) and its state (docs/algorithm.md#controller)."""
 
     def __init__(self, model: WholeBodyModel | None = None,
                  config: ControllerConfig | None = None):
@@ -191,20 +207,10 @@ class SeikoControllerCore:
         self.config = config if config is not None else ControllerConfig()
         self.config.validate()
         m, c = self.model, self.config
-        if tuple(m.effector_names) != EFFECTORS:
-            raise ConfigError(f"the robot's effectors must be {EFFECTORS}")
+        self.layout = lay = EffectorLayout.from_robot(m.robot)
         self.n, self.nq, self.nv = m.n, m.nq, m.nv
-        n = m.n
-        self.codec = StateCodec(ControllerState, _FIELDS, {
-            "q": m.nq, "o": n, "o_dot": n, "o_hold": n, "tau_max": n,
-            "tau_read_filtered": n, "tau_f": n})
-        self.is_plane = np.array([m.wrench_size(e) == 6 for e in EFFECTORS])
-        self.w_slices, start = [], 0
-        for e in EFFECTORS:
-            size = m.wrench_size(e)
-            self.w_slices.append(slice(start, start + size))
-            start += size
-        self.m = start
+        self.codec = StateCodec(ControllerState, _state_fields(m, lay))
+        self.m = lay.wrench_size
         self.nx = self.nv + self.m
         self.vJ = m.v_index
         self.K = m.K
@@ -212,42 +218,63 @@ class SeikoControllerCore:
         self.theta_min, self.theta_max = m.reduced_lower, m.reduced_upper
         self.tau_urdf = m.effort
         self.effort_weights = np.concatenate([
-            np.full(6, c.foot_effort_weight) if self.is_plane[k]
-            else np.full(3, c.hand_effort_weight) for k in range(4)])
-        # QP: base 6 + contacts 18 equalities; command rows n + torque rows n.
+            np.full(slot.size, c.foot_effort_weight if slot.is_plane else c.hand_effort_weight)
+            for slot in lay])
+        # The contacts' fixed rows only (the Controller has no contact-stability rows).
+        self.contacts = make_contacts(lay, lambda slot: ContactConeParams(), self.nv, c.dt)
+        # QP: base 6 + contact equalities; command rows n + torque rows n.
         self.qp = DenseQp(self.nx, 6 + self.m, 2 * self.n, solver=c.solver)
+        self._asm = QpAssembly(self.qp, 2 * self.n + 6 * lay.count)
         self.diagnostics = QpDiagnostics()
         #: Wall time (s) of the phases of the last tick (see SeikoRetargetingCore.timing).
         self.timing = {"model": 0.0, "assembly": 0.0, "solve": 0.0, "integration": 0.0}
-        self._sel_uJ = np.zeros((self.n, self.nx))
-        self._sel_uJ[np.arange(self.n), self.vJ] = 1.0
-        self._K_sel_uJ = self.K[:, None] * self._sel_uJ       # K S^T on x = [u; w]
-        self._foot_pose_weights = np.array([c.foot_orientation_weight] * 3
-                                           + [c.foot_position_weight] * 3)
-        self.wrench_sizes = np.array([sl.stop - sl.start for sl in self.w_slices])
-        # Columns of each effector's wrench rate in x.
-        self.w_var = [np.arange(self.nv + sl.start, self.nv + sl.stop) for sl in self.w_slices]
-        # The cost (§6.4) assembled row by row and added to the QP in one product: dense
-        # rows are the command change and offset (2 n) and the effector poses (<= 4 x 6).
-        self._ls = LeastSquaresStack(self.nx, 2 * self.n + 4 * 6)
+        sel_uJ = np.zeros((self.n, self.nx))
+        sel_uJ[np.arange(self.n), self.vJ] = 1.0
+        self._K_sel_uJ = self.K[:, None] * sel_uJ       # K S^T on x = [u; w]
+        self.terms = self._make_terms()
         self._alpha_tau = _lowpass_alpha(c.torque_filter_hz, c.dt)
+        self._ctx = ControllerQpContext()
+        self._ctx.contacts, self._ctx.dt, self._ctx.u_cols = self.contacts, c.dt, \
+            slice(0, self.nv)
+
+    def _make_terms(self) -> list:
+        """QP (11) as a list of terms; the costs in this order (their sum's order)."""
+        c = self.config
+        terms = [
+            T.BaseRegularization(c.base_weight),
+            T.EffortTracking(self.effort_weights),
+            T.CommandRate(c.command_rate_weight),
+            T.CommandOffset(c.command_offset_weight),
+            T.FreeEffectorTracking(
+                np.array([c.foot_orientation_weight] * 3 + [c.foot_position_weight] * 3),
+                c.hand_position_weight, c.enabled_hand_orientation_weight),
+            T.BaseEquilibrium(),
+            T.FixedContacts(),
+            T.WrenchRateBounds(None),
+            T.CommandLimits(self.theta_min, self.theta_max, c.offset_max),
+        ]
+        if c.torque_limits:
+            terms.append(T.FlexTorqueLimits(self.K, self._K_sel_uJ))
+        return terms
 
     # ---- state ---------------------------------------------------------------------
     def initial_state(self, inp: ControllerInput) -> ControllerState:
-        """Reset (§6.7): q_flex = q_d, o = 0, lambda_flex = lambda_d, then runInit x3."""
-        m = self.model
+        """Reset: q_flex = q_d, o = 0, lambda_flex = lambda_d, then run_init iterations."""
+        m, lay = self.model, self.layout
+        enabled = np.asarray(inp.enabled, dtype=bool)
         s = ControllerState(
-            q=np.array(inp.q_d, dtype=float), lam=np.array(inp.lambda_d, dtype=float) *
-            self._axes(inp.enabled), w=np.zeros(self.m), o=np.zeros(self.n),
+            q=np.array(inp.q_d, dtype=float),
+            lam=np.array(inp.lambda_d, dtype=float) * lay.axes(enabled),
+            w=np.zeros(self.m), o=np.zeros(self.n),
             o_dot=np.zeros(self.n), o_hold=np.zeros(self.n), crossfade=np.zeros(1),
             tau_max=self.tau_urdf.copy(), tau_read_filtered=np.abs(inp.tau_read).copy(),
-            tau_f=np.zeros(self.n), enabled=np.array(inp.enabled, dtype=float),
-            contact_target=np.zeros(48), initialized=np.ones(1), ticks=np.zeros(1),
-            diagnostics=InitialQpDiagnostics())
+            tau_f=np.zeros(self.n), enabled=enabled.copy(),
+            contact_target=np.zeros((lay.count, 12)), initialized=np.ones(1, dtype=bool),
+            ticks=np.zeros(1), diagnostics=InitialQpDiagnostics())
         m.set_configuration(s.q)
-        for k, e in enumerate(EFFECTORS):
-            R, p = m.effector_pose(e)
-            s.contact_target[12 * k:12 * k + 12] = np.concatenate([R.ravel(), p])
+        for slot in lay:
+            R, p = m.effector_pose(slot.name)
+            s.contact_target[slot.index] = np.concatenate([R.ravel(), p])
         theta_cmd = inp.q_d[m.q_index] + s.o
         for _ in range(self.config.run_init_iterations):
             self.run_init(s, theta_cmd)
@@ -256,11 +283,7 @@ class SeikoControllerCore:
             s.crossfade[0] = 1.0
         return s
 
-    def _axes(self, enabled) -> np.ndarray:
-        """1.0 on the wrench axes of the enabled effectors, 0.0 elsewhere (18,)."""
-        return np.repeat(np.asarray(enabled) > 0.5, self.wrench_sizes).astype(float)
-
-    # ---- the flexible-equilibrium Newton step (§6.7) ------------------------------------
+    # ---- the flexible-equilibrium Newton step -------------------------------------------
     def run_init(self, s: ControllerState, theta_cmd: np.ndarray) -> None:
         """One Newton step towards the flexible equilibrium under theta_cmd, in place.
 
@@ -269,43 +292,9 @@ class SeikoControllerCore:
         s.t. enabled contacts fixed (J_W dq = e) and the FULL equilibrium T d + t = 0.
         Equality-constrained: solved by its KKT system over the enabled wrenches only.
         """
-        m, c = self.model, self.config
-        m.set_configuration(s.q)
-        axes = self._axes(s.enabled) > 0.5
-        T, t = self._flexible_equilibrium(theta_cmd, s.lam * axes)
-        cols = np.concatenate([np.arange(self.nv), self.nv + np.flatnonzero(axes)])
-        T = T[:, cols]
-        nd = cols.size
-        H = np.zeros((nd, nd))
-        g = np.zeros(nd)
-        H[np.arange(6), np.arange(6)] = 1e-6
-        theta = s.q[m.q_index]
-        kw = c.run_init_elastic_weight * self.K
-        H[self.vJ, self.vJ] += kw
-        g[self.vJ] += kw * (theta - theta_cmd)
-        W = self.effort_weights[axes]
-        idx = np.arange(self.nv, nd)
-        H[idx, idx] += W
-        g[idx] += W * s.lam[axes]
-        rows_A, rows_b = [T], [-t]
-        for k, e in enumerate(EFFECTORS):
-            if s.enabled[k] < 0.5:
-                continue
-            J_W = m.frame_jacobian(e)
-            R, p = m.effector_pose(e)
-            R_t, p_t = self._target(s, k)
-            err = se3.pose_error((R_t, p_t), (R, p))
-            A = np.zeros((6 if self.is_plane[k] else 3, nd))
-            if self.is_plane[k]:
-                A[:, :self.nv] = J_W
-                rows_A.append(A)
-                rows_b.append(err)
-            else:
-                A[:, :self.nv] = J_W[3:]
-                rows_A.append(A)
-                rows_b.append(err[3:])
-        A = np.vstack(rows_A)
-        b = np.concatenate(rows_b)
+        self.model.set_configuration(s.q)
+        axes = self.layout.axes(s.enabled)
+        H, g, A, b, nd = self._run_init_system(s, theta_cmd, axes)
         KKT = np.zeros((nd + A.shape[0], nd + A.shape[0]))
         KKT[:nd, :nd] = H
         KKT[:nd, nd:] = A.T
@@ -321,19 +310,45 @@ class SeikoControllerCore:
         s.q = se3.integrate(s.q, delta[:self.nv], 1.0)
         s.lam[axes] += delta[self.nv:]
 
+    def _run_init_system(self, s: ControllerState, theta_cmd, axes):
+        """The cost (H, g) and equalities (A, b) of :meth:`run_init`'s step."""
+        m, c = self.model, self.config
+        T_, t = self._flexible_equilibrium(theta_cmd, s.lam * axes)
+        cols = np.concatenate([np.arange(self.nv), self.nv + np.flatnonzero(axes)])
+        T_ = T_[:, cols]
+        nd = cols.size
+        H = np.zeros((nd, nd))
+        g = np.zeros(nd)
+        H[np.arange(6), np.arange(6)] = 1e-6
+        theta = s.q[m.q_index]
+        kw = c.run_init_elastic_weight * self.K
+        H[self.vJ, self.vJ] += kw
+        g[self.vJ] += kw * (theta - theta_cmd)
+        W = self.effort_weights[axes]
+        idx = np.arange(self.nv, nd)
+        H[idx, idx] += W
+        g[idx] += W * s.lam[axes]
+        rows_A, rows_b = [T_], [-t]
+        for ct in self.contacts:
+            if not s.enabled[ct.index]:
+                continue
+            R, p = m.effector_pose(ct.name)
+            err = pose_error(s.contact_target[ct.index], R, p)
+            A = np.zeros((ct.fixed_size, nd))
+            A[:, :self.nv] = m.frame_jacobian(ct.name)[ct.fixed]
+            rows_A.append(A)
+            rows_b.append(err[ct.fixed])
+        return H, g, np.vstack(rows_A), np.concatenate(rows_b), nd
+
     def _flexible_equilibrium(self, theta_cmd, lam):
         """T, t of eq. (5) at the model's configuration (closed form, or the AutoDiffXd
         reference derivative when config.derivative == "autodiff")."""
-        m = self.model
-        T, t = m.flexible_equilibrium(theta_cmd, EFFECTORS, lam)
+        m, names = self.model, self.layout.names
+        T_, t = m.flexible_equilibrium(theta_cmd, names, lam)
         if self.config.derivative == "autodiff":
-            T[:, :self.nv] = m.equilibrium_derivative_autodiff(EFFECTORS, lam)
-            T[self.vJ, self.vJ] += self.K
-        return T, t
-
-    def _target(self, s: ControllerState, k: int):
-        tgt = s.contact_target[12 * k:12 * k + 12]
-        return tgt[:9].reshape(3, 3), tgt[9:]
+            T_[:, :self.nv] = m.equilibrium_derivative_autodiff(names, lam)
+            T_[self.vJ, self.vJ] += self.K
+        return T_, t
 
     # ---- commands --------------------------------------------------------------------
     def theta_cmd(self, s: ControllerState, theta_d: np.ndarray,
@@ -348,7 +363,7 @@ class SeikoControllerCore:
         return ahead + o, theta_d_rate + r * s.o_dot
 
     def effort_rate(self, inp: ControllerInput) -> np.ndarray:
-        """Feedback law (10) in rate form (§6.8)."""
+        """Feedback law (10) in rate form."""
         c = self.config
         return (inp.lambda_d_rate + c.Kp * (inp.lambda_d - inp.lambda_read)
                 + c.damping_sign * c.Kd * inp.lambda_read_rate)
@@ -356,33 +371,57 @@ class SeikoControllerCore:
     # ---- one tick ---------------------------------------------------------------------
     def step(self, s: ControllerState, inp: ControllerInput
              ) -> tuple[ControllerState, ControllerTick]:
-        m, c, dt = self.model, self.config, self.config.dt
+        """One tick: contact sync, torque law (12), feedback (10), QP (11), integration."""
+        m, c = self.model, self.config
         _check_input(inp)
-        if s.initialized[0] < 0.5:
-            s = self.initial_state(inp)
-        else:
-            s = s.copy()
+        s = self.initial_state(inp) if not s.initialized[0] else s.copy()
         if s.diagnostics[6] > 0:
             self.diagnostics.SetFromVector(s.diagnostics)
         else:
             self.diagnostics.Reset()
         theta_d = inp.q_d[m.q_index]
-        s.crossfade[0] = min(1.0, s.crossfade[0] + dt / c.crossfade_s)
+        s.crossfade[0] = min(1.0, s.crossfade[0] + c.dt / c.crossfade_s)
+        switched = self._sync_contacts(s, inp, theta_d)
+        self._torque_law(s, inp)
+        axes = self.layout.axes(s.enabled)
+        effort = self._effort(s, inp, axes)
+        if not c.enabled:
+            # Retargeting only: the flex model follows the unchanged (zero) offset.
+            self.run_init(s, theta_d + s.o)
+            s.tau_f = self.K * (theta_d + s.o - s.q[m.q_index])
+            s.w[:] = 0.0
+            return s, ControllerTick(True, "disabled", "", effort, switched)
+        theta_cmd = theta_d + s.o
+        result, A_T, t = self._solve(s, inp, theta_cmd, effort, axes)
+        self.diagnostics.Record(result)
+        s.diagnostics = self.diagnostics.CopyToVector()
+        if not result.success:
+            # Hold: offset and flex state unchanged, nothing NaN leaves.
+            s.o_dot[:] = 0.0
+            s.w[:] = 0.0
+            return s, ControllerTick(False, result.status, result.message, effort, switched)
+        t_int = time.perf_counter()
+        self._integrate(s, result.x, A_T, t, theta_d, axes)
+        self.timing["integration"] = time.perf_counter() - t_int
+        return s, ControllerTick(True, result.status, "", effort, switched)
 
-        # Contact-set synchronisation with the Retargeting (§4 "Controller side").
+    def _sync_contacts(self, s: ControllerState, inp: ControllerInput, theta_d) -> bool:
+        """Follows the Retargeting's contact set; a switch re-solves the flexible
+        equilibrium and restarts the output crossfade from the offset being sent."""
+        m, c = self.model, self.config
         switched = False
-        for k, e in enumerate(EFFECTORS):
-            want = inp.enabled[k] > 0.5
-            if want and s.enabled[k] < 0.5:
+        for slot in self.layout:
+            k, want = slot.index, bool(inp.enabled[slot.index])
+            if want and not s.enabled[k]:
                 m.set_configuration(s.q)
-                R, p = m.effector_pose(e)
-                s.contact_target[12 * k:12 * k + 12] = np.concatenate([R.ravel(), p])
-                s.enabled[k] = 1.0
-                s.lam[self.w_slices[k]] = 0.0
+                R, p = m.effector_pose(slot.name)
+                s.contact_target[k] = np.concatenate([R.ravel(), p])
+                s.enabled[k] = True
+                s.lam[slot.wrench] = 0.0
                 switched = True
-            elif not want and s.enabled[k] > 0.5:
-                s.enabled[k] = 0.0
-                s.lam[self.w_slices[k]] = 0.0
+            elif not want and s.enabled[k]:
+                s.enabled[k] = False
+                s.lam[slot.wrench] = 0.0
                 switched = True
         if switched:
             theta_cmd_now = theta_d + s.o
@@ -391,63 +430,58 @@ class SeikoControllerCore:
             r = float(s.crossfade[0])
             s.o_hold = s.o_hold + r * (s.o - s.o_hold)   # the offset being sent now
             s.crossfade[0] = 0.0
+        return switched
 
-        # Torque law (12) (§6.10), with a 2 Hz filtered measurement.
+    def _torque_law(self, s: ControllerState, inp: ControllerInput) -> None:
+        """Torque law (12) on a low-pass filtered measurement: a joint whose torque ratio
+        passes the trigger gets its limit lowered to |tau_flex| + eps1; below the trigger
+        minus the band, the limit recovers at eps2_rate."""
+        c = self.config
         a = self._alpha_tau
         s.tau_read_filtered = a * s.tau_read_filtered + (1 - a) * np.abs(inp.tau_read)
-        if c.torque_limits:
-            rho = s.tau_read_filtered / self.tau_urdf
-            tighten = (rho > c.torque_ratio) & (np.abs(s.tau_f) + c.torque_eps1 < s.tau_max)
-            relax = (~tighten & (rho < c.torque_ratio - c.torque_eps3_ratio)
-                     & (s.tau_max < self.tau_urdf))
-            s.tau_max = np.where(tighten, np.abs(s.tau_f) + c.torque_eps1, s.tau_max)
-            s.tau_max = np.where(relax, s.tau_max + c.torque_eps2_rate * dt, s.tau_max)
+        if not c.torque_limits:
+            return
+        rho = s.tau_read_filtered / self.tau_urdf
+        tighten = (rho > c.torque_ratio) & (np.abs(s.tau_f) + c.torque_eps1 < s.tau_max)
+        relax = (~tighten & (rho < c.torque_ratio - c.torque_eps3_ratio)
+                 & (s.tau_max < self.tau_urdf))
+        s.tau_max = np.where(tighten, np.abs(s.tau_f) + c.torque_eps1, s.tau_max)
+        s.tau_max = np.where(relax, s.tau_max + c.torque_eps2_rate * c.dt, s.tau_max)
 
-        axes = self._axes(s.enabled)
+    def _effort(self, s: ControllerState, inp: ControllerInput, axes) -> np.ndarray:
+        """The effort rates lambda_dot_eff of law (10), on the enabled contacts' axes."""
         # The measured-wrench feedback starts once the filter holds a real measurement:
         # the plant's sampled sensor ports read zero before its first step (t = 0), so
         # the first ticks after a reset use the feed-forward lambda_dot_d only (and the
         # filter passes the measurement through while `integrating` is 0).
         s.ticks[0] = min(s.ticks[0] + 1.0, 1e6)
-        if s.ticks[0] > STARTUP_TICKS:
-            # Addition: the feedback part of (10) ramps in with the output crossfade.
-            # Only the crossfaded share r of the offset reaches the robot, so full-gain
-            # feedback would wind the offset up and overshoot when r reaches 1 (measured:
-            # -11.6 N after a +30 N load-distribution error with Kp = 1).
-            r = float(s.crossfade[0])
-            effort = (inp.lambda_d_rate + r * (self.effort_rate(inp) - inp.lambda_d_rate)) \
-                * axes
-        else:
-            effort = inp.lambda_d_rate * axes
-        if not c.enabled:
-            # Retargeting only: the flex model follows the unchanged (zero) offset.
-            self.run_init(s, theta_d + s.o)
-            s.tau_f = self.K * (theta_d + s.o - s.q[m.q_index])
-            s.w[:] = 0.0
-            return s, ControllerTick(True, "disabled", "", effort, switched)
+        if s.ticks[0] <= STARTUP_TICKS:
+            return inp.lambda_d_rate * axes
+        # The feedback part of (10) ramps in with the output crossfade: only the
+        # crossfaded share r of the offset reaches the robot, so full-gain feedback would
+        # wind the offset up (docs/decisions.md#feedback-during-crossfade).
+        r = float(s.crossfade[0])
+        return (inp.lambda_d_rate + r * (self.effort_rate(inp) - inp.lambda_d_rate)) * axes
 
-        theta_cmd = theta_d + s.o
+    def _solve(self, s, inp, theta_cmd, effort, axes):
+        """Assembles and solves QP (11); returns (result, T, t) of eq. (5)."""
+        A_T = t = None
         try:
             A_T, t = self._build_qp(s, inp, theta_cmd, effort, axes)
             t_solve = time.perf_counter()
             result = self.qp.Solve()
             self.timing["solve"] = time.perf_counter() - t_solve
-        except ConfigError as err:
+        except (ConfigError, InputError) as err:
             result = QpResult(None, "invalid_input", False, -1, 0.0, math.inf, math.inf,
                               self.qp.solver_name(), str(err))
-        self.diagnostics.Record(result)
-        s.diagnostics = self.diagnostics.CopyToVector()
-        if not result.success:
-            # Hold: offset and flex state unchanged, nothing NaN leaves.
-            s.o_dot[:] = 0.0
-            s.w[:] = 0.0
-            return s, ControllerTick(False, result.status, result.message, effort, switched)
+        return result, A_T, t
 
-        t_int = time.perf_counter()
-        x = result.x
+    def _integrate(self, s: ControllerState, x, A_T, t, theta_d, axes) -> None:
+        """q_flex, lambda_flex and the offset o (o_dot from eq. (7)), clamped to the
+        offset and command limits."""
+        m, c, dt = self.model, self.config, self.config.dt
         u, w = x[:self.nv], x[self.nv:]
-        T_J, t_J = A_T[self.vJ], t[self.vJ]
-        o_dot = self.K_inv * (T_J @ x + t_J / dt)
+        o_dot = self.K_inv * (A_T[self.vJ] @ x + t[self.vJ] / dt)
         s.q = se3._integrate(s.q, u, dt)
         s.lam = (s.lam + dt * w) * axes
         s.w = w * axes
@@ -458,88 +492,31 @@ class SeikoControllerCore:
         s.o_dot = (o_new - s.o) / dt
         s.o = o_new
         s.tau_f = self.K * (theta_d + s.o - s.q[m.q_index])
-        self.timing["integration"] = time.perf_counter() - t_int
-        return s, ControllerTick(True, result.status, "", effort, switched)
 
     def _build_qp(self, s: ControllerState, inp: ControllerInput, theta_cmd, effort, axes):
-        """Fills QP (11) on the flex model (seiko-reference §6.2-§6.5)."""
-        m, c, dt, qp, ls = self.model, self.config, self.config.dt, self.qp, self._ls
-        nv, vJ, n = self.nv, self.vJ, self.n
+        """Fills QP (11) on the flex model; returns (T, t) of eq. (5)."""
+        m, dt, vJ = self.model, self.config.dt, self.vJ
         t0 = time.perf_counter()
         m.set_configuration(s.q)
-        T, t = self._flexible_equilibrium(theta_cmd, s.lam * axes)
+        T_, t = self._flexible_equilibrium(theta_cmd, s.lam * axes)
         self.timing["model"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        T_J, t_J = T[vJ], t[vJ]
-        Kinv = self.K_inv[:, None]
-        O = Kinv * T_J                         # o_dot = O x + o0
-        o0 = self.K_inv * t_J / dt
+        ctx = self._ctx
+        ctx.T_J, ctx.t_J = T_[vJ], t[vJ]
+        ctx.O = self.K_inv[:, None] * ctx.T_J          # o_dot = O x + o0
+        ctx.o0 = self.K_inv * ctx.t_J / dt
         # Kinematics of the flex model (cached read-only views) and the effector poses
         # of the goal model q_d (poses only: no full forward-kinematics pass).
-        J_W = m.frame_jacobians()
-        R_E, p_E = m.effector_poses()
-        R_d, p_d = m.effector_poses_at(inp.q_d)
-
-        ls.Clear()
-        ls.AddDiagonal(slice(0, 6), None, c.base_weight)
-        # (11b) effort tracking; disabled wrenches: unit weight, bounded to 0 below.
-        for k in range(4):
-            sl = self.w_slices[k]
-            if s.enabled[k] > 0.5:
-                ls.AddDiagonal(self.w_var[k], effort[sl], self.effort_weights[sl])
-            else:
-                ls.AddDiagonal(self.w_var[k], None, 1.0)
-        # (11e) command change and (11d) command offset.
-        ls.Add(O, -o0, c.command_rate_weight)
-        ls.Add(dt * O, -(s.o + dt * o0), c.command_offset_weight)
-        # (11c) free effectors follow their pose in q_d; enabled hands their orientation.
-        for k in range(4):
-            if s.enabled[k] < 0.5:
-                err = se3._pose_error(R_d[k], p_d[k], R_E[k], p_E[k])
-                if self.is_plane[k]:
-                    ls.Add(J_W[k], err / dt, self._foot_pose_weights, cols=slice(0, nv))
-                else:
-                    ls.Add(J_W[k, 3:], err[3:] / dt, c.hand_position_weight,
-                           cols=slice(0, nv))
-            elif not self.is_plane[k]:
-                e_R = se3._so3_log_unchecked(R_d[k] @ R_E[k].T, se3.LOG_ZERO_BELOW)
-                ls.Add(J_W[k, :3], e_R / dt, c.enabled_hand_orientation_weight,
-                       cols=slice(0, nv))
-        ls.AccumulateInto(qp)
-        # Equalities: base rows (11f), enabled contacts fixed at their switch pose (11g).
-        qp.NeutralizeEqualities()
-        qp.A_eq[:6] = T[:6]
-        qp.b_eq[:6] = -t[:6] / dt
-        fill_fixed_contact_rows(qp, 6, s.enabled, self.is_plane, s.contact_target,
-                                R_E, p_E, J_W, dt)
-        # Bounds: wrenches of disabled contacts fixed at zero.
-        qp.ClearBounds()
-        for k in range(4):
-            if s.enabled[k] < 0.5:
-                sl = self.w_slices[k]
-                qp.x_lb[nv + sl.start:nv + sl.stop] = 0.0
-                qp.x_ub[nv + sl.start:nv + sl.stop] = 0.0
-        # Inequalities: (11h) theta_min <= theta_cmd + dt o_dot <= theta_max together with
-        # |o + dt o_dot| <= 0.5 (the same rows dt O x), and (11i) torque limits.
-        qp.NeutralizeInequalities()
-        base = dt * o0
-        lo = np.maximum(self.theta_min - theta_cmd, -c.offset_max - s.o) - base
-        hi = np.minimum(self.theta_max - theta_cmd, c.offset_max - s.o) - base
-        lo = np.minimum(lo, hi)   # already outside: only moving back is allowed
-        qp.A_in[:n] = dt * O
-        qp.lb[:n], qp.ub[:n] = lo, hi
-        if c.torque_limits:
-            # tau_f + dtau_f, dtau_f = dt T_J x + t_J - dt K u_J (§6.2).
-            tau_f = self.K * (theta_cmd - s.q[m.q_index])
-            A_tau = dt * (T_J - self._K_sel_uJ)
-            off = tau_f + t_J
-            lo_t = -s.tau_max - off
-            hi_t = s.tau_max - off
-            lo_t = np.minimum(lo_t, hi_t)
-            qp.A_in[n:2 * n] = A_tau
-            qp.lb[n:2 * n], qp.ub[n:2 * n] = lo_t, hi_t
+        ctx.J_W = m.frame_jacobians()
+        ctx.R_E, ctx.p_E = m.effector_poses()
+        ctx.R_d, ctx.p_d = m.effector_poses_at(inp.q_d)
+        ctx.s, ctx.effort, ctx.theta_cmd, ctx.theta_flex = s, effort, theta_cmd, \
+            s.q[m.q_index]
+        ctx.eq_A, ctx.eq_b = T_, t
+        ctx.enabled, ctx.contact_target = s.enabled, s.contact_target
+        assemble(self._asm, self.terms, ctx)
         self.timing["assembly"] = time.perf_counter() - t0
-        return T, t
+        return T_, t
 
 
 _INPUT_FIELDS = ("q_d", "theta_d_rate", "lambda_d", "lambda_d_rate", "lambda_read",
@@ -554,7 +531,7 @@ def _check_input(inp: ControllerInput) -> None:
         return
     for name, v in zip(_INPUT_FIELDS, values):
         if not np.isfinite(v).all():
-            raise ConfigError(f"SeikoController: input {name!r} is not finite")
+            raise InputError(f"SeikoController: input {name!r} is not finite")
 
 
 def _lowpass_alpha(cutoff_hz: float, dt: float) -> float:

@@ -19,3 +19,8 @@ class QpFailure(SeikoError, RuntimeError):
     def __init__(self, message: str, status: str = "unknown"):
         super().__init__(message)
         self.status = status
+
+
+class InputError(SeikoError, ValueError):
+    """A run-time input is unusable (e.g. a non-finite command or measurement reaching a
+    SEIKO core); configuration errors are :class:`ConfigError`."""

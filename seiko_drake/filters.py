@@ -34,13 +34,6 @@ import numpy as np
 from seiko_drake import compiled
 from seiko_drake.errors import ConfigError
 
-# Stacked wrench layout shared by the systems (order of models/talos.yaml effectors):
-# feet are plane contacts ([torque; force], 6), hands point contacts (force, 3).
-EFFECTOR_NAMES: tuple[str, ...] = ("left_foot", "right_foot", "left_hand", "right_hand")
-WRENCH_SIZES: tuple[int, ...] = (6, 6, 3, 3)
-WRENCH_OFFSETS: tuple[int, ...] = (0, 6, 12, 15)
-STACKED_WRENCH_SIZE: int = 18
-
 DT: float = 0.002  # pipeline period Δt, 500 Hz (seiko-reference §1 "Timing")
 
 

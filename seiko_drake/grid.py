@@ -305,11 +305,9 @@ def edge_reach(base_scenario: str, direction: tuple, *, effector: str = "left_ha
     stretched, 0.64-0.74 m from the start (diagrams/grids/grid_base.yaml).
     """
     from seiko_drake.model import WholeBodyModel
-    from seiko_drake.retargeting import EFFECTORS, RetargetingCommand, SeikoRetargetingCore
+    from seiko_drake.retargeting import SeikoRetargetingCore
     from seiko_drake.robot import load_robot_description
     from seiko_drake.scenario import load_scenario
-    if effector not in EFFECTORS:
-        raise ConfigError(f"edge_reach: unknown effector {effector!r}")
     if not (speed_m_s > 0 and max_m > 0 and start_s >= 0):
         raise ConfigError(f"edge_reach: needs speed_m_s > 0, max_m > 0, start_s >= 0, got "
                           f"{speed_m_s!r}, {max_m!r}, {start_s!r}")
@@ -319,9 +317,11 @@ def edge_reach(base_scenario: str, direction: tuple, *, effector: str = "left_ha
     sc = load_scenario(base_scenario)
     model = WholeBodyModel(load_robot_description(sc.station.robot_file or None))
     core = SeikoRetargetingCore(model, sc.pipeline.retargeting)
+    if effector not in core.layout.names:
+        raise ConfigError(f"edge_reach: unknown effector {effector!r}")
     s = core.initial_state(contacts=sc.pipeline.initial_contacts)
-    k, dt = EFFECTORS.index(effector), core.config.dt
-    cmd = RetargetingCommand.zero()
+    k, dt = core.layout.index(effector), core.config.dt
+    cmd = core.zero_command()
     failures = 0
     for _ in range(round(start_s / dt)):
         s, info = core.step(s, cmd)

@@ -22,13 +22,17 @@ import math
 
 import numpy as np
 
-from seiko_drake.timeline import (EFFECTORS, NORMAL_INDEX, Contact, ExternalPush, Push,
-                                  PushTo, Velocity)
+from seiko_drake.timeline import Contact, ExternalPush, Push, PushTo, Velocity
 
-#: Index in the stacked 18-vector lambda of each foot's sagittal tangential force f_x
-#: (sole frame x = the foot's forward direction).
-FOOT_TANGENTIAL_X_INDEX = {"left_foot": 3, "right_foot": 9}
-FEET = ("left_foot", "right_foot")
+#: Offset of a plane contact's sagittal tangential force f_x (sole frame x = the foot's
+#: forward direction) in its [torque; force] wrench.
+_TANGENTIAL_X = 3
+
+
+def _layout(scenario):
+    """The effector layout of the scenario's robot (feet = its plane contacts)."""
+    from seiko_drake.scenario import scenario_layout
+    return scenario_layout(scenario)
 
 
 def _rms(x: np.ndarray) -> float | None:
@@ -64,11 +68,12 @@ def push_metrics(scenario, logs: dict, *, plateau_tolerance_n: float = 0.5) -> d
     if not events or "lambda_read" not in logs:
         return {}
     eff = events[0].effector
-    k = EFFECTORS.index(eff)
-    j = NORMAL_INDEX[k]
+    lay = _layout(scenario)
+    k = lay.index(eff)
+    j = lay.slot(k).normal
     t = logs["time"]
     lam_d, lam = logs["lambda_d"], logs["lambda_read"]
-    pushing = logs["contact_state"][:, 8 + k] > 0.5
+    pushing = logs["contact_state"][:, 2 * lay.count + k] > 0.5
     targets = [e.target_n for e in events if isinstance(e, PushTo) and e.effector == eff]
     target = max(targets) if targets else float(np.max(lam_d[pushing, j], initial=0.0))
     plateau = pushing & (np.abs(lam_d[:, j] - target) <= plateau_tolerance_n)
@@ -85,10 +90,11 @@ def push_metrics(scenario, logs: dict, *, plateau_tolerance_n: float = 0.5) -> d
                                                   if pushing.any() else None),
     }
     per_foot = {}
-    for foot in FEET:
-        i = FOOT_TANGENTIAL_X_INDEX[foot]
+    feet = lay.plane_names()
+    for foot in feet:
+        i = lay.slot(foot).offset + _TANGENTIAL_X
         per_foot[foot] = _rms(lam[pushing, i] - lam_d[pushing, i])
-    out["foot_tangential_rms_error_n"] = per_foot["left_foot"]
+    out["foot_tangential_rms_error_n"] = per_foot[feet[0]] if feet else None
     out["foot_tangential_rms_error_n_per_foot"] = per_foot
     return out
 
@@ -112,17 +118,19 @@ def contact_switch_metrics(scenario, logs: dict, *, slope_window_s: float = 0.5,
     between its first lift-off after the disable (measured below ``lift_threshold_n``)
     and its re-enable: the impact of lowering it onto the ground.
     """
+    lay = _layout(scenario)
+    feet = lay.plane_names()
     events = sorted([e for e in scenario.timeline
-                     if isinstance(e, Contact) and e.effector in FEET],
+                     if isinstance(e, Contact) and e.effector in feet],
                     key=lambda e: e.time_s)
     if not events or "lambda_read" not in logs:
         return {}
     t = logs["time"]
-    enabled = logs["contact_state"][:, :4] > 0.5
+    enabled = logs["contact_state"][:, :lay.count] > 0.5
     lam_d, lam = logs["lambda_d"], logs["lambda_read"]
     windows = []
     for e in events:
-        k = EFFECTORS.index(e.effector)
+        k = lay.index(e.effector)
         i0 = int(np.searchsorted(t, e.time_s))
         if i0 >= len(t):
             continue
@@ -130,7 +138,7 @@ def contact_switch_metrics(scenario, logs: dict, *, slope_window_s: float = 0.5,
             off = np.flatnonzero(~enabled[i0:, k])
             i1 = i0 + int(off[0]) if len(off) else len(t) - 1
         else:
-            rate_d = np.abs(np.gradient(lam_d[:, NORMAL_INDEX[k]], t))
+            rate_d = np.abs(np.gradient(lam_d[:, lay.slot(k).normal], t))
             moving = np.flatnonzero(rate_d[i0:] > settle_rate_n_per_s)
             i1 = min(len(t) - 1, i0 + int(moving[-1]) + 1) if len(moving) else i0
             # Only the first settling: stop at the first quiet half second.
@@ -142,8 +150,8 @@ def contact_switch_metrics(scenario, logs: dict, *, slope_window_s: float = 0.5,
         windows.append({"effector": e.effector, "enable": bool(e.enable),
                         "start_s": float(t[i0]), "end_s": float(t[i1]), "i": (i0, i1)})
     rates, rates_d = {}, {}
-    for foot in FEET:
-        j = NORMAL_INDEX[EFFECTORS.index(foot)]
+    for foot in feet:
+        j = lay.slot(foot).normal
         r = np.abs(_slope(t, lam[:, j], slope_window_s))
         r_d = np.abs(_slope(t, lam_d[:, j], slope_window_s))
         best, best_d = 0.0, 0.0
@@ -159,8 +167,7 @@ def contact_switch_metrics(scenario, logs: dict, *, slope_window_s: float = 0.5,
     for e in events:
         if not e.enable:
             continue
-        k = EFFECTORS.index(e.effector)
-        j = NORMAL_INDEX[k]
+        j = lay.slot(e.effector).normal
         before = [d for d in events if d.effector == e.effector and not d.enable
                   and d.time_s < e.time_s]
         if not before:
@@ -286,8 +293,9 @@ def reach_metrics(scenario, logs: dict, *, upright_tilt_deg: float = 30.0,
         n_up = min(n_up, int(np.searchsorted(t, fell_at_s - fall_onset_s)))
     state = logs.get("contact_state")
     reach, reach_d = {}, {}
+    lay = _layout(scenario)
     for eff in dict.fromkeys(e.effector for e in vel):
-        k = EFFECTORS.index(eff)
+        k = lay.index(eff)
         if state is not None and np.any(state[:, k] > 0.5):
             continue
         first = min((e for e in vel if e.effector == eff), key=lambda e: e.start_s)

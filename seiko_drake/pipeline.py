@@ -18,7 +18,7 @@ from pydrake.systems.primitives import ZeroOrderHold
 from seiko_drake.controller import ControllerConfig
 from seiko_drake.filters import AdmittanceConfig, WrenchFilterConfig
 from seiko_drake.model import WholeBodyModel
-from seiko_drake.retargeting import EFFECTORS, RetargetingConfig
+from seiko_drake.retargeting import RetargetingConfig
 from seiko_drake.systems.admittance import EffectorAdmittance
 from seiko_drake.systems.controller import SeikoController
 from seiko_drake.systems.read_model import ReadModel
@@ -42,9 +42,10 @@ def add_seiko_pipeline(builder, station_system, *, robot=None,
                        wrench_filter: WrenchFilterConfig | None = None,
                        admittance: AdmittanceConfig | None = None,
                        use_admittance: bool = True,
-                       initial_contacts=("left_foot", "right_foot")) -> SeikoPipeline:
+                       initial_contacts=None) -> SeikoPipeline:
     """Adds and connects the SEIKO systems; ``station_system`` is the TalosStation diagram
-    added to ``builder``. Command inputs of the Retargeting are left for the caller."""
+    added to ``builder``. Command inputs of the Retargeting are left for the caller;
+    ``initial_contacts`` defaults to the robot's plane contacts (its soles)."""
     rt = builder.AddSystem(SeikoRetargeting(model=WholeBodyModel(robot), config=retargeting,
                                             initial_contacts=initial_contacts))
     rt.set_name("seiko_retargeting")
@@ -52,14 +53,15 @@ def add_seiko_pipeline(builder, station_system, *, robot=None,
     ctrl.set_name("seiko_controller")
     read = builder.AddSystem(ReadModel(model=WholeBodyModel(robot)))
     read.set_name("read_model")
-    filt = builder.AddSystem(ComplementaryWrenchFilter(config=wrench_filter))
+    layout = rt.layout
+    filt = builder.AddSystem(ComplementaryWrenchFilter(config=wrench_filter, layout=layout))
     filt.set_name("wrench_filter")
 
     st = station_system
     builder.Connect(st.GetOutputPort("joint_position"), read.GetInputPort("joint_position"))
     builder.Connect(rt.GetOutputPort("q_d"), read.GetInputPort("q_d"))
     builder.Connect(rt.GetOutputPort("contact_state"), read.GetInputPort("contact_state"))
-    for e in EFFECTORS:
+    for e in layout.names:
         builder.Connect(st.GetOutputPort(f"wrench_{e}"), read.GetInputPort(f"wrench_{e}"))
         builder.Connect(read.GetOutputPort(f"wrench_{e}"), filt.GetInputPort(f"wrench_{e}"))
     builder.Connect(ctrl.GetOutputPort("wrench_rate"), filt.GetInputPort("controller_wrench_rate"))
@@ -75,13 +77,14 @@ def add_seiko_pipeline(builder, station_system, *, robot=None,
 
     adm = None
     if use_admittance:
-        adm = builder.AddSystem(EffectorAdmittance(config=admittance))
+        adm = builder.AddSystem(EffectorAdmittance(config=admittance, layout=layout))
         adm.set_name("admittance")
-        for e in EFFECTORS:
+        for e in layout.names:
             builder.Connect(read.GetOutputPort(f"wrench_{e}_W"), adm.GetInputPort(f"wrench_{e}_W"))
         builder.Connect(ctrl.GetOutputPort("enabled"), adm.GetInputPort("enabled"))
         # Sampled like the rest of the 500 Hz pipeline.
-        zoh = builder.AddSystem(ZeroOrderHold(rt.core.config.dt, 24))
+        zoh = builder.AddSystem(ZeroOrderHold(rt.core.config.dt, 6 * layout.count))
+        zoh.set_name("admittance_hold")
         builder.Connect(adm.GetOutputPort("admittance_velocity"), zoh.get_input_port())
         builder.Connect(zoh.get_output_port(), rt.GetInputPort("admittance_velocity"))
     return SeikoPipeline(rt, ctrl, read, filt, adm)

@@ -1,4 +1,4 @@
-"""SEIKO Retargeting (paper QP (9), seiko-reference §3-§5), pure numpy + the QP layer.
+"""SEIKO Retargeting (paper QP (9), Sec. III; docs/algorithm.md#retargeting).
 
 Each 2 ms tick turns operator commands (effector velocities, optional absolute poses,
 contact switch requests, pushing-mode normal-force rates) into a new desired quasi-static
@@ -9,20 +9,21 @@ state (q_d, lambda_d, tau_d) that satisfies, at first order:
   contact stability (9k: unilaterality, friction pyramid, CoP box, yaw torque) and
   wrench-rate limits (9m), all hard;
 - costs: free-effector poses (9b), posture (9c), torques (9d), wrenches (9e), joint-rate
-  and centroidal-momentum regularisation (seiko-reference §3.2 [DIFF] (9f)).
+  and centroidal-momentum regularisation (9f).
 
-The decision variables are rates (§2 "rate form"): x = [u; w], u in R^nv the tangent
-velocity of q_d (Drake's v coordinates) and w in R^18 the rate of the stacked wrenches of
-ALL four effectors ([left_foot 6, right_foot 6, left_hand 3, right_hand 3]); a disabled
-effector's w is bounded to zero, so sizes never change. Torques are eliminated through the
-joint rows of the linearised equilibrium (§3.1):
+The decision variables are rates: x = [u; w], u in R^nv the tangent velocity of q_d
+(Drake's v coordinates) and w the rate of the stacked wrenches of ALL the effectors of
+the layout (seiko_drake.layout); a disabled effector's w is bounded to zero, so sizes
+never change. Torques are eliminated through the joint rows of the linearised
+equilibrium:
 
     S tau_next = b + dt (A_q u + A_lambda w),  A_q = D(q, lambda), A_lambda = -J^T,
     b = g(q) - J^T lambda.
 
-The state is a :class:`RetargetingState` of plain numpy arrays (so a LeafSystem can keep
-it as discrete state, see seiko_drake.systems.retargeting); :meth:`SeikoRetargetingCore.step`
-is a pure function state -> state.
+QP (9) is the list of terms of :meth:`SeikoRetargetingCore._make_terms`
+(seiko_drake.terms). The state is a :class:`RetargetingState` of plain numpy arrays (a
+LeafSystem keeps it as discrete state, see seiko_drake.systems.retargeting);
+:meth:`SeikoRetargetingCore.step` is a pure function state -> state.
 """
 
 import dataclasses
@@ -34,18 +35,25 @@ from typing import Sequence
 import numpy as np
 
 from seiko_drake import se3
-from seiko_drake.contact_cones import ContactConeParams, contact_rows
-from seiko_drake.errors import ConfigError, QpFailure
+from seiko_drake import terms as T
+from seiko_drake.contact_cones import ContactConeParams
+from seiko_drake.contacts import make_contacts
+from seiko_drake.errors import ConfigError, InputError
 from seiko_drake.filters import (
     CommandFilterConfig, CommandProcessor, PushForceConfig, PushForceFilter,
 )
+from seiko_drake.layout import EffectorLayout, default_layout
 from seiko_drake.model import WholeBodyModel
 from seiko_drake.qp import (
-    DenseQp, InitialQpDiagnostics, LeastSquaresStack, QpDiagnostics, kDiagnosticsSize,
+    DenseQp, InitialQpDiagnostics, QpDiagnostics, QpResult, kDiagnosticsSize,
 )
+from seiko_drake.state import Field, StateCodec
 from seiko_drake.static_solve import solve_static_equilibrium
+from seiko_drake.terms import QpAssembly, assemble
 
-EFFECTORS = ("left_foot", "right_foot", "left_hand", "right_hand")
+__all__ = ["RetargetingConfig", "RetargetingCommand", "RetargetingState", "TickInfo",
+           "SeikoRetargetingCore"]
+
 
 
 @dataclasses.dataclass
@@ -131,12 +139,13 @@ class RetargetingConfig:
 
 @dataclasses.dataclass
 class RetargetingCommand:
-    """One tick of operator input (all in the world frame of the Retargeting model).
+    """One tick of operator input (all in the world frame of the Retargeting model), one
+    row per effector of the layout (ne effectors).
 
-    velocity: (4, 6) effector twists [w; v]; admittance: (4, 6) added for free effectors.
-    pose: (4, 4, 4) absolute target poses, used where pose_active > 0.5.
-    contact_desired: (4,) 1 = wants contact, 0 = wants free, NaN = no request.
-    push: (4,) pushing-mode flags; push_rate: (4,) normal-force rate commands (N/s).
+    velocity: (ne, 6) effector twists [w; v]; admittance: (ne, 6) added for free effectors.
+    pose: (ne, 4, 4) absolute target poses, used where pose_active.
+    contact_desired: (ne,) 1 = wants contact, 0 = wants free, NaN = no request.
+    push: (ne,) pushing-mode flags; push_rate: (ne,) normal-force rate commands (N/s).
     """
     velocity: np.ndarray
     admittance: np.ndarray
@@ -147,98 +156,55 @@ class RetargetingCommand:
     push_rate: np.ndarray
 
     @staticmethod
-    def zero() -> "RetargetingCommand":
+    def zero(count: int | None = None) -> "RetargetingCommand":
+        """No command for ``count`` effectors (default: the default robot's)."""
+        ne = default_layout().count if count is None else int(count)
         return RetargetingCommand(
-            velocity=np.zeros((4, 6)), admittance=np.zeros((4, 6)),
-            pose=np.tile(np.eye(4), (4, 1, 1)), pose_active=np.zeros(4),
-            contact_desired=np.full(4, np.nan), push=np.zeros(4), push_rate=np.zeros(4))
-
-
-# ---- state ---------------------------------------------------------------------------
-_STATE_FIELDS = (
-    ("q", None),             # q_d (nq)
-    ("u", None),             # last tangent rate of q_d (nv), the "model velocity"
-    ("lam", 18),             # lambda_d, stacked, zero for disabled effectors
-    ("w", 18),               # last wrench rate
-    ("tau", None),           # tau_d (n)
-    ("enabled", 4),
-    ("disabling", 4),
-    ("pushing", 4),
-    ("f_min", 4),            # current minimum normal force (raised progressively)
-    ("contact_target", 48),  # per effector, the pose stored at enabling: R (9), p (3)
-    ("push_target", 18),     # lambda target while pushing
-    ("push_filter", 16),     # 4 x PushForceFilter state
-    ("command", 168),        # 4 x CommandProcessor state
-    ("posture_target", None),  # theta_target: the joint posture at reset (§3.2)
-    ("ramp", 1),             # start-up ratio, 0 -> 1 over startup_ramp_s
-    ("projection", 1),       # |dlambda| of the last base-equilibrium projection
-    ("stall_time", 4),       # how long a disabling contact has not unloaded
-    ("diagnostics", kDiagnosticsSize),
-)
-
-
-_STATE_NAMES = tuple(name for name, _ in _STATE_FIELDS)
+            velocity=np.zeros((ne, 6)), admittance=np.zeros((ne, 6)),
+            pose=np.tile(np.eye(4), (ne, 1, 1)), pose_active=np.zeros(ne, dtype=bool),
+            contact_desired=np.full(ne, np.nan), push=np.zeros(ne, dtype=bool),
+            push_rate=np.zeros(ne))
 
 
 @dataclasses.dataclass
 class RetargetingState:
-    q: np.ndarray
-    u: np.ndarray
-    lam: np.ndarray
-    w: np.ndarray
-    tau: np.ndarray
-    enabled: np.ndarray
-    disabling: np.ndarray
-    pushing: np.ndarray
-    f_min: np.ndarray
-    contact_target: np.ndarray
-    push_target: np.ndarray
-    push_filter: np.ndarray
-    command: np.ndarray
-    posture_target: np.ndarray
-    ramp: np.ndarray
-    projection: np.ndarray
-    stall_time: np.ndarray
-    diagnostics: np.ndarray
+    q: np.ndarray                # q_d (nq)
+    u: np.ndarray                # last tangent rate of q_d (nv), the "model velocity"
+    lam: np.ndarray              # lambda_d, stacked (m), zero for disabled effectors
+    w: np.ndarray                # last wrench rate (m)
+    tau: np.ndarray              # tau_d (n)
+    enabled: np.ndarray          # (ne,) bool
+    disabling: np.ndarray        # (ne,) bool: a removal in progress
+    pushing: np.ndarray          # (ne,) bool: pushing mode
+    f_min: np.ndarray            # (ne,) current minimum normal force (raised progressively)
+    contact_target: np.ndarray   # (ne, 12) pose stored at enabling: R (9, row-major), p (3)
+    push_target: np.ndarray      # (m,) lambda target while pushing
+    push_filter: np.ndarray      # (ne, PushForceFilter.state_size)
+    command: np.ndarray          # (ne, CommandProcessor.state_size)
+    posture_target: np.ndarray   # theta_target (n): the joint posture at reset
+    ramp: np.ndarray             # (1,) start-up ratio, 0 -> 1 over startup_ramp_s
+    projection: np.ndarray       # (1,) |dlambda| of the last base-equilibrium projection
+    stall_time: np.ndarray       # (ne,) how long a disabling contact has not unloaded
+    diagnostics: np.ndarray      # QP diagnostics (seiko_drake.qp)
 
     def copy(self) -> "RetargetingState":
-        return RetargetingState(**{name: getattr(self, name).copy()
-                                   for name in _STATE_NAMES})
+        return RetargetingState(**{f.name: getattr(self, f.name).copy()
+                                   for f in dataclasses.fields(self)})
 
 
-class StateCodec:
-    """Packs a state dataclass into one flat vector (for a LeafSystem's discrete state)
-    and back. ``fields`` lists (name, size) in vector order; a size of None is looked up
-    in ``sizes`` (the robot-dependent ones: nq, nv, n)."""
-
-    def __init__(self, state_cls, fields, sizes: dict):
-        self.state_cls = state_cls
-        self.slices = {}
-        start = 0
-        for name, size in fields:
-            size = sizes[name] if size is None else size
-            self.slices[name] = slice(start, start + size)
-            start += size
-        self.size = start
-
-    def pack(self, s) -> np.ndarray:
-        out = np.empty(self.size)
-        for name, sl in self.slices.items():
-            out[sl] = np.ravel(getattr(s, name))
-        return out
-
-    def unpack(self, x):
-        x = np.asarray(x, dtype=float)
-        return self.state_cls(**{name: x[sl].copy() for name, sl in self.slices.items()})
-
-    def view(self, x):
-        """Like :meth:`unpack` but the fields are views of ``x`` (no copies): for a
-        caller that only reads them (``step`` copies its input state first)."""
-        x = np.asarray(x, dtype=float)
-        return self.state_cls(**{name: x[sl] for name, sl in self.slices.items()})
+def _state_fields(m: WholeBodyModel, layout: EffectorLayout) -> list[Field]:
+    ne, nw = layout.count, layout.wrench_size
+    cs, ps = CommandProcessor.state_size, PushForceFilter.state_size
+    return [Field("q", m.nq), Field("u", m.nv), Field("lam", nw), Field("w", nw),
+            Field("tau", m.n), Field("enabled", ne, flag=True),
+            Field("disabling", ne, flag=True), Field("pushing", ne, flag=True),
+            Field("f_min", ne), Field("contact_target", 12 * ne, (ne, 12)),
+            Field("push_target", nw), Field("push_filter", ps * ne, (ne, ps)),
+            Field("command", cs * ne, (ne, cs)), Field("posture_target", m.n),
+            Field("ramp", 1), Field("projection", 1), Field("stall_time", ne),
+            Field("diagnostics", kDiagnosticsSize)]
 
 
-# ---- the core ---------------------------------------------------------------------------
 @dataclasses.dataclass
 class TickInfo:
     """What one tick did (for outputs, logs and tests)."""
@@ -248,12 +214,23 @@ class TickInfo:
     x: np.ndarray               # the applied (clamped, ramped) rates [u; w]
     base_residual: np.ndarray   # base rows of the equilibrium at the new state (6,)
     removed: list               # effectors whose contact was removed this tick
-    stalled: np.ndarray         # (4,) disabling contacts that do not unload
-    targets: np.ndarray         # (4, 4, 4) effector target poses used by the costs
+    stalled: np.ndarray         # (ne,) disabling contacts that do not unload
+    targets: np.ndarray         # (ne, 4, 4) effector target poses used by the costs
+
+
+class RetargetingQpContext:
+    """What the Retargeting's QP terms read for one tick (seiko_drake.terms.retargeting)."""
+    __slots__ = ("s", "targets", "theta", "model", "contacts", "J_W", "R_E", "p_E",
+                 "A_J", "b_J", "eq_A", "eq_b", "enabled", "contact_target", "dt", "vJ",
+                 "u_cols")
+
+
+def _pose_row(R, p) -> np.ndarray:
+    return np.concatenate([np.ravel(R), p])
 
 
 class SeikoRetargetingCore:
-    """The Retargeting QP and its state machine (seiko-reference §3, §4, §5)."""
+    """The Retargeting QP (9) and its state machine (docs/algorithm.md#retargeting)."""
 
     def __init__(self, model: WholeBodyModel | None = None,
                  config: RetargetingConfig | None = None):
@@ -261,25 +238,14 @@ class SeikoRetargetingCore:
         self.config = config if config is not None else RetargetingConfig()
         self.config.validate()
         m, c = self.model, self.config
-        if tuple(m.effector_names) != EFFECTORS:
-            raise ConfigError(f"the robot's effectors must be {EFFECTORS}, got "
-                              f"{m.effector_names}")
+        self.layout = lay = EffectorLayout.from_robot(m.robot)
         self.nv, self.nq, self.n = m.nv, m.nq, m.n
-        self.codec = StateCodec(RetargetingState, _STATE_FIELDS,
-                                {"q": m.nq, "u": m.nv, "tau": m.n, "posture_target": m.n})
-        self.is_plane = np.array([m.wrench_size(e) == 6 for e in EFFECTORS])
-        self.w_slices = []
-        start = 0
-        for e in EFFECTORS:
-            size = m.wrench_size(e)
-            self.w_slices.append(slice(start, start + size))
-            start += size
-        self.m = start  # 18
+        self.codec = StateCodec(RetargetingState, _state_fields(m, lay))
+        self.m = lay.wrench_size
         self.nx = self.nv + self.m
         self.u_cols = slice(0, self.nv)
         self.w_cols = slice(self.nv, self.nx)
-        vJ = m.v_index
-        self.vJ = vJ
+        self.vJ = m.v_index
         # Per-joint vectors (description order).
         self.theta_min = m.reduced_lower
         self.theta_max = m.reduced_upper
@@ -287,254 +253,299 @@ class SeikoRetargetingCore:
         self.tau_max = c.torque_ratio * m.effort
         self.w_tau = np.array([c.arm_torque_weight if j.startswith("arm_")
                                else c.other_torque_weight for j in m.robot.joint_names])
-        # Per-effector constants.
-        self.normal_index = np.array([sl.stop - 1 for sl in self.w_slices])
-        self.rate_limit = np.zeros(self.m)
-        self.force_accel = np.zeros(4)
-        self.nominal_f_min = np.zeros(4)
-        self.f_max = np.zeros(4)
-        self.removal_threshold = np.zeros(4)
-        self.base_weights = []
-        self.enabled_scale = np.zeros(4)
-        for k, e in enumerate(EFFECTORS):
-            sl = self.w_slices[k]
-            if self.is_plane[k]:
-                self.rate_limit[sl] = [c.foot_torque_rate] * 3 + [c.foot_force_rate] * 3
-                self.nominal_f_min[k], self.f_max[k] = c.foot_normal_min, c.foot_normal_max
-                self.removal_threshold[k] = c.dt * c.foot_force_rate  # §1: 0.12 N
-                self.force_accel[k] = c.foot_force_accel
-                self.base_weights.append(np.array(c.plane_wrench_weights, dtype=float))
-                self.enabled_scale[k] = c.foot_enabled_scale
-            else:
-                self.rate_limit[sl] = c.hand_force_rate
-                self.nominal_f_min[k], self.f_max[k] = c.hand_normal_min, c.hand_normal_max
-                self.removal_threshold[k] = c.dt * c.hand_force_rate  # §1: 0.02 N
-                self.force_accel[k] = c.hand_force_accel
-                self.base_weights.append(np.array(c.point_wrench_weights, dtype=float))
-                self.enabled_scale[k] = c.hand_enabled_scale
-        self.pose_weights = np.array([
-            [c.foot_orientation_weight] * 3 + [c.foot_position_weight] * 3
-            if self.is_plane[k] else
-            [c.hand_orientation_weight] * 3 + [c.hand_position_weight] * 3
-            for k in range(4)])
+        self._init_effector_constants()
+        self.contacts = make_contacts(lay, self._cone, self.nv, c.dt)
         self.commands = CommandProcessor(config=c.command)
         self.push_filter = PushForceFilter(config=c.push)
-        self.cs = CommandProcessor.state_size
-        self.ps = PushForceFilter.state_size
-        # QP: base 6 + contact equalities up to 18; torque rows n + cone rows 18*2+6*2.
-        self.max_eq = 6 + self.m
-        self.max_in = self.n + 2 * 18 + 2 * 6
-        self.qp = DenseQp(self.nx, self.max_eq, self.max_in, solver=c.solver)
+        self.qp = DenseQp(self.nx, 6 + self.m,
+                          self.n + sum(ct.cone_size for ct in self.contacts), solver=c.solver)
+        self._asm = QpAssembly(self.qp, 6 + 6 * lay.count + self.n)
+        self.terms = self._make_terms()
         self.diagnostics = QpDiagnostics()
         #: Wall time (s) of the phases of the last tick: model (kinematics and the
         #: equilibrium derivative), assembly, solve, integration. For benchmarks.
         self.timing = {"model": 0.0, "assembly": 0.0, "solve": 0.0, "integration": 0.0}
-        self._t0 = 0.0
-        # The cost is assembled row by row (seiko-reference §3.2 terms 1-7) and added to
-        # the QP in one product: dense rows are the momentum (6), the effector poses
-        # (<= 4 x 6) and the torques (n); the rate, posture and wrench terms are diagonal.
-        self._ls = LeastSquaresStack(self.nx, 6 + 4 * 6 + self.n)
-        self.wrench_sizes = np.array([sl.stop - sl.start for sl in self.w_slices])
-        # Columns of each effector's wrench rate in x.
-        self.w_var = [np.arange(self.nv + sl.start, self.nv + sl.stop) for sl in self.w_slices]
-        # Contact-stability rows (9k) per effector: C depends on mu and the CoP box only;
-        # the normal-force bounds enter c (rows 0 and 1, see contact_cones), set per tick.
-        self._cones = [contact_rows("plane" if self.is_plane[k] else "point",
-                                    ContactConeParams(mu=c.mu, cop_x=c.cop_x, cop_y=c.cop_y,
-                                                      f_min=0.0, f_max=float(self.f_max[k])))
-                       for k in range(4)]
-        self._dt_cone_C = [c.dt * rows.C for rows in self._cones]
+        self._ctx = RetargetingQpContext()
+        self._ctx.model, self._ctx.contacts, self._ctx.dt = m, self.contacts, c.dt
+        self._ctx.vJ, self._ctx.u_cols = self.vJ, self.u_cols
 
-    # ---- initialisation (§3.6) ----------------------------------------------------------
-    def initial_state(self, theta=None, contacts: Sequence[str] = ("left_foot", "right_foot"),
-                      support: str = "left_foot") -> RetargetingState:
-        """Static-ID start: base placed at the support sole, wrenches distributed (§3.6)."""
-        m, c = self.model, self.config
-        for e in contacts:
-            if e not in EFFECTORS:
-                raise ConfigError(f"initial contacts: unknown effector {e!r}")
+    def _init_effector_constants(self) -> None:
+        """Per-effector limits and weights, by contact kind (plane: feet, point: hands)."""
+        c, lay = self.config, self.layout
+        plane = lay.is_plane
+        self.rate_limit = np.concatenate([
+            [c.foot_torque_rate] * 3 + [c.foot_force_rate] * 3 if s.is_plane
+            else [c.hand_force_rate] * 3 for s in lay])
+        self.nominal_f_min = np.where(plane, c.foot_normal_min, c.hand_normal_min)
+        self.f_max = np.where(plane, c.foot_normal_max, c.hand_normal_max)
+        # A removal completes when lambda_n is below one tick of its rate limit.
+        self.removal_threshold = c.dt * np.where(plane, c.foot_force_rate, c.hand_force_rate)
+        self.force_accel = np.where(plane, c.foot_force_accel, c.hand_force_accel)
+        self.base_weights = tuple(np.array(c.plane_wrench_weights if s.is_plane
+                                           else c.point_wrench_weights, dtype=float)
+                                  for s in lay)
+        self.enabled_scale = np.where(plane, c.foot_enabled_scale, c.hand_enabled_scale)
+        self.pose_weights = np.array([
+            [c.foot_orientation_weight] * 3 + [c.foot_position_weight] * 3 if s.is_plane
+            else [c.hand_orientation_weight] * 3 + [c.hand_position_weight] * 3
+            for s in lay])
+
+    def _cone(self, slot, f_min: float = 0.0) -> ContactConeParams:
+        c = self.config
+        return ContactConeParams(mu=c.mu, cop_x=c.cop_x, cop_y=c.cop_y, f_min=float(f_min),
+                                 f_max=float(self.f_max[slot.index]))
+
+    def _make_terms(self) -> list:
+        """QP (9) as a list of terms; the costs in this order (their sum's order)."""
+        c = self.config
+        return [
+            T.MomentumRegularization(c.momentum_weight),
+            T.JointRateRegularization(c.joint_rate_weight),
+            T.PostureTask(c.posture_weight, c.posture_clamp_rad),
+            T.EffectorPoseTask(self.pose_weights, c.pose_clamp_rad, c.pose_clamp_m,
+                               c.hand_orientation_weight),
+            T.JointTorqueTask(self.w_tau),
+            T.WrenchTask(self.base_weights, self.enabled_scale, c.disabling_scale,
+                         c.push_scale),
+            T.BaseEquilibrium(),
+            T.FixedContacts(),
+            T.JointStepBounds(self.u_max, self.theta_min, self.theta_max),
+            T.WrenchRateBounds(self.rate_limit),
+            T.SwitchingRateBounds(self.force_accel, self.nominal_f_min),
+            T.JointTorqueLimits(self.tau_max),
+            T.ContactStability(),
+        ]
+
+    # ---- initialisation ---------------------------------------------------------------
+    def initial_state(self, theta=None, contacts: Sequence[str] | None = None,
+                      support: str | None = None) -> RetargetingState:
+        """Static-ID start: base placed at the support sole, wrenches distributed.
+
+        ``contacts`` defaults to the plane contacts (the soles), ``support`` (where the
+        Retargeting's world origin is) to the first of them."""
+        m, c, lay = self.model, self.config, self.layout
+        contacts = lay.plane_names() if contacts is None else tuple(contacts)
+        support = lay.plane_names()[0] if support is None else support
+        ids = [lay.index(e) for e in contacts]
         q = m.default_configuration(support, theta)
-        cone = {e: ContactConeParams(
-            mu=c.mu, cop_x=c.cop_x, cop_y=c.cop_y,
-            f_min=self.nominal_f_min[EFFECTORS.index(e)],
-            f_max=self.f_max[EFFECTORS.index(e)]) for e in contacts}
-        weights = np.concatenate([self.enabled_scale[EFFECTORS.index(e)]
-                                  * self.base_weights[EFFECTORS.index(e)] for e in contacts])
+        cone = {e: self._cone(lay.slot(k), self.nominal_f_min[k]) for e, k in zip(contacts, ids)}
+        weights = np.concatenate([self.enabled_scale[k] * self.base_weights[k] for k in ids])
         sol = solve_static_equilibrium(m, q, list(contacts), cone_params=cone,
                                        torque_weights=self.w_tau, wrench_weights=weights,
                                        torque_limit_ratio=c.torque_ratio)
         lam = np.zeros(self.m)
-        for e in contacts:
-            lam[self.w_slices[EFFECTORS.index(e)]] = sol.wrench(m, e)
-        enabled = np.array([1.0 if e in contacts else 0.0 for e in EFFECTORS])
+        for e, k in zip(contacts, ids):
+            lam[lay.slot(k).wrench] = sol.wrench(m, e)
+        enabled = np.zeros(lay.count, dtype=bool)
+        enabled[ids] = True
         m.set_configuration(q)
-        targets = np.zeros(48)
-        command = np.zeros(4 * self.cs)
-        for k, e in enumerate(EFFECTORS):
-            R, p = m.effector_pose(e)
-            targets[12 * k:12 * k + 12] = np.concatenate([R.ravel(), p])
-            command[self.cs * k:self.cs * (k + 1)] = self.commands.reset(_pose(R, p))
-        push_filter = np.concatenate([self.push_filter.reset(0.0) for _ in range(4)])
+        targets = np.zeros((lay.count, 12))
+        command = np.zeros((lay.count, CommandProcessor.state_size))
+        for slot in lay:
+            R, p = m.effector_pose(slot.name)
+            targets[slot.index] = _pose_row(R, p)
+            command[slot.index] = self.commands.reset(_pose(R, p))
+        push_filter = np.array([self.push_filter.reset(0.0) for _ in lay])
         return RetargetingState(
             q=q, u=np.zeros(self.nv), lam=lam, w=np.zeros(self.m), tau=sol.tau.copy(),
-            enabled=enabled, disabling=np.zeros(4), pushing=np.zeros(4),
-            f_min=np.where(enabled > 0, self.nominal_f_min, 0.0),
+            enabled=enabled, disabling=np.zeros(lay.count, dtype=bool),
+            pushing=np.zeros(lay.count, dtype=bool),
+            f_min=np.where(enabled, self.nominal_f_min, 0.0),
             contact_target=targets, push_target=np.zeros(self.m), push_filter=push_filter,
             command=command, posture_target=q[m.q_index].copy(), ramp=np.zeros(1),
-            projection=np.zeros(1), stall_time=np.zeros(4),
+            projection=np.zeros(1), stall_time=np.zeros(lay.count),
             diagnostics=InitialQpDiagnostics())
 
-    # ---- helpers ----------------------------------------------------------------------------
+    def zero_command(self) -> RetargetingCommand:
+        return RetargetingCommand.zero(self.layout.count)
+
+    # ---- helpers ----------------------------------------------------------------------
     def wrench_weights(self, s: RetargetingState, k: int) -> np.ndarray:
-        """§4: enabled scale x vector; disabling 1e4 x vector; pushing 1e4 on all axes."""
-        c = self.config
-        if s.disabling[k] > 0.5:
-            return c.disabling_scale * self.base_weights[k]
-        if s.pushing[k] > 0.5:
-            return np.full(self.base_weights[k].shape, c.push_scale)
-        return self.enabled_scale[k] * self.base_weights[k]
+        """The weights of contact k's wrench cost (9e) in its current mode."""
+        return self.terms[5].weights(s, k)
 
     def contact_target_pose(self, s: RetargetingState, k: int):
-        t = s.contact_target[12 * k:12 * k + 12]
+        t = s.contact_target[k]
         return t[:9].reshape(3, 3), t[9:]
 
     def theta(self, s: RetargetingState) -> np.ndarray:
         return s.q[self.model.q_index]
 
     def lookahead_command(self, s: RetargetingState) -> np.ndarray:
-        """theta_d_ahead = theta_d + 0.006 u_J (§3.5), the open-loop joint command."""
+        """theta_d_ahead = theta_d + lookahead_s u_J, the open-loop joint command."""
         return self.theta(s) + self.config.lookahead_s * s.u[self.vJ]
 
-    # ---- one tick --------------------------------------------------------------------------
+    # ---- one tick ---------------------------------------------------------------------
     def step(self, s: RetargetingState, cmd: RetargetingCommand
              ) -> tuple[RetargetingState, TickInfo]:
-        m, c, dt = self.model, self.config, self.config.dt
+        """One tick: switching, command processing, QP (9), integration."""
         _check_command(cmd)
-        s_in = s
-        s = s.copy()
-        removed = []
-        m.set_configuration(s.q)   # cached: the previous tick ended at this q
+        s_in, s = s, s.copy()
+        self.model.set_configuration(s.q)   # cached: the previous tick ended at this q
         # The solve counters live in the state (a LeafSystem's context), not here.
         if s.diagnostics[6] > 0:
             self.diagnostics.SetFromVector(s.diagnostics)
         else:
             self.diagnostics.Reset()
-
-        # 1. Switching requests and pushing mode (§4).
-        just_enabled = [False] * 4
-        for k, e in enumerate(EFFECTORS):
-            want = cmd.contact_desired[k]
-            sl = self.w_slices[k]
-            if want == 0.0 and s.enabled[k] > 0.5 and s.disabling[k] < 0.5:
-                s.disabling[k], s.pushing[k], s.f_min[k] = 1.0, 0.0, 0.0
-                s.stall_time[k] = 0.0
-            elif want == 1.0 and s.enabled[k] < 0.5:
-                just_enabled[k] = True
-                # The stored target is the current pose; for a point contact (§4:
-                # "position only") we also keep the orientation, used by the soft
-                # enabled-hand orientation term (5) instead of the last command target.
-                R, p = m.effector_pose(e)
-                s.enabled[k], s.disabling[k], s.pushing[k], s.f_min[k] = 1.0, 0.0, 0.0, 0.0
-                s.contact_target[12 * k:12 * k + 12] = np.concatenate([R.ravel(), p])
-                s.lam[sl] = 0.0
-            elif want == 1.0 and s.disabling[k] > 0.5:
-                # Addition to §4 (which ignores it): an enable request during a removal
-                # cancels the removal; the contact keeps its (reduced) load.
-                s.disabling[k] = 0.0
-            active = (s.enabled[k] > 0.5 and s.disabling[k] < 0.5
-                      and not just_enabled[k])   # §4: enabling turns push off
-            if active and cmd.push[k] > 0.5 and s.pushing[k] < 0.5:
-                s.pushing[k] = 1.0
-                # §4: the target is the current wrench ([tau; f] for planes, f for
-                # points); only its normal component is then commanded.
-                s.push_target[sl] = s.lam[sl]
-                s.push_filter[self.ps * k:self.ps * (k + 1)] = self.push_filter.reset(
-                    s.lam[self.normal_index[k]])
-            elif s.pushing[k] > 0.5 and (cmd.push[k] < 0.5 or not active):
-                s.pushing[k] = 0.0
-
-        # 2. Removal when unloaded; progressive minimum-force raise (§4).
-        for k, e in enumerate(EFFECTORS):
-            if s.enabled[k] < 0.5:
-                continue
-            fn = s.lam[self.normal_index[k]]
-            if s.disabling[k] > 0.5:
-                if fn < self.removal_threshold[k]:
-                    s.enabled[k] = s.disabling[k] = 0.0
-                    s.lam[self.w_slices[k]] = 0.0
-                    s.w[self.w_slices[k]] = 0.0
-                    s.stall_time[k] = 0.0
-                    removed.append(e)
-                    R, p = m.effector_pose(e)
-                    s.command[self.cs * k:self.cs * (k + 1)] = self.commands.reset(_pose(R, p))
-            elif s.f_min[k] < self.nominal_f_min[k] and fn > s.f_min[k] + 0.01:
-                s.f_min[k] = min(fn - 0.01, self.nominal_f_min[k])
-
-        # 3. Command processing (§5): free effectors filter their commands; enabled ones
-        #    are reset to their stored target every tick.
-        targets = np.empty((4, 4, 4))
-        R_E, p_E = m.effector_poses()
-        for k, e in enumerate(EFFECTORS):
-            cs = slice(self.cs * k, self.cs * (k + 1))
-            if s.enabled[k] > 0.5:
-                R_t, p_t = self.contact_target_pose(s, k)
-                targets[k] = _pose(R_t, p_t)
-                s.command[cs] = self.commands.reset(targets[k])
-                continue
-            X_d = _pose(R_E[k], p_E[k])
-            nu_op = cmd.velocity[k].copy()
-            if cmd.pose_active[k] > 0.5:
-                # An absolute pose command drags the anchor toward it, inside the clamp
-                # ball around X_d (our reading of §5 step 3 for absolute poses: the
-                # reference's VR "clutch offset" is not clamped; ours is, so an absolute
-                # target far away is approached at the filters' limits, never jumped to).
-                X_anchor = CommandProcessor.unpack(s.command[cs])
-                nu_op = nu_op + se3.pose_error(cmd.pose[k], _anchor_pose(X_anchor)) / dt
-            state, X_target = self.commands.step(s.command[cs], X_d, nu_op, cmd.admittance[k])
-            s.command[cs] = state
-            targets[k] = X_target
-
-        # 4. Pushing-mode normal-force targets (§4).
-        for k in range(4):
-            if s.pushing[k] > 0.5:
-                ps = slice(self.ps * k, self.ps * (k + 1))
-                state, fn_target = self.push_filter.step(
-                    s.push_filter[ps], cmd.push_rate[k], s.lam[self.normal_index[k]])
-                s.push_filter[ps] = state
-                s.push_target[self.normal_index[k]] = fn_target
-
-        # 5. The QP.
-        info_targets = targets
-        self._t0 = time.perf_counter()
-        try:
-            A, b = self._build_qp(s, targets)
-            self.timing["assembly"] = time.perf_counter() - self._t0
-            t_solve = time.perf_counter()
-            result = self.qp.Solve()
-            self.timing["solve"] = time.perf_counter() - t_solve
-        except ConfigError as err:  # non-finite data: reported like a failed solve
-            result = None
-            message = str(err)
-        if result is None:  # the QP data itself was bad: report it as a failed solve
-            from seiko_drake.qp import QpResult
-            result = QpResult(None, "invalid_input", False, -1, 0.0, math.inf, math.inf,
-                              self.qp.solver_name(), message)
+        self._switch_requests(s, cmd)
+        removed = self._removals(s)
+        targets = self._process_commands(s, cmd)
+        self._push_targets(s, cmd)
+        result, A, b = self._solve(s, targets)
         self.diagnostics.Record(result)
         if not result.success:
-            status, message = result.status, result.message
             # Hold: the state of the previous tick, rates zero, nothing NaN leaves.
             s = s_in.copy()
             s.diagnostics = self.diagnostics.CopyToVector()
             s.u[:] = 0.0
             s.w[:] = 0.0
-            return s, TickInfo(False, status, message, np.zeros(self.nx),
-                               self._base_residual(s), removed, s.stall_time > c.stall_time_s,
-                               info_targets)
+            return s, TickInfo(False, result.status, result.message, np.zeros(self.nx),
+                               self._base_residual(s), removed,
+                               s.stall_time > self.config.stall_time_s, targets)
         s.diagnostics = self.diagnostics.CopyToVector()
-
-        # 6. After the solve (§3.5): clamp, start-up ramp, integrate.
         t_int = time.perf_counter()
-        x = result.x.copy()
+        x, base_residual = self._integrate(s, result.x, A, b)
+        self.timing["integration"] = time.perf_counter() - t_int
+        return s, TickInfo(True, result.status, "", x, base_residual, removed,
+                           s.stall_time > self.config.stall_time_s, targets)
+
+    def _switch_requests(self, s: RetargetingState, cmd: RetargetingCommand) -> None:
+        """Contact switching requests and pushing mode (docs/algorithm.md#contact-switching)."""
+        m = self.model
+        for slot in self.layout:
+            k, sl, want = slot.index, slot.wrench, cmd.contact_desired[slot.index]
+            just_enabled = False
+            if want == 0.0 and s.enabled[k] and not s.disabling[k]:
+                s.disabling[k], s.pushing[k], s.f_min[k] = True, False, 0.0
+                s.stall_time[k] = 0.0
+            elif want == 1.0 and not s.enabled[k]:
+                just_enabled = True
+                # The stored target is the current pose; a point contact ("position
+                # only") also keeps the orientation, used by the soft enabled-hand
+                # orientation term instead of the last command target.
+                R, p = m.effector_pose(slot.name)
+                s.enabled[k], s.disabling[k], s.pushing[k], s.f_min[k] = True, False, False, 0.0
+                s.contact_target[k] = _pose_row(R, p)
+                s.lam[sl] = 0.0
+            elif want == 1.0 and s.disabling[k]:
+                # An enable request during a removal cancels the removal; the contact
+                # keeps its (reduced) load (docs/decisions.md#enable-during-removal).
+                s.disabling[k] = False
+            active = s.enabled[k] and not s.disabling[k] and not just_enabled
+            if active and cmd.push[k] and not s.pushing[k]:
+                s.pushing[k] = True
+                # The target is the current wrench; only its normal component is then
+                # commanded.
+                s.push_target[sl] = s.lam[sl]
+                s.push_filter[k] = self.push_filter.reset(s.lam[slot.normal])
+            elif s.pushing[k] and (not cmd.push[k] or not active):
+                s.pushing[k] = False
+
+    def _removals(self, s: RetargetingState) -> list:
+        """Removal of an unloaded disabling contact; progressive minimum-force raise."""
+        removed = []
+        for slot in self.layout:
+            k = slot.index
+            if not s.enabled[k]:
+                continue
+            fn = s.lam[slot.normal]
+            if s.disabling[k]:
+                if fn < self.removal_threshold[k]:
+                    s.enabled[k] = s.disabling[k] = False
+                    s.lam[slot.wrench] = 0.0
+                    s.w[slot.wrench] = 0.0
+                    s.stall_time[k] = 0.0
+                    removed.append(slot.name)
+                    R, p = self.model.effector_pose(slot.name)
+                    s.command[k] = self.commands.reset(_pose(R, p))
+            elif s.f_min[k] < self.nominal_f_min[k] and fn > s.f_min[k] + 0.01:
+                s.f_min[k] = min(fn - 0.01, self.nominal_f_min[k])
+        return removed
+
+    def _process_commands(self, s: RetargetingState, cmd: RetargetingCommand) -> np.ndarray:
+        """Command processing (paper eq. (8)): free effectors filter their commands;
+        enabled ones are reset to their stored target every tick. Returns the (ne, 4, 4)
+        target poses of the pose costs."""
+        targets = np.empty((self.layout.count, 4, 4))
+        R_E, p_E = self.model.effector_poses()
+        for k in range(self.layout.count):
+            if s.enabled[k]:
+                R_t, p_t = self.contact_target_pose(s, k)
+                targets[k] = _pose(R_t, p_t)
+                s.command[k] = self.commands.reset(targets[k])
+                continue
+            X_d = _pose(R_E[k], p_E[k])
+            nu_op = cmd.velocity[k].copy()
+            if cmd.pose_active[k]:
+                # An absolute pose command drags the anchor toward it, inside the clamp
+                # ball around X_d, so a far target is approached at the filters' limits,
+                # never jumped to (docs/algorithm.md#command-processing).
+                X_anchor = CommandProcessor.unpack(s.command[k])
+                nu_op = nu_op + se3.pose_error(cmd.pose[k], _anchor_pose(X_anchor)) \
+                    / self.config.dt
+            state, X_target = self.commands.step(s.command[k], X_d, nu_op, cmd.admittance[k])
+            s.command[k] = state
+            targets[k] = X_target
+        return targets
+
+    def _push_targets(self, s: RetargetingState, cmd: RetargetingCommand) -> None:
+        """Pushing mode: the normal-force target follows the push filter."""
+        for slot in self.layout:
+            k = slot.index
+            if s.pushing[k]:
+                state, fn_target = self.push_filter.step(
+                    s.push_filter[k], cmd.push_rate[k], s.lam[slot.normal])
+                s.push_filter[k] = state
+                s.push_target[slot.normal] = fn_target
+
+    def _solve(self, s: RetargetingState, targets: np.ndarray):
+        """Assembles and solves QP (9); returns (result, A, b) of the linearisation."""
+        t0 = time.perf_counter()
+        A = b = None
+        try:
+            A, b = self._build_qp(s, targets, t0)
+            t_solve = time.perf_counter()
+            result = self.qp.Solve()
+            self.timing["solve"] = time.perf_counter() - t_solve
+        except (ConfigError, InputError) as err:  # non-finite data: a failed solve
+            result = QpResult(None, "invalid_input", False, -1, 0.0, math.inf, math.inf,
+                              self.qp.solver_name(), str(err))
+        return result, A, b
+
+    def _build_qp(self, s: RetargetingState, targets: np.ndarray, t0: float):
+        """Fills the QP at (q_d, lambda_d); returns (A, b): S tau_next = b + dt A x."""
+        m, nv, vJ = self.model, self.nv, self.vJ
+        lam = s.lam
+        # Kinematics of q_d: one forward-kinematics pass, cached by the model.
+        g = m.gravity_vector()
+        J = m.contact_jacobians()                                     # (m, nv)
+        names = self.layout.names
+        if self.config.derivative == "autodiff":
+            D = m.equilibrium_derivative_autodiff(names, lam)
+        else:
+            D = m.equilibrium_derivative(names, lam)                  # (nv, nv)
+        self.timing["model"] = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        A = np.empty((nv, self.nx))
+        A[:, :nv] = D
+        A[:, nv:] = -J.T
+        b = g - J.T @ lam
+        ctx = self._ctx
+        ctx.s, ctx.targets, ctx.theta = s, targets, s.q[m.q_index]
+        ctx.J_W = m.frame_jacobians()                                 # (ne, 6, nv)
+        ctx.R_E, ctx.p_E = m.effector_poses()
+        ctx.eq_A, ctx.eq_b, ctx.A_J, ctx.b_J = A, b, A[vJ], b[vJ]
+        ctx.enabled, ctx.contact_target = s.enabled, s.contact_target
+        assemble(self._asm, self.terms, ctx)
+        self.timing["assembly"] = time.perf_counter() - t1
+        return A, b
+
+    def _integrate(self, s: RetargetingState, x_qp: np.ndarray, A: np.ndarray,
+                   b: np.ndarray):
+        """After the solve: clamp, start-up ramp, integrate, project the base
+        equilibrium, detect stalled removals. Returns (x applied, base residual)."""
+        m, c, dt = self.model, self.config, self.config.dt
+        x = x_qp.copy()
         u, w = x[self.u_cols], x[self.w_cols]
         u[self.vJ] = np.minimum(np.maximum(u[self.vJ], -self.u_max), self.u_max)
         np.minimum(np.maximum(w, -self.rate_limit, out=w), self.rate_limit, out=w)
@@ -548,23 +559,26 @@ class SeikoRetargetingCore:
         s.u = u.copy()
         s.lam = s.lam + dt * w
         s.tau = b[self.vJ] + dt * (A[self.vJ] @ x)
-        enabled_axes = np.repeat(s.enabled, self.wrench_sizes)
+        enabled_axes = self.layout.axes(s.enabled)
         s.lam *= enabled_axes
         s.w = w * enabled_axes
-        base_residual = self._project_base_equilibrium(s, enabled_axes > 0.5)
-        # Stall detection of removals that the robot cannot balance without.
-        for k in range(4):
-            if s.disabling[k] > 0.5:
-                unloading = -s.w[self.normal_index[k]]
-                limit = self.rate_limit[self.normal_index[k]]
-                if unloading < c.stall_rate_fraction * limit and ramp >= 1.0:
-                    s.stall_time[k] += dt
+        base_residual = self._project_base_equilibrium(s, enabled_axes)
+        self._detect_stalls(s, ramp)
+        return x, base_residual
+
+    def _detect_stalls(self, s: RetargetingState, ramp: float) -> None:
+        """A disabling contact that unloads slower than stall_rate_fraction of its rate
+        limit (the robot cannot balance without it) accumulates stall time."""
+        c = self.config
+        for slot in self.layout:
+            k = slot.index
+            if s.disabling[k]:
+                unloading = -s.w[slot.normal]
+                if unloading < c.stall_rate_fraction * self.rate_limit[slot.normal] \
+                        and ramp >= 1.0:
+                    s.stall_time[k] += c.dt
                 else:
                     s.stall_time[k] = 0.0
-        self.timing["integration"] = time.perf_counter() - t_int
-        info = TickInfo(True, result.status, "", x, base_residual, removed,
-                        s.stall_time > c.stall_time_s, info_targets)
-        return s, info
 
     def _base_residual(self, s: RetargetingState) -> np.ndarray:
         """The base rows (9g) of g(q_d) - J^T lambda_d (disabled wrenches are zero)."""
@@ -603,127 +617,6 @@ class SeikoRetargetingCore:
         s.projection[0] = math.sqrt(float(dlam @ dlam))
         return self._base_residual(s)
 
-    def _build_qp(self, s: RetargetingState, targets: np.ndarray):
-        """Fills the QP at (q_d, lambda_d) (seiko-reference §3.1-§3.4); returns (A, b)."""
-        m, c, dt, qp, ls = self.model, self.config, self.config.dt, self.qp, self._ls
-        nv, vJ = self.nv, self.vJ
-        theta = s.q[m.q_index]
-        lam = s.lam
-        # Kinematics of q_d: one forward-kinematics pass, cached by the model (read-only
-        # views, no copies).
-        g = m.gravity_vector()
-        J = m.contact_jacobians()                                     # (18, nv)
-        J_W = m.frame_jacobians()                                     # (4, 6, nv)
-        R_E, p_E = m.effector_poses()
-        if c.derivative == "autodiff":
-            D = m.equilibrium_derivative_autodiff(EFFECTORS, lam)
-        else:
-            D = m.equilibrium_derivative(EFFECTORS, lam)              # (nv, nv)
-        self.timing["model"] = time.perf_counter() - self._t0
-        self._t0 = time.perf_counter()
-        A = np.empty((nv, self.nx))
-        A[:, :nv] = D
-        A[:, nv:] = -J.T
-        b = g - J.T @ lam
-        A_J, b_J = A[vJ], b[vJ]
-
-        ls.Clear()
-        # 1. Centroidal momentum regularisation (1e-6).
-        ls.Add(m.centroidal_momentum_matrix(), None, c.momentum_weight, cols=self.u_cols)
-        # 2. Joint-rate regularisation (1000) and 3. posture (10) (9c).
-        ls.AddDiagonal(vJ, None, c.joint_rate_weight)
-        posture_err = np.minimum(np.maximum(s.posture_target - theta, -c.posture_clamp_rad),
-                                 c.posture_clamp_rad)
-        ls.AddDiagonal(vJ, posture_err / dt, c.posture_weight)
-        # 4. Free-effector pose (9b) and 5. enabled point-contact orientation.
-        for k in range(4):
-            if s.enabled[k] < 0.5:
-                err = se3._pose_error(targets[k][:3, :3], targets[k][:3, 3], R_E[k], p_E[k])
-                err[:3] = se3._clamp_norm(err[:3], c.pose_clamp_rad)
-                err[3:] = se3._clamp_norm(err[3:], c.pose_clamp_m)
-                ls.Add(J_W[k], err / dt, self.pose_weights[k], cols=self.u_cols)
-            elif not self.is_plane[k]:
-                e_R = se3._clamp_norm(se3._so3_log_unchecked(
-                    targets[k][:3, :3] @ R_E[k].T, se3.LOG_ZERO_BELOW), c.pose_clamp_rad)
-                ls.Add(J_W[k, :3], e_R / dt, c.hand_orientation_weight, cols=self.u_cols)
-        # 6. Joint torques (9d), target 0.
-        ls.Add(A_J, -b_J / dt, self.w_tau)
-        # 7. Contact wrenches (9e); disabled effectors get a unit weight (their w is
-        #    bounded to 0; the weight only keeps the Hessian positive definite).
-        for k in range(4):
-            sl = self.w_slices[k]
-            if s.enabled[k] > 0.5:
-                lam_target = s.push_target[sl] if s.pushing[k] > 0.5 else 0.0
-                ls.AddDiagonal(self.w_var[k], (lam_target - lam[sl]) / dt,
-                               self.wrench_weights(s, k))
-            else:
-                ls.AddDiagonal(self.w_var[k], None, 1.0)
-        ls.AccumulateInto(qp)
-
-        # Equalities: base equilibrium (9g), enabled contacts fixed (9h).
-        qp.NeutralizeEqualities()
-        qp.A_eq[:6] = A[:6]
-        qp.b_eq[:6] = -b[:6] / dt
-        fill_fixed_contact_rows(qp, 6, s.enabled, self.is_plane, s.contact_target,
-                                R_E, p_E, J_W, dt)
-
-        # Bounds: joint velocity (9l) and position (9i); wrench rate (9m).
-        qp.ClearBounds()
-        lo = np.maximum(-self.u_max, (self.theta_min - theta) / dt)
-        hi = np.minimum(self.u_max, (self.theta_max - theta) / dt)
-        lo = np.minimum(lo, hi)  # a joint outside its reduced range may only come back
-        qp.x_lb[vJ], qp.x_ub[vJ] = lo, hi
-        for k in range(4):
-            sl = self.w_slices[k]
-            cols = slice(nv + sl.start, nv + sl.stop)
-            if s.enabled[k] > 0.5:
-                qp.x_lb[cols] = -self.rate_limit[sl]
-                qp.x_ub[cols] = self.rate_limit[sl]
-                self._bound_switching_rate(s, k)
-            else:
-                qp.x_lb[cols] = 0.0
-                qp.x_ub[cols] = 0.0
-
-        # Inequalities: joint torque (9j) and contact stability (9k) on lambda + dt w.
-        qp.NeutralizeInequalities()
-        n = self.n
-        qp.A_in[:n] = A_J
-        qp.lb[:n] = (-self.tau_max - b_J) / dt
-        qp.ub[:n] = (self.tau_max - b_J) / dt
-        row = n
-        for k in range(4):
-            if s.enabled[k] < 0.5:
-                continue
-            sl = self.w_slices[k]
-            C, c_k = self._cones[k].C, self._cones[k].c.copy()
-            c_k[0] = -float(s.f_min[k])     # row 0: f_z >= f_min (progressively raised, §4)
-            nr = C.shape[0]
-            qp.A_in[row:row + nr, nv + sl.start:nv + sl.stop] = self._dt_cone_C[k]
-            qp.lb[row:row + nr] = -(C @ lam[sl] + c_k)
-            row += nr
-        return A, b
-
-    def _bound_switching_rate(self, s: RetargetingState, k: int) -> None:
-        """The normal-force rate bounds of a contact being switched (foot_force_accel).
-
-        It only tightens the rate-limit bounds already set on that column, only for the
-        switched contact (the others and the posture take up the difference), and only
-        on the side its ramp moves; a zero rate (holding that contact's force) always
-        stays inside the bounds. Bounding every contact's normal force this way was
-        tried: the QP became infeasible within 117 ticks of a removal.
-        """
-        a = self.force_accel[k]
-        if a <= 0:
-            return
-        qp, dt, j = self.qp, self.config.dt, self.normal_index[k]
-        col = self.nv + j
-        w_prev = float(s.w[j])
-        if s.disabling[k] > 0.5:
-            brake = math.sqrt(2.0 * a * max(float(s.lam[j]), 0.0))
-            qp.x_lb[col] = min(0.0, max(qp.x_lb[col], w_prev - a * dt, -brake))
-        elif s.f_min[k] < self.nominal_f_min[k]:
-            qp.x_ub[col] = max(0.0, min(qp.x_ub[col], w_prev + a * dt))
-
 
 def _pose(R, p) -> np.ndarray:
     X = np.eye(4)
@@ -749,27 +642,4 @@ def _check_command(cmd: RetargetingCommand) -> None:
         return
     for name, v in zip(_COMMAND_FIELDS, values):
         if not np.isfinite(v).all():
-            raise ConfigError(f"RetargetingCommand.{name} is not finite: {v!r}")
-
-
-def fill_fixed_contact_rows(qp, row: int, enabled, is_plane, contact_target, R_E, p_E, J_W,
-                            dt: float) -> int:
-    """Equality rows "enabled contacts fixed" shared by both QPs (paper (9h) / (11g)):
-    J_W u = [e_R; e_p] / dt for plane contacts, J_W,lin u = e_p / dt for point contacts,
-    with the (unclamped) error to the pose stored at the switch (contact_target: per
-    effector R (9) and p (3)). Fills rows from ``row`` on; returns the next free row."""
-    nv = J_W.shape[2]
-    for k in range(len(enabled)):
-        if enabled[k] < 0.5:
-            continue
-        t = contact_target[12 * k:12 * k + 12]
-        err = se3._pose_error(t[:9].reshape(3, 3), t[9:], R_E[k], p_E[k])
-        if is_plane[k]:
-            qp.A_eq[row:row + 6, :nv] = J_W[k]
-            qp.b_eq[row:row + 6] = err / dt
-            row += 6
-        else:
-            qp.A_eq[row:row + 3, :nv] = J_W[k, 3:]
-            qp.b_eq[row:row + 3] = err[3:] / dt
-            row += 3
-    return row
+            raise InputError(f"RetargetingCommand.{name} is not finite: {v!r}")

@@ -26,11 +26,11 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from seiko_drake.metrics import experiment_metrics, sagittal_rate
+from seiko_drake.layout import EffectorLayout
 from seiko_drake.scenario import Scenario, dump_scenario
 from seiko_drake.station import TalosStation
 from seiko_drake.timeline import (
-    EFFECTORS, NORMAL_INDEX, CommandTimeline, ExternalPush, Push, PushTo, Velocity,
-    body_indices_for,
+    CommandTimeline, ExternalPush, Push, PushTo, Velocity, body_indices_for,
 )
 
 SENSOR_LOGS = ("joint_position", "joint_velocity", "joint_torque", "imu_angular_velocity",
@@ -57,7 +57,7 @@ LOG_DESCRIPTIONS = {
     "tau_d": "Retargeting desired joint torques (n)",
     "contact_state": "12 = enabled (4), disabling (4), pushing (4)",
     "servo_command": "desired_state sent to the servos (2n: theta_cmd, rate)",
-    "retargeting_diagnostics": "see seiko_drake.systems.retargeting.DIAGNOSTICS_NAMES",
+    "retargeting_diagnostics": "see SeikoRetargeting.diagnostics_names",
     "controller_diagnostics": "see seiko_drake.systems.controller.DIAGNOSTICS_NAMES",
     "admittance_velocity": "EffectorAdmittance output (24)",
     "velocity_command, contact_desired, push_mode, push_force_rate": "timeline outputs",
@@ -104,6 +104,11 @@ class BuiltScenario:
     timeline: CommandTimeline | None = None
     timers: dict = field(default_factory=dict)
 
+    @property
+    def layout(self) -> EffectorLayout:
+        """The effector layout of the scenario's robot."""
+        return EffectorLayout.from_robot(self.station.robot)
+
 
 def build_scenario(scenario: Scenario, *, meshcat=None) -> BuiltScenario:
     """The full Diagram of a scenario: station + (SEIKO pipeline or posture hold) +
@@ -118,9 +123,11 @@ def build_scenario(scenario: Scenario, *, meshcat=None) -> BuiltScenario:
         loggers[name] = LogVectorOutput(port, builder, publish_period=period)
 
     timeline = None
+    layout = EffectorLayout.from_robot(station.robot)
     if scenario.timeline:
         timeline = builder.AddSystem(CommandTimeline(
-            scenario.timeline, body_indices=body_indices_for(scenario.timeline, station.plant)))
+            scenario.timeline, body_indices=body_indices_for(scenario.timeline, station.plant),
+            layout=layout))
         timeline.set_name("timeline")
         if timeline.has_external_pushes:
             builder.Connect(timeline.GetOutputPort("applied_spatial_force"),
@@ -154,7 +161,7 @@ def build_scenario(scenario: Scenario, *, meshcat=None) -> BuiltScenario:
         log("controller_diagnostics", ctrl.GetOutputPort("diagnostics"))
         log("servo_command", ctrl.GetOutputPort("desired_state"))
         log("lambda_filtered", pipeline.wrench_filter.GetOutputPort("lambda_filtered"))
-        for e in EFFECTORS:
+        for e in layout.names:
             log(f"lambda_read_{e}", pipeline.read_model.GetOutputPort(f"wrench_{e}"))
         if pipeline.admittance is not None:
             log("admittance_velocity", pipeline.admittance.GetOutputPort("admittance_velocity"))
@@ -289,7 +296,8 @@ def _collect_logs(built: BuiltScenario, root) -> dict:
             data = data[:len(t)]
         logs[name] = data.copy()
     if built.pipeline is not None:
-        logs["lambda_read"] = np.hstack([logs.pop(f"lambda_read_{e}") for e in EFFECTORS])
+        logs["lambda_read"] = np.hstack([logs.pop(f"lambda_read_{e}")
+                                         for e in built.layout.names])
     logs["effector_position"] = _measured_effector_positions(built.station, logs["plant_state"])
     if "q_d" in logs:
         logs["effector_position_d"] = _desired_effector_positions(built, logs["q_d"])
@@ -299,9 +307,9 @@ def _collect_logs(built: BuiltScenario, root) -> dict:
 def _measured_effector_positions(station: TalosStation, plant_state: np.ndarray) -> np.ndarray:
     plant = station.plant
     ctx = plant.CreateDefaultContext()
-    frames = [plant.GetFrameByName(station.robot.effector(e).frame) for e in EFFECTORS]
+    frames = [plant.GetFrameByName(e.frame) for e in station.robot.effectors]
     nq = plant.num_positions()
-    out = np.zeros((len(plant_state), 12))
+    out = np.zeros((len(plant_state), 3 * len(frames)))
     for i, x in enumerate(plant_state):
         plant.SetPositions(ctx, x[:nq])
         for k, f in enumerate(frames):
@@ -310,20 +318,23 @@ def _measured_effector_positions(station: TalosStation, plant_state: np.ndarray)
 
 
 def _retargeting_origin(station: TalosStation) -> np.ndarray:
-    """Station-world position of the Retargeting world's origin (the initial left sole)."""
+    """Station-world position of the Retargeting world's origin (the initial support
+    sole: the robot's first plane contact)."""
     plant = station.plant
     ctx = plant.CreateDefaultContext()
-    frame = plant.GetFrameByName(station.robot.effector("left_foot").frame)
+    support = EffectorLayout.from_robot(station.robot).plane_names()[0]
+    frame = plant.GetFrameByName(station.robot.effector(support).frame)
     return frame.CalcPoseInWorld(ctx).translation()
 
 
 def _desired_effector_positions(built: BuiltScenario, q_d: np.ndarray) -> np.ndarray:
     model = built.pipeline.retargeting.core.model
     origin = _retargeting_origin(built.station)
-    out = np.zeros((len(q_d), 12))
+    names = built.layout.names
+    out = np.zeros((len(q_d), 3 * len(names)))
     for i, q in enumerate(q_d):
         model.set_configuration(q)
-        for k, e in enumerate(EFFECTORS):
+        for k, e in enumerate(names):
             out[i, 3 * k:3 * k + 3] = model.effector_pose(e)[1] + origin
     return out
 
@@ -359,7 +370,7 @@ def _diag_index(names, name):
 
 def _pipeline_metrics(built: BuiltScenario, root, logs: dict) -> dict:
     from seiko_drake.systems.controller import DIAGNOSTICS_NAMES as CTRL_DIAG
-    from seiko_drake.systems.retargeting import DIAGNOSTICS_NAMES as RT_DIAG
+    RT_DIAG = built.pipeline.retargeting.diagnostics_names
     p = built.pipeline
     rt_d = p.retargeting.GetOutputPort("diagnostics").Eval(p.retargeting.GetMyContextFromRoot(root))
     ct_d = p.controller.GetOutputPort("diagnostics").Eval(p.controller.GetMyContextFromRoot(root))
@@ -393,9 +404,10 @@ def _pipeline_metrics(built: BuiltScenario, root, logs: dict) -> dict:
     # Contact set: final state and the switches seen in the log.
     cs = logs["contact_state"]
     t = logs["time"]
-    m["contacts_final"] = [e for k, e in enumerate(EFFECTORS) if cs[-1, k] > 0.5]
+    layout = built.layout
+    m["contacts_final"] = [e for k, e in enumerate(layout.names) if cs[-1, k] > 0.5]
     switches = []
-    for k, e in enumerate(EFFECTORS):
+    for k, e in enumerate(layout.names):
         on = cs[:, k] > 0.5
         for i in np.flatnonzero(on[1:] != on[:-1]) + 1:
             switches.append({"time_s": float(t[i]), "effector": e,
@@ -405,11 +417,11 @@ def _pipeline_metrics(built: BuiltScenario, root, logs: dict) -> dict:
     # Normal-force tracking of each contact while enabled (after the 2 s start-up ramp).
     ramp = built.scenario.pipeline.retargeting.startup_ramp_s
     tracking = {}
-    for k, e in enumerate(EFFECTORS):
+    for slot in layout:
+        k, e, j = slot.index, slot.name, slot.normal
         mask = (cs[:, k] > 0.5) & (t >= ramp)
         if not mask.any():
             continue
-        j = NORMAL_INDEX[k]
         err = logs["lambda_read"][mask, j] - logs["lambda_d"][mask, j]
         tracking[e] = {
             "rms_error_n": float(np.sqrt(np.mean(err ** 2))),
@@ -446,12 +458,13 @@ def _plots(out: Path, built: BuiltScenario, logs: dict) -> None:
         return
 
     cs = logs["contact_state"]
-    used = [k for k in range(4) if np.any(cs[:, k] > 0.5)]
+    layout = built.layout
+    used = [k for k in range(layout.count) if np.any(cs[:, k] > 0.5)]
     # 1. Desired vs measured normal force of every contact that was enabled.
     fig, axes = plt.subplots(len(used), 1, figsize=(9, 2.4 * len(used) + 0.6), sharex=True,
                              squeeze=False)
     for ax, k in zip(axes[:, 0], used):
-        _normal_force_axes(ax, k, logs)
+        _normal_force_axes(ax, layout.slot(k), logs)
     axes[-1, 0].set_xlabel("time [s]")
     fig.suptitle(f"{scenario.name}: normal forces (contact frames)", fontsize=10)
     fig.tight_layout()
@@ -466,37 +479,38 @@ def _plots(out: Path, built: BuiltScenario, logs: dict) -> None:
     plt.close(fig)
 
     # 3. Feet tangential (sagittal) forces: the lean of a hand push shows here.
-    fig, axes = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
-    for ax, k in zip(axes, (0, 1)):
-        j = 6 * k + 3
+    feet = [slot for slot in layout if slot.is_plane]
+    fig, axes = plt.subplots(len(feet), 1, figsize=(9, 5), sharex=True, squeeze=False)
+    for ax, slot in zip(axes[:, 0], feet):
+        j = slot.offset + 3
         ax.plot(t, logs["lambda_d"][:, j], label="lambda_d f_x")
         ax.plot(t, logs["lambda_read"][:, j], label="measured f_x", alpha=0.8)
-        ax.set_ylabel(f"{EFFECTORS[k]} f_x [N]")
+        ax.set_ylabel(f"{slot.name} f_x [N]")
         ax.legend(loc="best", fontsize=8)
-    axes[-1].set_xlabel("time [s]")
+    axes[-1, 0].set_xlabel("time [s]")
     fig.tight_layout()
     fig.savefig(out / "feet_tangential.png", dpi=100)
     plt.close(fig)
 
     # 4. Each pushing effector: its normal force vs lambda_d and the pushing flag.
-    pushed = sorted({EFFECTORS.index(e.effector) for e in scenario.timeline
+    pushed = sorted({layout.index(e.effector) for e in scenario.timeline
                      if isinstance(e, (Push, PushTo))})
     for k in pushed:
         fig, ax = plt.subplots(1, 1, figsize=(9, 4))
-        _normal_force_axes(ax, k, logs)
-        push = cs[:, 8 + k] > 0.5
+        _normal_force_axes(ax, layout.slot(k), logs)
+        push = cs[:, 2 * layout.count + k] > 0.5
         if push.any():
             ax.fill_between(t, 0, 1, where=push, transform=ax.get_xaxis_transform(),
                             color="orange", alpha=0.12, label="pushing mode")
         ax.legend(loc="best", fontsize=8)
         ax.set_xlabel("time [s]")
         fig.tight_layout()
-        fig.savefig(out / f"push_{EFFECTORS[k]}.png", dpi=100)
+        fig.savefig(out / f"push_{layout.names[k]}.png", dpi=100)
         plt.close(fig)
 
     # 5. Effectors moved by velocity commands: desired vs measured displacement from the
     #    initial position (station world frame).
-    moved = sorted({EFFECTORS.index(e.effector) for e in scenario.timeline
+    moved = sorted({layout.index(e.effector) for e in scenario.timeline
                     if isinstance(e, Velocity)})
     if moved:
         fig, axes = plt.subplots(len(moved), 1, figsize=(9, 2.8 * len(moved) + 0.4),
@@ -509,7 +523,7 @@ def _plots(out: Path, built: BuiltScenario, logs: dict) -> None:
                                 label=f"desired {axis}")
                 ax.plot(t, logs["effector_position"][:, cols][:, c] - p0[c], "--",
                         color=line.get_color(), label=f"measured {axis}")
-            ax.set_ylabel(f"{EFFECTORS[k]} - start [m]")
+            ax.set_ylabel(f"{layout.names[k]} - start [m]")
             ax.legend(loc="best", fontsize=7, ncol=3)
         axes[-1, 0].set_xlabel("time [s]")
         fig.tight_layout()
@@ -520,16 +534,16 @@ def _plots(out: Path, built: BuiltScenario, logs: dict) -> None:
         _imu_plot(out, scenario, logs, plt)
 
 
-def _normal_force_axes(ax, k, logs):
+def _normal_force_axes(ax, slot, logs):
     t = logs["time"]
-    j = NORMAL_INDEX[k]
+    k, j = slot.index, slot.normal
     ax.plot(t, logs["lambda_d"][:, j], label="lambda_d (desired)")
     ax.plot(t, logs["lambda_read"][:, j], label="measured", alpha=0.8)
     ax.plot(t, logs["lambda_flex"][:, j], ":", label="lambda_flex")
     on = logs["contact_state"][:, k] > 0.5
     ax.fill_between(t, 0, 1, where=on, transform=ax.get_xaxis_transform(), color="green",
                     alpha=0.06, label="enabled")
-    ax.set_ylabel(f"{EFFECTORS[k]} f_n [N]")
+    ax.set_ylabel(f"{slot.name} f_n [N]")
     ax.legend(loc="best", fontsize=7)
 
 

@@ -21,9 +21,9 @@ from seiko_drake.errors import ConfigError
 from seiko_drake.filters import AdmittanceConfig, WrenchFilterConfig
 from seiko_drake.retargeting import RetargetingConfig
 from seiko_drake.station import StationConfig
-from seiko_drake.timeline import (
-    EFFECTORS, PIPELINE_EVENT_TYPES, TimelineEvent, validate_timeline,
-)
+from seiko_drake.layout import EffectorLayout
+from seiko_drake.robot import load_robot_description
+from seiko_drake.timeline import PIPELINE_EVENT_TYPES, TimelineEvent, validate_timeline
 
 
 @dataclasses.dataclass
@@ -45,13 +45,13 @@ class PipelineConfig:
     initial_contacts: typing.List[str] = dataclasses.field(
         default_factory=lambda: ["left_foot", "right_foot"])
 
-    def validate(self) -> None:
+    def validate(self, layout: EffectorLayout) -> None:
         if not self.initial_contacts:
             raise ConfigError("pipeline.initial_contacts must list at least one contact")
         for i, e in enumerate(self.initial_contacts):
-            if e not in EFFECTORS:
+            if e not in layout.names:
                 raise ConfigError(f"pipeline.initial_contacts[{i}] = {e!r} is not one of "
-                                  f"{list(EFFECTORS)}")
+                                  f"{list(layout.names)}")
         if len(set(self.initial_contacts)) != len(self.initial_contacts):
             raise ConfigError(f"pipeline.initial_contacts has duplicates: {self.initial_contacts}")
         periods = {"retargeting": self.retargeting.dt, "controller": self.controller.dt,
@@ -103,8 +103,9 @@ class Scenario:
         if not (self.fall.base_drop_m > 0 and 0 < self.fall.base_tilt_deg < 180):
             raise ConfigError(f"scenario {self.name!r}: fall criteria out of range: {self.fall!r}")
         try:
-            self.pipeline.validate()
-            validate_timeline(self.timeline)
+            layout = scenario_layout(self)
+            self.pipeline.validate(layout)
+            validate_timeline(self.timeline, layout=layout)
         except ConfigError as e:
             raise ConfigError(f"scenario {self.name!r}: {e}") from e
         if not self.pipeline.enabled:
@@ -113,6 +114,12 @@ class Scenario:
                     raise ConfigError(
                         f"scenario {self.name!r}: timeline[{i}] (!{type(ev).__name__}) "
                         "commands the SEIKO Retargeting: it needs pipeline.enabled: true")
+
+
+def scenario_layout(scenario: Scenario) -> EffectorLayout:
+    """The effector layout of the scenario's robot (station.robot_file)."""
+    return EffectorLayout.from_robot(
+        load_robot_description(scenario.station.robot_file or None))
 
 
 def load_scenario(path: str | Path | None = None, *,

@@ -27,12 +27,7 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
 
 from seiko_drake.errors import ConfigError
-
-#: Effector order of every SEIKO port (== seiko_drake.retargeting.EFFECTORS).
-EFFECTORS = ("left_foot", "right_foot", "left_hand", "right_hand")
-#: Index of each effector's normal force (z) in the stacked 18-vector lambda_d
-#: ([left_foot 6, right_foot 6, left_hand 3, right_hand 3]).
-NORMAL_INDEX = (5, 11, 14, 17)
+from seiko_drake.layout import EffectorLayout, default_layout
 
 # Times are compared with this tolerance so that an event at t = 2.0 is seen by the
 # 500 Hz update at k * 0.002 = 2.0 even when the latter is computed as 1.9999999999.
@@ -106,8 +101,11 @@ def _finite(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
-def validate_timeline(events, *, where: str = "timeline") -> None:
-    """Raises ConfigError naming the entry and field of the first bad event."""
+def validate_timeline(events, *, where: str = "timeline",
+                      layout: EffectorLayout | None = None) -> None:
+    """Raises ConfigError naming the entry and field of the first bad event; effector
+    names are checked against ``layout`` (default: the default robot's)."""
+    names = list((default_layout() if layout is None else layout).names)
     for i, ev in enumerate(events):
         tag = f"{where}[{i}] (!{type(ev).__name__})"
         if not isinstance(ev, EVENT_TYPES):
@@ -116,8 +114,8 @@ def validate_timeline(events, *, where: str = "timeline") -> None:
         def fail(field, msg, value):
             raise ConfigError(f"{tag}.{field} {msg}, got {value!r}")
 
-        if hasattr(ev, "effector") and ev.effector not in EFFECTORS:
-            fail("effector", f"must be one of {list(EFFECTORS)}", ev.effector)
+        if hasattr(ev, "effector") and ev.effector not in names:
+            fail("effector", f"must be one of {names}", ev.effector)
         for field in ("start_s", "time_s"):
             if hasattr(ev, field):
                 v = getattr(ev, field)
@@ -198,19 +196,22 @@ class CommandTimeline(LeafSystem):
         - push_force_rate
         - applied_spatial_force
 
-    Outputs, effectors in the order left_foot, right_foot, left_hand, right_hand:
-    ``velocity_command`` (24, per effector [w; v] world, summed over active Velocity
-    events), ``contact_desired`` (4: 1 enable, 0 disable, -1 no request),
-    ``push_mode`` (4: 1 while a Push or PushTo event is active), ``push_force_rate`` (4,
+    Outputs, ne effectors in the order of the layout (the robot's effectors):
+    ``velocity_command`` (6 ne, per effector [w; v] world, summed over active Velocity
+    events), ``contact_desired`` (ne: 1 enable, 0 disable, -1 no request),
+    ``push_mode`` (ne: 1 while a Push or PushTo event is active), ``push_force_rate`` (ne,
     N/s), ``applied_spatial_force`` (list of ExternallyAppliedSpatialForce; empty outside
     ExternalPush intervals). ``body_indices`` maps each ExternalPush body name to its
     BodyIndex in the plant (built by :func:`body_indices_for`).
     """
 
-    def __init__(self, events, *, body_indices: dict | None = None):
+    def __init__(self, events, *, body_indices: dict | None = None,
+                 layout: EffectorLayout | None = None):
         super().__init__()
+        self.layout = lay = default_layout() if layout is None else layout
+        ne = lay.count
         events = list(events)
-        validate_timeline(events)
+        validate_timeline(events, layout=lay)
         self._events = events
         self._velocity = [e for e in events if isinstance(e, Velocity)]
         self._contact = sorted([e for e in events if isinstance(e, Contact)],
@@ -225,16 +226,16 @@ class CommandTimeline(LeafSystem):
                                   f"{e.body!r}")
         self._body_index = body_indices
 
-        self._lambda_port = self.DeclareVectorInputPort("lambda_d", 18)
+        self._lambda_port = self.DeclareVectorInputPort("lambda_d", lay.wrench_size)
         time_only = {self.time_ticket()}
-        self.DeclareVectorOutputPort("velocity_command", 24, self._calc_velocity,
+        self.DeclareVectorOutputPort("velocity_command", 6 * ne, self._calc_velocity,
                                      prerequisites_of_calc=time_only)
-        self.DeclareVectorOutputPort("contact_desired", 4, self._calc_contact,
+        self.DeclareVectorOutputPort("contact_desired", ne, self._calc_contact,
                                      prerequisites_of_calc=time_only)
-        self.DeclareVectorOutputPort("push_mode", 4, self._calc_push_mode,
+        self.DeclareVectorOutputPort("push_mode", ne, self._calc_push_mode,
                                      prerequisites_of_calc=time_only)
         self.DeclareVectorOutputPort(
-            "push_force_rate", 4, self._calc_push_rate,
+            "push_force_rate", ne, self._calc_push_rate,
             prerequisites_of_calc={self.time_ticket(), self._lambda_port.ticket()})
         self.DeclareAbstractOutputPort(
             "applied_spatial_force",
@@ -255,38 +256,40 @@ class CommandTimeline(LeafSystem):
         return bool(self._external)
 
     def velocity_at(self, t: float) -> np.ndarray:
-        v = np.zeros((4, 6))
+        lay = self.layout
+        v = np.zeros((lay.count, 6))
         for e in self._velocity:
             if _active(t, e.start_s, e.end_s):
-                v[EFFECTORS.index(e.effector)] += np.asarray(e.twist, dtype=float)
-        return v.reshape(24)
+                v[lay.index(e.effector)] += np.asarray(e.twist, dtype=float)
+        return v.reshape(6 * lay.count)
 
     def contact_desired_at(self, t: float) -> np.ndarray:
-        out = np.full(4, -1.0)
+        out = np.full(self.layout.count, -1.0)
         for e in self._contact:   # sorted by time: the latest one that started wins
             if t >= e.time_s - _EPS:
-                out[EFFECTORS.index(e.effector)] = 1.0 if e.enable else 0.0
+                out[self.layout.index(e.effector)] = 1.0 if e.enable else 0.0
         return out
 
     def push_mode_at(self, t: float) -> np.ndarray:
-        out = np.zeros(4)
+        out = np.zeros(self.layout.count)
         for e in self._push + self._push_to:
             if _active(t, e.start_s, e.end_s):
-                out[EFFECTORS.index(e.effector)] = 1.0
+                out[self.layout.index(e.effector)] = 1.0
         return out
 
     def push_rate_at(self, t: float, lambda_d=None) -> np.ndarray:
-        out = np.zeros(4)
+        out = np.zeros(self.layout.count)
         for e in self._push:
             if _active(t, e.start_s, e.end_s):
-                out[EFFECTORS.index(e.effector)] += e.force_rate_n_per_s
+                out[self.layout.index(e.effector)] += e.force_rate_n_per_s
         for e in self._push_to:
             if _active(t, e.start_s, e.end_s):
                 if lambda_d is None:
                     raise ConfigError("CommandTimeline: a !PushTo event needs the lambda_d "
                                       "input connected")
-                k = EFFECTORS.index(e.effector)
-                rate = (e.target_n - float(lambda_d[NORMAL_INDEX[k]])) / e.time_constant_s
+                slot = self.layout.slot(e.effector)
+                rate = (e.target_n - float(lambda_d[slot.normal])) / e.time_constant_s
+                k = slot.index
                 out[k] += float(np.clip(rate, -e.max_rate_n_per_s, e.max_rate_n_per_s))
         return out
 
@@ -340,4 +343,4 @@ def body_indices_for(events, plant) -> dict:
 
 __all__ = ["Velocity", "Contact", "Push", "PushTo", "ExternalPush", "TimelineEvent",
            "EVENT_TYPES", "PIPELINE_EVENT_TYPES", "CommandTimeline", "validate_timeline",
-           "timeline_end", "body_indices_for", "EFFECTORS", "NORMAL_INDEX"]
+           "timeline_end", "body_indices_for"]

@@ -10,12 +10,19 @@ INPUTS = {"wrench_left_foot_W": 6, "wrench_right_foot_W": 6,
           "wrench_left_hand_W": 3, "wrench_right_hand_W": 3}
 
 
+def input_port(sys, name):
+    """The typed getter of an input port (per-effector ones take the effector)."""
+    if name.startswith("wrench_"):
+        return sys.get_input_port_wrench_W(name[len("wrench_"):-len("_W")])
+    return getattr(sys, f"get_input_port_{name}")()
+
+
 def make(wrenches, enabled=None, config=None):
     sys = EffectorAdmittance() if config is None else EffectorAdmittance(config=config)
     ctx = sys.CreateDefaultContext()
     for name, value in zip(INPUTS, wrenches):
         if value is not None:
-            getattr(sys, f"get_input_port_{name}")().FixValue(ctx, value)
+            input_port(sys, name).FixValue(ctx, value)
     if enabled is not None:
         sys.get_input_port_enabled().FixValue(ctx, enabled)
     v = sys.get_output_port_admittance_velocity().Eval(ctx)
@@ -28,7 +35,7 @@ def test_structure():
     inputs = dict(INPUTS, enabled=4)
     assert sys.num_input_ports() == len(inputs)
     for i, (name, size) in enumerate(inputs.items()):
-        port = getattr(sys, f"get_input_port_{name}")()
+        port = input_port(sys, name)
         assert port.get_name() == name and port.size() == size
         assert port.get_index() == sys.get_input_port(i).get_index()
     out = sys.get_output_port_admittance_velocity()

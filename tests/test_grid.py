@@ -290,10 +290,11 @@ def test_grid_base_lets_the_hand_reach_40_cm_s():
     """The grid's top speed is realised: with the reference's teleoperation filters
     (0.2 m/s bang-bang, 0.03 m anchor ball) a 0.4 m/s command moves the hand at ~0.19
     m/s; grid_base.yaml's filters let it move at the commanded speed."""
-    from seiko_drake.retargeting import (EFFECTORS, RetargetingCommand, RetargetingConfig,
+    from seiko_drake.layout import default_layout
+    from seiko_drake.retargeting import (RetargetingCommand, RetargetingConfig,
                                          SeikoRetargetingCore)
     sc = load_scenario(GRIDS / "grid_base.yaml")
-    k = EFFECTORS.index("left_hand")
+    k = default_layout().index("left_hand")
 
     def hand_speed(config):
         core = SeikoRetargetingCore(config=config)

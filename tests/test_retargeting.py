@@ -3,9 +3,7 @@ import numpy as np
 import pytest
 
 from seiko_drake.contact_cones import ContactConeParams, contact_rows
-from seiko_drake.retargeting import (
-    EFFECTORS, RetargetingCommand, RetargetingConfig, SeikoRetargetingCore,
-)
+from seiko_drake.retargeting import RetargetingCommand, RetargetingConfig, SeikoRetargetingCore
 
 LF, RF, LH, RH = range(4)
 
@@ -24,15 +22,16 @@ def check_limits(core, s, info, tol=1e-6):
     assert np.all(np.abs(uJ) <= core.u_max * (1 + 1e-9))
     assert np.all(np.abs(s.tau) <= core.tau_max + tol), np.max(np.abs(s.tau) / core.tau_max)
     assert np.all(np.abs(s.w) <= core.rate_limit * (1 + 1e-9))
-    for k in range(4):
-        if s.enabled[k] < 0.5:
-            assert np.all(s.lam[core.w_slices[k]] == 0.0)
+    for slot in core.layout:
+        k = slot.index
+        if not s.enabled[k]:
+            assert np.all(s.lam[slot.wrench] == 0.0)
             continue
         params = ContactConeParams(mu=c.mu, cop_x=c.cop_x, cop_y=c.cop_y,
                                    f_min=float(s.f_min[k]), f_max=float(core.f_max[k]))
-        rows = contact_rows("plane" if core.is_plane[k] else "point", params)
-        margins = rows.margins(s.lam[core.w_slices[k]])
-        assert np.all(margins >= -tol), (EFFECTORS[k], margins.min())
+        rows = contact_rows(slot.kind, params)
+        margins = rows.margins(s.lam[slot.wrench])
+        assert np.all(margins >= -tol), (slot.name, margins.min())
     # Base rows of the equilibrium (9g) at the new state.
     assert np.max(np.abs(info.base_residual)) <= 1e-6
     assert np.all(np.isfinite(s.q)) and np.all(np.isfinite(s.lam))
@@ -130,7 +129,7 @@ def test_disabling_a_foot_transfers_its_load_at_the_rate_limit():
     # It unloaded close to the limit on average: load / 60 N/s is the minimum time, plus
     # 60 / a for the acceleration and the braking.
     assert removed_at * dt < normal[0] / 60.0 + 60.0 / a + 0.5
-    assert s.enabled[RF] == 0.0 and np.all(s.lam[core.w_slices[RF]] == 0.0)
+    assert s.enabled[RF] == 0.0 and np.all(s.lam[core.layout.slot(RF).wrench] == 0.0)
     # The load went to the left foot and the right hand.
     weight = core.model.total_mass * 9.81
     assert s.lam[5] > 0.7 * weight and s.lam[17] > 10.0
@@ -246,21 +245,21 @@ def test_pushing_a_hand_keeps_its_tangential_force():
     core = SeikoRetargetingCore()
     s = core.initial_state(contacts=("left_foot", "right_foot", "right_hand"))
     s.ramp[0] = 1.0
-    f0 = s.lam[core.w_slices[RH]].copy()
+    f0 = s.lam[core.layout.slot(RH).wrench].copy()
     assert np.linalg.norm(f0[:2]) > 1.0
     cmd = RetargetingCommand.zero()
     cmd.push[RH] = 1.0
     s, _ = run(core, s, lambda i: cmd, 500)
     assert s.pushing[RH] == 1.0
-    np.testing.assert_allclose(s.lam[core.w_slices[RH]][:2], f0[:2], atol=0.05)
+    np.testing.assert_allclose(s.lam[core.layout.slot(RH).wrench][:2], f0[:2], atol=0.05)
 
 
 def test_non_finite_command_is_refused_and_changes_nothing(core):
-    from seiko_drake.errors import ConfigError
+    from seiko_drake.errors import InputError
     s = core.initial_state()
     cmd = RetargetingCommand.zero()
     cmd.velocity[LH, 3] = np.nan
-    with pytest.raises(ConfigError, match="velocity"):
+    with pytest.raises(InputError, match="velocity"):
         core.step(s, cmd)
     s2, info = core.step(s, RetargetingCommand.zero())
     assert info.success and np.all(np.isfinite(s2.command))

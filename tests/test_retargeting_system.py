@@ -5,7 +5,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from seiko_drake.systems.retargeting import DIAGNOSTICS_NAMES, SeikoRetargeting
+from seiko_drake.systems.retargeting import SeikoRetargeting
 
 
 @pytest.fixture(scope="module")
@@ -24,7 +24,7 @@ def test_structure(dut):
                for i in range(dut.num_output_ports())}
     assert outputs == {"q_d": 32, "theta_d": n, "theta_d_rate": n, "lambda_d": 18,
                        "lambda_d_rate": 18, "tau_d": n, "contact_state": 12,
-                       "desired_state": 2 * n, "diagnostics": len(DIAGNOSTICS_NAMES)}
+                       "desired_state": 2 * n, "diagnostics": len(dut.diagnostics_names)}
     attr = dut.GetUniquePeriodicDiscreteUpdateAttribute()
     assert attr.period_sec() == pytest.approx(0.002) and attr.offset_sec() == 0.0
     # Outputs come from the state only (no direct feedthrough: a one-tick delay).
@@ -40,9 +40,9 @@ def test_unconnected_inputs_hold_the_initial_posture(dut):
     for _ in range(5):
         ctx.SetDiscreteState(dut.EvalUniquePeriodicDiscreteUpdate(ctx))
     d = dut.GetOutputPort("diagnostics").Eval(ctx)
-    assert d[DIAGNOSTICS_NAMES.index("qp_num_solves")] == 5
-    assert d[DIAGNOSTICS_NAMES.index("qp_num_failures")] == 0
-    assert d[DIAGNOSTICS_NAMES.index("base_residual_norm")] < 1e-6
+    assert d[dut.diagnostics_names.index("qp_num_solves")] == 5
+    assert d[dut.diagnostics_names.index("qp_num_failures")] == 0
+    assert d[dut.diagnostics_names.index("base_residual_norm")] < 1e-6
     cs = dut.GetOutputPort("contact_state").Eval(ctx)
     np.testing.assert_array_equal(cs[:4], [1, 1, 0, 0])
 

@@ -4,10 +4,13 @@ import pytest
 from pydrake.multibody.tree import BodyIndex
 
 from seiko_drake.errors import ConfigError
+from seiko_drake.layout import default_layout
 from seiko_drake.timeline import (
-    EFFECTORS, NORMAL_INDEX, CommandTimeline, Contact, ExternalPush, Push, PushTo, Velocity,
-    timeline_end, validate_timeline,
+    CommandTimeline, Contact, ExternalPush, Push, PushTo, Velocity, timeline_end,
+    validate_timeline,
 )
+
+NORMAL_INDEX = tuple(default_layout().normal_index)
 
 
 def _outputs(system, t, lambda_d=None):
@@ -21,9 +24,11 @@ def _outputs(system, t, lambda_d=None):
     return out
 
 
-def test_effector_order_matches_the_pipeline():
-    from seiko_drake.retargeting import EFFECTORS as RT_EFFECTORS
-    assert tuple(EFFECTORS) == tuple(RT_EFFECTORS)
+def test_timeline_ports_follow_the_robot_layout():
+    system = CommandTimeline([])
+    assert system.layout == default_layout()
+    assert system.GetOutputPort("velocity_command").size() == 6 * 4
+    assert system.GetInputPort("lambda_d").size() == 18
     assert NORMAL_INDEX == (5, 11, 14, 17)
 
 

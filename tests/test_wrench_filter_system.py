@@ -17,11 +17,18 @@ ALPHA = lowpass_alpha(0.2, DT)
 ALPHA_D = lowpass_alpha(WrenchFilterConfig().derivative_cutoff_hz, DT)
 
 
+def input_port(sys, name):
+    """The typed getter of an input port (per-effector ones take the effector)."""
+    if name.startswith("wrench_"):
+        return sys.get_input_port_wrench(name[len("wrench_"):])
+    return getattr(sys, f"get_input_port_{name}")()
+
+
 def fix_wrenches(sys, ctx, lam):
     lam = np.asarray(lam, float)
     i = 0
     for name, m in SIZES.items():
-        getattr(sys, f"get_input_port_{name}")().FixValue(ctx, lam[i:i + m])
+        input_port(sys, name).FixValue(ctx, lam[i:i + m])
         i += m
 
 
@@ -42,7 +49,7 @@ def test_structure():
     inputs = dict(SIZES, controller_wrench_rate=18, enabled=4, controller_integrating=1)
     assert sys.num_input_ports() == len(inputs)
     for i, (name, size) in enumerate(inputs.items()):
-        port = getattr(sys, f"get_input_port_{name}")()
+        port = input_port(sys, name)
         assert port.get_name() == name and port.size() == size
         assert port.get_index() == sys.get_input_port(i).get_index()
     assert sys.num_output_ports() == 2
@@ -135,7 +142,7 @@ def test_simulator_ramp_tracking_rate_and_no_nan():
         traj = PiecewisePolynomial.FirstOrderHold(
             [0.0, 10.0], np.vstack([lam0[i:i + m], lam0[i:i + m] + 10.0 * slope[i:i + m]]).T)
         src = builder.AddSystem(TrajectorySource(traj))
-        builder.Connect(src.get_output_port(), getattr(filt, f"get_input_port_{name}")())
+        builder.Connect(src.get_output_port(), input_port(filt, name))
         i += m
     w = builder.AddSystem(ConstantVectorSource(slope))
     builder.Connect(w.get_output_port(), filt.get_input_port_controller_wrench_rate())

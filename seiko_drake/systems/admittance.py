@@ -5,12 +5,8 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from seiko_drake.errors import ConfigError
-from seiko_drake.filters import (
-    EFFECTOR_NAMES,
-    WRENCH_SIZES,
-    AdmittanceConfig,
-    admittance_velocity,
-)
+from seiko_drake.filters import AdmittanceConfig, admittance_velocity
+from seiko_drake.layout import EffectorLayout, default_layout
 
 
 class EffectorAdmittance(LeafSystem):
@@ -32,11 +28,12 @@ class EffectorAdmittance(LeafSystem):
     rotated to world** (seiko-reference §5: "rotated to world with the read model"):
     feet 6 = [R_WS τ_S; R_WS f_S] (about the sole origin), hands 3 = C f_C. Doing the
     rotation upstream keeps this system free of frame bookkeeping (the read model
-    owns R_WS and C). ``enabled`` (4, > 0.5 = in contact); when unconnected all
-    effectors count as enabled, so the output is zero (no spurious motion).
+    owns R_WS and C). ``enabled`` (ne, > 0.5 = in contact); when unconnected all
+    effectors count as enabled, so the output is zero (no spurious motion). One
+    ``wrench_<effector>_W`` input per effector of the layout (the ports above are Talos').
 
-    Output ``admittance_velocity`` (24) = 4 × [ω; v] in world, stacked
-    [left_foot, right_foot, left_hand, right_hand]; per channel (eq. (14)):
+    Output ``admittance_velocity`` (6 ne) = ne × [ω; v] in world, in layout order; per
+    channel (eq. (14)):
     g·(‖x‖ − d)·x̂ above the deadband d, else 0, norm clamped (hands: force only,
     10 N, 0.003 m/(N·s), 0.1 m/s; feet: force 50 N, 0.0005, 0.01 m/s and torque
     3 N·m, 0.05, 0.1 rad/s, §1). Zero for enabled effectors.
@@ -46,36 +43,33 @@ class EffectorAdmittance(LeafSystem):
     after it if a sampled signal is wanted.
     """
 
-    def __init__(self, *, config: AdmittanceConfig | None = None):
+    def __init__(self, *, config: AdmittanceConfig | None = None,
+                 layout: EffectorLayout | None = None):
         super().__init__()
+        self._layout = layout = default_layout() if layout is None else layout
         config = AdmittanceConfig() if config is None else config
         if not isinstance(config, AdmittanceConfig):
             raise ConfigError(
                 f"config must be an AdmittanceConfig (got {type(config).__name__})")
         self._config = config
         self._wrench_ports = [
-            self.DeclareVectorInputPort(f"wrench_{name}_W", size)
-            for name, size in zip(EFFECTOR_NAMES, WRENCH_SIZES)]
-        self._enabled_port = self.DeclareVectorInputPort("enabled", len(EFFECTOR_NAMES))
+            self.DeclareVectorInputPort(f"wrench_{slot.name}_W", slot.size) for slot in layout]
+        self._enabled_port = self.DeclareVectorInputPort("enabled", layout.count)
         self._velocity_port = self.DeclareVectorOutputPort(
-            "admittance_velocity", BasicVector(6 * len(EFFECTOR_NAMES)), self._calc,
+            "admittance_velocity", BasicVector(6 * layout.count), self._calc,
             prerequisites_of_calc={self.all_input_ports_ticket()})
 
     @property
     def config(self) -> AdmittanceConfig:
         return self._config
 
-    def get_input_port_wrench_left_foot_W(self):
-        return self._wrench_ports[0]
+    @property
+    def layout(self) -> EffectorLayout:
+        return self._layout
 
-    def get_input_port_wrench_right_foot_W(self):
-        return self._wrench_ports[1]
-
-    def get_input_port_wrench_left_hand_W(self):
-        return self._wrench_ports[2]
-
-    def get_input_port_wrench_right_hand_W(self):
-        return self._wrench_ports[3]
+    def get_input_port_wrench_W(self, effector: str):
+        """The world-frame measured wrench input of ``effector``."""
+        return self._wrench_ports[self._layout.index(effector)]
 
     def get_input_port_enabled(self):
         return self._enabled_port
@@ -87,8 +81,8 @@ class EffectorAdmittance(LeafSystem):
         if self._enabled_port.HasValue(context):
             enabled = np.asarray(self._enabled_port.Eval(context)) > 0.5
         else:
-            enabled = np.ones(len(EFFECTOR_NAMES), dtype=bool)
-        out = np.zeros(6 * len(EFFECTOR_NAMES))
+            enabled = np.ones(self._layout.count, dtype=bool)
+        out = np.zeros(6 * self._layout.count)
         for i, port in enumerate(self._wrench_ports):
             if not enabled[i]:  # free effector only (§5); enabled ports are not read
                 out[6 * i:6 * i + 6] = admittance_velocity(port.Eval(context), self._config)

@@ -1,4 +1,4 @@
-"""SEIKO Controller as a Drake LeafSystem (paper QP (11); seiko-reference §6)."""
+"""SEIKO Controller as a Drake LeafSystem (paper QP (11), Sec. IV)."""
 from __future__ import annotations
 
 import numpy as np
@@ -38,18 +38,19 @@ class SeikoController(LeafSystem):
         - integrating
         - diagnostics
 
-    Inputs: the Retargeting's q_d (nq), theta_d_rate (n), lambda_d and lambda_d_rate (18),
-    contact_state (12); the complementary filter's lambda_filtered and lambda_read_rate
-    (18, eq. (13)); the measured joint torques (n).
+    Inputs: the Retargeting's q_d (nq), theta_d_rate (n), lambda_d and lambda_d_rate (m,
+    the stacked wrench of the effector layout), contact_state (3 ne); the complementary
+    filter's lambda_filtered and lambda_read_rate (m, eq. (13)); the measured joint
+    torques (n).
 
-    Control law (seiko-reference §6): feedback (10) -> effort rates; adaptive torque
+    Control law (paper Sec. IV, docs/algorithm.md#controller): feedback (10) -> effort rates; adaptive torque
     limits (12); QP (11) on the flexible model (eq. (5), + S K S^T); offset rate from (7).
 
     Outputs: ``desired_state`` (2n) = [theta_cmd; theta_cmd rate] for the plant's PD
-    servos, theta_cmd = theta_d + 0.006 theta_d_rate + crossfaded offset o; it reads
+    servos, theta_cmd = theta_d + lookahead_s theta_d_rate + crossfaded offset o; it reads
     theta_d from the q_d input (this tick's Retargeting output) and o from the state.
     ``lambda_flex``, ``tau_flex`` (the flexible model's prediction), ``wrench_rate`` (the
-    lambda_flex rate, w_prev of the complementary filter), ``enabled`` (4) and
+    lambda_flex rate, w_prev of the complementary filter), ``enabled`` (ne) and
     ``integrating`` (1) for the filter, ``diagnostics`` (:data:`DIAGNOSTICS_NAMES`).
 
     A failed QP holds the offset and the flex state and is counted on ``diagnostics``;
@@ -65,13 +66,15 @@ class SeikoController(LeafSystem):
         core = self._core
         m = core.model
         n, nq = m.n, m.nq
+        self.layout = lay = core.layout
+        ne, nw = lay.count, lay.wrench_size
         self._codec = core.codec
         x0 = np.zeros(self._codec.size)   # "initialized" = 0: reset on the first tick
         self._state_index = self.DeclareDiscreteState(BasicVector(x0))
         self.DeclarePeriodicDiscreteUpdateEvent(core.config.dt, 0.0, self._update)
         self._ports = {name: self.DeclareVectorInputPort(name, size) for name, size in (
-            ("q_d", nq), ("theta_d_rate", n), ("lambda_d", 18), ("lambda_d_rate", 18),
-            ("contact_state", 12), ("lambda_filtered", 18), ("lambda_read_rate", 18),
+            ("q_d", nq), ("theta_d_rate", n), ("lambda_d", nw), ("lambda_d_rate", nw),
+            ("contact_state", 3 * ne), ("lambda_filtered", nw), ("lambda_read_rate", nw),
             ("joint_torque", n))}
         sl = self._codec.slices
         state_only = {self.xd_ticket()}
@@ -86,10 +89,10 @@ class SeikoController(LeafSystem):
                 prerequisites_of_calc=state_only)
 
         integrating = 1.0 if core.config.enabled else 0.0
-        out("lambda_flex", 18, lambda x: x[sl["lam"]])
+        out("lambda_flex", nw, lambda x: x[sl["lam"]])
         out("tau_flex", n, lambda x: x[sl["tau_f"]])
-        out("wrench_rate", 18, lambda x: x[sl["w"]])
-        out("enabled", 4, lambda x: x[sl["enabled"]])
+        out("wrench_rate", nw, lambda x: x[sl["w"]])
+        out("enabled", ne, lambda x: x[sl["enabled"]])
         out("integrating", 1, lambda x: np.array(
             [integrating if x[sl["ticks"]][0] >= STARTUP_TICKS else 0.0]))
         out("diagnostics", len(DIAGNOSTICS_NAMES), self._diagnostics)
@@ -111,7 +114,8 @@ class SeikoController(LeafSystem):
         p = {name: port.Eval(context) for name, port in self._ports.items()}
         return ControllerInput(
             q_d=p["q_d"], theta_d_rate=p["theta_d_rate"], lambda_d=p["lambda_d"],
-            lambda_d_rate=p["lambda_d_rate"], enabled=p["contact_state"][:4],
+            lambda_d_rate=p["lambda_d_rate"],
+            enabled=p["contact_state"][:self.layout.count] > 0.5,
             lambda_read=p["lambda_filtered"], lambda_read_rate=p["lambda_read_rate"],
             tau_read=p["joint_torque"])
 
@@ -142,5 +146,5 @@ class SeikoController(LeafSystem):
         out[kDiagnosticsSize] = s.crossfade[0]
         out[kDiagnosticsSize + 1] = np.max(np.abs(s.o))
         out[kDiagnosticsSize + 2] = np.min(s.tau_max / self._core.tau_urdf) \
-            if s.initialized[0] > 0.5 else 1.0
+            if s.initialized[0] else 1.0
         return out

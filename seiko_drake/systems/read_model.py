@@ -1,11 +1,11 @@
-"""The "read" model (seiko-reference §0, §6.11): raw sensor readings -> contact wrenches.
+"""The "read" model: raw sensor readings -> contact wrenches (docs/algorithm.md#read-model).
 
 The F/T sensors give [torque; force] at each effector frame, in that frame. SEIKO wants
 plane-contact wrenches in the sole frame (unchanged) and point-contact forces in the fixed
 contact frame C (f_C = R_WC^T R_WE f_E), plus world-frame wrenches for the admittance of
 free effectors. The effector rotations come from a model posed with the *measured* joint
 angles, its floating base placed so that the support sole (left if enabled, else right)
-coincides with that sole in the goal model q_d (seiko-reference §8, "read model").
+coincides with that sole in the goal model q_d.
 """
 from __future__ import annotations
 
@@ -14,8 +14,9 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from seiko_drake import se3
+from seiko_drake.errors import ConfigError
+from seiko_drake.layout import EffectorLayout
 from seiko_drake.model import WholeBodyModel
-from seiko_drake.retargeting import EFFECTORS
 
 
 class ReadModel(LeafSystem):
@@ -42,10 +43,12 @@ class ReadModel(LeafSystem):
         - wrench_left_hand_W
         - wrench_right_hand_W
 
-    Inputs: measured joint angles (n), the Retargeting's q_d (nq) and contact_state (12),
-    the raw 6-D F/T readings of the four effectors. Outputs: feet [torque; force] in the
-    sole frame (6), hand forces in their contact frames (3), and the same in world
-    orientation (``_W``; feet: torque about the sole origin). Stateless.
+    One raw input and two outputs per effector of the layout (the ports above are
+    Talos'). Inputs: measured joint angles (n), the Retargeting's q_d (nq) and
+    contact_state (3 ne), the raw 6-D F/T readings of the effectors. Outputs: plane
+    contacts [torque; force] in the sole frame (6), point-contact forces in their contact
+    frames (3), and the same in world orientation (``_W``; planes: torque about the sole
+    origin). Stateless.
     """
 
     def __init__(self, *, model: WholeBodyModel | None = None):
@@ -55,20 +58,23 @@ class ReadModel(LeafSystem):
         # Only effector poses are needed (of q_d and of the read configuration): the
         # model's poses-only path (WholeBodyModel.effector_poses_at), no full
         # forward-kinematics pass.
-        self._eid = {e: m.effector_names.index(e) for e in EFFECTORS}
+        self.layout = lay = EffectorLayout.from_robot(m.robot)
+        if not lay.is_plane.any():
+            raise ConfigError("ReadModel: the robot needs a plane contact (a sole) to "
+                              "place the read model")
+        self._plane_ids = np.flatnonzero(lay.is_plane)
         self._q_port = self.DeclareVectorInputPort("joint_position", m.n)
         self._qd_port = self.DeclareVectorInputPort("q_d", m.nq)
-        self._cs_port = self.DeclareVectorInputPort("contact_state", 12)
-        self._raw = [self.DeclareVectorInputPort(f"wrench_{e}", 6) for e in EFFECTORS]
-        self._is_plane = [m.wrench_size(e) == 6 for e in EFFECTORS]
-        self._R_WC = [None if p else m.contact_frame_rotation(e)
-                      for e, p in zip(EFFECTORS, self._is_plane)]
-        # All eight outputs from one cached evaluation per tick (one poses-only
-        # kinematics pass, each input read once): [contact frames | world] x effectors.
-        sizes = [6 if p else 3 for p in self._is_plane]
-        starts = np.concatenate([[0], np.cumsum(sizes)])
-        self._slices = [slice(int(a), int(b)) for a, b in zip(starts[:-1], starts[1:])]
-        self._half = int(starts[-1])
+        self._cs_port = self.DeclareVectorInputPort("contact_state", 3 * lay.count)
+        self._raw = [self.DeclareVectorInputPort(f"wrench_{e}", 6) for e in lay.names]
+        self._is_plane = list(lay.is_plane)
+        self._R_WC = [None if slot.is_plane else m.contact_frame_rotation(slot.name)
+                      for slot in lay]
+        # All outputs from one cached evaluation per tick (one poses-only kinematics
+        # pass, each input read once): [contact frames | world] x effectors.
+        sizes = [slot.size for slot in lay]
+        self._slices = [slot.wrench for slot in lay]
+        self._half = lay.wrench_size
         self._cache = self.DeclareCacheEntry(
             description="read_wrenches",
             value_producer=ValueProducer(
@@ -76,7 +82,7 @@ class ReadModel(LeafSystem):
                 calc=self._calc_all),
             prerequisites_of_calc={p.ticket() for p in
                                    [self._q_port, self._qd_port, self._cs_port, *self._raw]})
-        for k, e in enumerate(EFFECTORS):
+        for k, e in enumerate(lay.names):
             for world, suffix in ((False, ""), (True, "_W")):
                 sl = self._slices[k]
                 if world:
@@ -86,13 +92,15 @@ class ReadModel(LeafSystem):
                     lambda ctx, out, sl=sl: out.SetFromVector(self._cache.Eval(ctx).get_value()[sl]),
                     prerequisites_of_calc={self._cache.ticket()})
 
-    @staticmethod
-    def support(enabled) -> str:
-        return "left_foot" if enabled[0] > 0.5 or enabled[1] < 0.5 else "right_foot"
+    def support(self, enabled) -> str:
+        """The support sole: the first enabled plane contact (the first plane contact
+        when none is enabled)."""
+        on = [k for k in self._plane_ids if enabled[k]]
+        return self.layout.names[on[0] if on else self._plane_ids[0]]
 
     def read_configuration(self, theta, q_d, enabled) -> np.ndarray:
         """q_read: measured joints, base placed so the support sole is where it is in q_d."""
-        m, support = self._model, self._eid[self.support(enabled)]
+        m, support = self._model, self.layout.index(self.support(enabled))
         R_goal, p_goal = m.effector_poses_at(q_d)
         R_WS, p_WS = R_goal[support], p_goal[support]
         q = np.array(q_d, dtype=float)
@@ -108,21 +116,21 @@ class ReadModel(LeafSystem):
     def _read_rotations(self, theta, q_d, enabled) -> np.ndarray:
         """R_WE of the effectors in the read model from two poses-only evaluations (of
         q_d for the support sole, of the measured joints on q_d's base)."""
-        m, support = self._model, self._eid[self.support(enabled)]
+        m, support = self._model, self.layout.index(self.support(enabled))
         R_goal, _ = m.effector_poses_at(q_d)
         q = np.array(q_d, dtype=float)
         q[m.q_index] = theta
         R_read, _ = m.effector_poses_at(q)
         R_c = R_goal[support] @ R_read[support].T
-        return R_c @ R_read[[self._eid[e] for e in EFFECTORS]]
+        return R_c @ R_read
 
     def _calc_all(self, ctx, value) -> None:
         theta = self._q_port.Eval(ctx)
         q_d = self._qd_port.Eval(ctx)
-        enabled = self._cs_port.Eval(ctx)[:4]
+        enabled = self._cs_port.Eval(ctx)[:self.layout.count] > 0.5
         R = self._read_rotations(theta, q_d, enabled)
         out = np.empty(2 * self._half)
-        for k in range(len(EFFECTORS)):
+        for k in range(self.layout.count):
             raw = self._raw[k].Eval(ctx)
             sl, h = self._slices[k], self._half
             R_WE = R[k]

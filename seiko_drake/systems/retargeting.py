@@ -9,26 +9,24 @@ from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 from seiko_drake import se3
 from seiko_drake.model import WholeBodyModel
 from seiko_drake.qp import kDiagnosticsNames, kDiagnosticsSize
+from seiko_drake.errors import InputError
+from seiko_drake.layout import EffectorLayout
 from seiko_drake.retargeting import (
-    EFFECTORS, RetargetingCommand, RetargetingConfig, SeikoRetargetingCore,
+    RetargetingCommand, RetargetingConfig, SeikoRetargetingCore,
 )
 
-_ZERO24 = np.zeros(24)
-_ZERO4 = np.zeros(4)
-_NO_REQUEST = np.full(4, -1.0)
-for _default in (_ZERO24, _ZERO4, _NO_REQUEST):
-    _default.flags.writeable = False
 
-#: Layout of the ``diagnostics`` output port.
-DIAGNOSTICS_NAMES = tuple(f"qp_{name}" for name in kDiagnosticsNames) + (
-    # the state
-    "startup_ramp",
-    "base_residual_norm",      # after the post-solve projection (~1e-12 N)
-    "base_projection_norm",    # |dlambda| that projection applied (the QP's 2nd-order error)
-    # 1.0 while a requested contact removal cannot complete (the robot cannot balance
-    # without that contact), per effector in EFFECTORS order
-    "stalled_left_foot", "stalled_right_foot", "stalled_left_hand", "stalled_right_hand",
-)
+def diagnostics_names(layout: EffectorLayout) -> tuple[str, ...]:
+    """Layout of the ``diagnostics`` output port."""
+    return tuple(f"qp_{name}" for name in kDiagnosticsNames) + (
+        # the state
+        "startup_ramp",
+        "base_residual_norm",      # after the post-solve projection (~1e-12 N)
+        "base_projection_norm",    # |dlambda| that projection applied (2nd-order error)
+    ) + tuple(
+        # 1.0 while a requested contact removal cannot complete (the robot cannot
+        # balance without that contact), per effector in layout order
+        f"stalled_{name}" for name in layout.names)
 
 
 class SeikoRetargeting(LeafSystem):
@@ -56,23 +54,24 @@ class SeikoRetargeting(LeafSystem):
         - desired_state
         - diagnostics
 
-    Inputs (effectors in the order left_foot, right_foot, left_hand, right_hand; world
-    frame of the Retargeting model, whose origin is the initial left sole):
+    Inputs (ne effectors in the order of the robot's effector layout, e.g. left_foot,
+    right_foot, left_hand, right_hand for Talos; world frame of the Retargeting model,
+    whose origin is the initial support sole). Flags are 0.0 / 1.0 (> 0.5 = true):
 
-    - ``velocity_command`` (24): per effector twist [w; v] (hands may leave w = 0);
-    - ``admittance_velocity`` (24): added for free effectors (EffectorAdmittance);
-    - ``pose_command`` (28): per effector [qw qx qy qz x y z], used where
-      ``pose_command_active`` (4) > 0.5;
-    - ``contact_desired`` (4): 1 = enable, 0 = disable, -1 (or unconnected) = no request;
-    - ``push_mode`` (4): > 0.5 = pushing mode; ``push_force_rate`` (4): N/s.
+    - ``velocity_command`` (6 ne): per effector twist [w; v] (hands may leave w = 0);
+    - ``admittance_velocity`` (6 ne): added for free effectors (EffectorAdmittance);
+    - ``pose_command`` (7 ne): per effector [qw qx qy qz x y z], used where
+      ``pose_command_active`` (ne) is set;
+    - ``contact_desired`` (ne): 1 = enable, 0 = disable, -1 (or unconnected) = no request;
+    - ``push_mode`` (ne): pushing-mode flags; ``push_force_rate`` (ne): N/s.
 
     Outputs (from the discrete state: no direct feedthrough, one-tick delay like
     hardware): ``q_d`` (nq, Drake order), ``theta_d`` and ``theta_d_rate`` (n),
-    ``lambda_d`` and ``lambda_d_rate`` (18, stacked [6, 6, 3, 3], feet in the sole frame,
-    hands in their fixed contact frames), ``tau_d`` (n), ``contact_state`` (12: enabled,
-    disabling, pushing per effector), ``desired_state`` (2n: the look-ahead joint command
-    theta_d + 0.006 theta_d_rate and its rate, the open-loop servo command) and
-    ``diagnostics`` (:data:`DIAGNOSTICS_NAMES`).
+    ``lambda_d`` and ``lambda_d_rate`` (m, the stacked wrench of the layout, feet in the
+    sole frame, hands in their contact frames), ``tau_d`` (n), ``contact_state`` (3 ne:
+    enabled, disabling, pushing per effector), ``desired_state`` (2n: the look-ahead
+    joint command theta_d + lookahead_s theta_d_rate and its rate, the open-loop servo
+    command) and ``diagnostics`` (:func:`diagnostics_names`).
 
     A failed QP holds the state (zero rates), is counted on ``diagnostics`` and never
     produces NaN. The system is double-only (it solves a QP).
@@ -80,12 +79,20 @@ class SeikoRetargeting(LeafSystem):
 
     def __init__(self, *, model: WholeBodyModel | None = None,
                  config: RetargetingConfig | None = None,
-                 initial_contacts=("left_foot", "right_foot"), initial_theta=None):
+                 initial_contacts=None, initial_theta=None):
         super().__init__()
         self._core = SeikoRetargetingCore(model, config)
         core = self._core
         m = core.model
+        self.layout = lay = core.layout
+        ne, nw = lay.count, lay.wrench_size
         self._n, self._nq = m.n, m.nq
+        self._diagnostics_names = diagnostics_names(lay)
+        self._zero_twists = np.zeros(6 * ne)
+        self._zero_flags = np.zeros(ne)
+        self._no_request = np.full(ne, -1.0)
+        for default in (self._zero_twists, self._zero_flags, self._no_request):
+            default.flags.writeable = False
         s0 = core.initial_state(initial_theta, initial_contacts)
         self._codec = core.codec
         self._state_index = self.DeclareDiscreteState(BasicVector(self._codec.pack(s0)))
@@ -93,13 +100,13 @@ class SeikoRetargeting(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(dt, 0.0, self._update)
 
         self._in = {
-            "velocity_command": self.DeclareVectorInputPort("velocity_command", 24),
-            "admittance_velocity": self.DeclareVectorInputPort("admittance_velocity", 24),
-            "pose_command": self.DeclareVectorInputPort("pose_command", 28),
-            "pose_command_active": self.DeclareVectorInputPort("pose_command_active", 4),
-            "contact_desired": self.DeclareVectorInputPort("contact_desired", 4),
-            "push_mode": self.DeclareVectorInputPort("push_mode", 4),
-            "push_force_rate": self.DeclareVectorInputPort("push_force_rate", 4),
+            "velocity_command": self.DeclareVectorInputPort("velocity_command", 6 * ne),
+            "admittance_velocity": self.DeclareVectorInputPort("admittance_velocity", 6 * ne),
+            "pose_command": self.DeclareVectorInputPort("pose_command", 7 * ne),
+            "pose_command_active": self.DeclareVectorInputPort("pose_command_active", ne),
+            "contact_desired": self.DeclareVectorInputPort("contact_desired", ne),
+            "push_mode": self.DeclareVectorInputPort("push_mode", ne),
+            "push_force_rate": self.DeclareVectorInputPort("push_force_rate", ne),
         }
         state_only = {self.xd_ticket()}
         sl = self._codec.slices
@@ -114,19 +121,24 @@ class SeikoRetargeting(LeafSystem):
         out("q_d", m.nq, lambda x: x[sl["q"]])
         out("theta_d", m.n, lambda x: x[sl["q"]][q_index])
         out("theta_d_rate", m.n, lambda x: x[sl["u"]][vJ])
-        out("lambda_d", 18, lambda x: x[sl["lam"]])
-        out("lambda_d_rate", 18, lambda x: x[sl["w"]])
+        out("lambda_d", nw, lambda x: x[sl["lam"]])
+        out("lambda_d_rate", nw, lambda x: x[sl["w"]])
         out("tau_d", m.n, lambda x: x[sl["tau"]])
-        out("contact_state", 12, lambda x: np.concatenate(
+        out("contact_state", 3 * ne, lambda x: np.concatenate(
             [x[sl["enabled"]], x[sl["disabling"]], x[sl["pushing"]]]))
         out("desired_state", 2 * m.n, lambda x: np.concatenate(
             [x[sl["q"]][q_index] + look * x[sl["u"]][vJ], x[sl["u"]][vJ]]))
-        out("diagnostics", len(DIAGNOSTICS_NAMES), self._diagnostics)
+        out("diagnostics", len(self._diagnostics_names), self._diagnostics)
 
     # -- accessors ---------------------------------------------------------------------
     @property
     def core(self) -> SeikoRetargetingCore:
         return self._core
+
+    @property
+    def diagnostics_names(self) -> tuple[str, ...]:
+        """Names of the ``diagnostics`` output port's entries."""
+        return self._diagnostics_names
 
     def get_input_port_velocity_command(self):
         return self._in["velocity_command"]
@@ -162,32 +174,33 @@ class SeikoRetargeting(LeafSystem):
         return port.Eval(context) if port.HasValue(context) else default
 
     def _command(self, context) -> RetargetingCommand:
-        velocity = self._read(context, "velocity_command", _ZERO24).reshape(4, 6)
-        admittance = self._read(context, "admittance_velocity", _ZERO24).reshape(4, 6)
-        active = self._read(context, "pose_command_active", _ZERO4)
+        ne = self.layout.count
+        velocity = self._read(context, "velocity_command", self._zero_twists).reshape(ne, 6)
+        admittance = self._read(context, "admittance_velocity",
+                                self._zero_twists).reshape(ne, 6)
+        active = self._read(context, "pose_command_active", self._zero_flags) > 0.5
         if not self._in["pose_command"].HasValue(context):
-            active = _ZERO4   # no pose to follow
-        pose = np.tile(np.eye(4), (4, 1, 1))
-        if (active > 0.5).any():
-            poses = self._read(context, "pose_command", np.zeros(28)).reshape(4, 7)
-            for k in range(4):
-                if active[k] > 0.5:
-                    pose[k, :3, :3] = se3.quat_to_rotation(poses[k, :4])
-                    pose[k, :3, 3] = poses[k, 4:]
-        desired = self._read(context, "contact_desired", _NO_REQUEST)
-        push_rate = self._read(context, "push_force_rate", _ZERO4)
+            active[:] = False   # no pose to follow
+        pose = np.tile(np.eye(4), (ne, 1, 1))
+        if active.any():
+            poses = self._read(context, "pose_command", np.zeros(7 * ne)).reshape(ne, 7)
+            for k in np.flatnonzero(active):
+                pose[k, :3, :3] = se3.quat_to_rotation(poses[k, :4])
+                pose[k, :3, 3] = poses[k, 4:]
+        desired = self._read(context, "contact_desired", self._no_request)
+        push_rate = self._read(context, "push_force_rate", self._zero_flags)
         for name, v in (("velocity_command", velocity), ("push_force_rate", push_rate),
                         ("admittance_velocity", admittance)):
             # (one sum is finite iff every entry is, barring an overflow)
             if not math.isfinite(v.sum()) and not np.isfinite(v).all():
-                raise ValueError(f"SeikoRetargeting: input {name!r} is not finite: {v!r}")
+                raise InputError(f"SeikoRetargeting: input {name!r} is not finite: {v!r}")
         # (fresh arrays throughout: the command never aliases the defaults above)
         return RetargetingCommand(
             velocity=velocity.copy(), admittance=admittance.copy(), pose=pose,
-            pose_active=np.array(active, dtype=float),
+            pose_active=active,
             contact_desired=np.where(desired > 0.5, 1.0,
                                      np.where(desired > -0.5, 0.0, np.nan)),
-            push=np.array(self._read(context, "push_mode", _ZERO4), dtype=float),
+            push=self._read(context, "push_mode", self._zero_flags) > 0.5,
             push_rate=np.array(push_rate, dtype=float))
 
     def _update(self, context, discrete_state):
@@ -200,7 +213,7 @@ class SeikoRetargeting(LeafSystem):
     def _diagnostics(self, x) -> np.ndarray:
         s = self._codec.unpack(x)
         core = self._core
-        out = np.zeros(len(DIAGNOSTICS_NAMES))
+        out = np.zeros(len(self._diagnostics_names))
         out[:kDiagnosticsSize] = s.diagnostics
         out[kDiagnosticsSize] = s.ramp[0]
         out[kDiagnosticsSize + 1] = np.linalg.norm(core._base_residual(s))

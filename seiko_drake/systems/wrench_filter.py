@@ -1,6 +1,6 @@
 """Measured-wrench estimator: complementary filter (paper eq. (13)) and derivative.
 
-seiko-reference §6.9. Pure numerics live in :mod:`seiko_drake.filters`.
+docs/algorithm.md#complementary-filter. Pure numerics live in :mod:`seiko_drake.filters`.
 """
 from __future__ import annotations
 
@@ -9,14 +9,12 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from seiko_drake.errors import ConfigError
 from seiko_drake.filters import (
-    EFFECTOR_NAMES,
-    STACKED_WRENCH_SIZE,
-    WRENCH_SIZES,
     WrenchDerivative,
     WrenchFilterConfig,
     complementary_step,
     lowpass_alpha,
 )
+from seiko_drake.layout import EffectorLayout, default_layout
 
 
 class ComplementaryWrenchFilter(LeafSystem):
@@ -37,11 +35,12 @@ class ComplementaryWrenchFilter(LeafSystem):
         - lambda_filtered
         - lambda_read_rate
 
-    Inputs: raw measured wrenches λ_read (feet: 6 = [torque; force] in the sole frame;
-    hands: 3 = force in the fixed contact frame C); the Controller's wrench-rate
-    solution w (18, stacked [left_foot, right_foot, left_hand, right_hand]; zero when
-    unconnected); ``enabled`` (4, > 0.5 = contact enabled; all enabled when
-    unconnected); ``controller_integrating`` (1, > 0.5 = true; true when unconnected).
+    One ``wrench_<effector>`` input per effector of the layout (the ports above are
+    Talos'). Inputs: raw measured wrenches λ_read (plane contacts: 6 = [torque; force] in
+    the sole frame; point contacts: 3 = force in the contact frame C); the Controller's
+    wrench-rate solution w (m, the layout's stacked wrench; zero when unconnected);
+    ``enabled`` (ne, > 0.5 = contact enabled; all enabled when unconnected);
+    ``controller_integrating`` (1, > 0.5 = true; true when unconnected).
 
     Every Δt = 0.002 s (periodic discrete update, seiko-reference §1):
 
@@ -50,11 +49,11 @@ class ComplementaryWrenchFilter(LeafSystem):
       §6.9). w is read as an input, so under Drake's discrete semantics it is the
       Controller's solution of the previous tick (w_prev) when the Controller is
       itself a 500 Hz discrete system.
-    * λ̇_read = 10 Hz low-pass of (λ(t) − λ(t−τ))/τ on the raw λ_read, τ ≈ 0.05 s
-      (ring buffer of 100 samples), for all four effectors (§6.9).
+    * λ̇_read = low-pass (``derivative_cutoff_hz``) of (λ(t) − λ(t−τ))/τ on the raw
+      λ_read, τ ≈ 0.05 s, for every effector (docs/algorithm.md#complementary-filter).
 
-    Outputs (from discrete state, no direct feedthrough): ``lambda_filtered`` λ̃ (18)
-    and ``lambda_read_rate`` λ̇_read (18), same stacked layout.
+    Outputs (from discrete state, no direct feedthrough): ``lambda_filtered`` λ̃ (m)
+    and ``lambda_read_rate`` λ̇_read (m), same stacked layout.
 
     Initialisation: the initialisation event sets λ̃ = λ_read (so the outputs are
     meaningful before the first tick) and empties the derivative buffer; the first
@@ -62,22 +61,23 @@ class ComplementaryWrenchFilter(LeafSystem):
     i.e. λ̃ is initialised to the first measured sample, then filtered.
     """
 
-    def __init__(self, *, config: WrenchFilterConfig | None = None):
+    def __init__(self, *, config: WrenchFilterConfig | None = None,
+                 layout: EffectorLayout | None = None):
         super().__init__()
+        self._layout = layout = default_layout() if layout is None else layout
         config = WrenchFilterConfig() if config is None else config
         if not isinstance(config, WrenchFilterConfig):
             raise ConfigError(
                 f"config must be a WrenchFilterConfig (got {type(config).__name__})")
         self._config = config
         self._alpha = lowpass_alpha(config.complementary_cutoff_hz, config.dt)
-        self._derivative = WrenchDerivative(STACKED_WRENCH_SIZE, config=config)
-        n = STACKED_WRENCH_SIZE
+        n = layout.wrench_size
+        self._derivative = WrenchDerivative(n, config=config)
 
         self._wrench_ports = [
-            self.DeclareVectorInputPort(f"wrench_{name}", size)
-            for name, size in zip(EFFECTOR_NAMES, WRENCH_SIZES)]
+            self.DeclareVectorInputPort(f"wrench_{slot.name}", slot.size) for slot in layout]
         self._rate_port = self.DeclareVectorInputPort("controller_wrench_rate", n)
-        self._enabled_port = self.DeclareVectorInputPort("enabled", len(EFFECTOR_NAMES))
+        self._enabled_port = self.DeclareVectorInputPort("enabled", layout.count)
         self._integrating_port = self.DeclareVectorInputPort("controller_integrating", 1)
 
         self._lambda_index = self.DeclareDiscreteState(n)
@@ -97,17 +97,13 @@ class ComplementaryWrenchFilter(LeafSystem):
     def config(self) -> WrenchFilterConfig:
         return self._config
 
-    def get_input_port_wrench_left_foot(self):
-        return self._wrench_ports[0]
+    @property
+    def layout(self) -> EffectorLayout:
+        return self._layout
 
-    def get_input_port_wrench_right_foot(self):
-        return self._wrench_ports[1]
-
-    def get_input_port_wrench_left_hand(self):
-        return self._wrench_ports[2]
-
-    def get_input_port_wrench_right_hand(self):
-        return self._wrench_ports[3]
+    def get_input_port_wrench(self, effector: str):
+        """The raw measured wrench input of ``effector``."""
+        return self._wrench_ports[self._layout.index(effector)]
 
     def get_input_port_controller_wrench_rate(self):
         return self._rate_port
@@ -132,11 +128,11 @@ class ComplementaryWrenchFilter(LeafSystem):
         if self._enabled_port.HasValue(context):
             enabled = np.asarray(self._enabled_port.Eval(context)) > 0.5
         else:
-            enabled = np.ones(len(EFFECTOR_NAMES), dtype=bool)
+            enabled = np.ones(self._layout.count, dtype=bool)
         integrating = True
         if self._integrating_port.HasValue(context):
             integrating = bool(self._integrating_port.Eval(context)[0] > 0.5)
-        return np.repeat(enabled & integrating, WRENCH_SIZES)
+        return self._layout.axes(enabled & integrating)
 
     def _initialize(self, context, discrete_state):
         discrete_state.set_value(self._lambda_index, self._read(context))
@@ -148,7 +144,7 @@ class ComplementaryWrenchFilter(LeafSystem):
         if self._rate_port.HasValue(context):
             w_prev = self._rate_port.Eval(context)
         else:
-            w_prev = np.zeros(STACKED_WRENCH_SIZE)
+            w_prev = np.zeros(self._layout.wrench_size)
         seeded = context.get_discrete_state(self._seeded_index).GetAtIndex(0) > 0.5
         if seeded:
             lam_tilde = complementary_step(

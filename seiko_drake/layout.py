@@ -1,0 +1,143 @@
+"""The effector layout: a robot's effectors, their contact kind, and where each one's
+wrench sits in the stacked wrench vectors (lambda_d, lambda_flex, lambda_read, ...).
+
+It is built from the robot description (models/<robot>.yaml, in its ``effectors``
+order), and it is the one place that knows how many effectors there are and what kind
+each is: every other module takes the layout from here.
+
+A plane contact (a sole) carries a 6-D wrench ``[torque; force]`` in its effector frame;
+a point contact (a hand) a 3-D force in its contact frame (z = the surface normal into
+the robot). In both the normal force is the last entry of the effector's slice.
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+from collections.abc import Iterator, Sequence
+
+import numpy as np
+
+from seiko_drake.errors import ConfigError
+
+__all__ = ["PLANE", "POINT", "EffectorSlot", "EffectorLayout", "default_layout"]
+
+PLANE = "plane"
+POINT = "point"
+_WRENCH_SIZE = {PLANE: 6, POINT: 3}
+
+
+@dataclasses.dataclass(frozen=True)
+class EffectorSlot:
+    """One effector of the layout: its name, kind, index and wrench rows."""
+    name: str
+    kind: str        # PLANE or POINT
+    index: int       # position in the layout (per-effector arrays)
+    offset: int      # first row of its wrench in the stacked wrench
+
+    @property
+    def size(self) -> int:
+        """6 for a plane contact, 3 for a point contact."""
+        return _WRENCH_SIZE[self.kind]
+
+    @property
+    def is_plane(self) -> bool:
+        return self.kind == PLANE
+
+    @property
+    def wrench(self) -> slice:
+        """Rows of this effector's wrench in the stacked wrench."""
+        return slice(self.offset, self.offset + self.size)
+
+    @property
+    def normal(self) -> int:
+        """Row of this effector's normal force in the stacked wrench."""
+        return self.offset + self.size - 1
+
+
+class EffectorLayout:
+    """The ordered effectors of a robot and the stacked-wrench layout they imply.
+
+    >>> lay = EffectorLayout([("left_foot", "plane"), ("left_hand", "point")])
+    >>> lay.wrench_size, lay.slot("left_hand").wrench
+    (9, slice(6, 9, None))
+    """
+
+    def __init__(self, effectors: Sequence[tuple[str, str]]):
+        slots, offset = [], 0
+        for k, (name, kind) in enumerate(effectors):
+            if kind not in _WRENCH_SIZE:
+                raise ConfigError(f"effector {name!r}: kind {kind!r} is not "
+                                  f"{PLANE!r} or {POINT!r}")
+            slots.append(EffectorSlot(name, kind, k, offset))
+            offset += _WRENCH_SIZE[kind]
+        if not slots:
+            raise ConfigError("an effector layout needs at least one effector")
+        self.slots: tuple[EffectorSlot, ...] = tuple(slots)
+        self.names: tuple[str, ...] = tuple(s.name for s in slots)
+        if len(set(self.names)) != len(self.names):
+            raise ConfigError(f"duplicate effector names in {list(self.names)}")
+        self._index = {s.name: s.index for s in slots}
+        self.count: int = len(slots)
+        #: Size of the stacked wrench of all the effectors.
+        self.wrench_size: int = offset
+        self.sizes = np.array([s.size for s in slots], dtype=int)
+        self.offsets = np.array([s.offset for s in slots], dtype=int)
+        self.normal_index = np.array([s.normal for s in slots], dtype=int)
+        self.is_plane = np.array([s.is_plane for s in slots], dtype=bool)
+        for a in (self.sizes, self.offsets, self.normal_index, self.is_plane):
+            a.flags.writeable = False
+
+    @classmethod
+    def from_robot(cls, robot) -> EffectorLayout:
+        """The layout of a :class:`seiko_drake.robot.RobotDescription`."""
+        return cls([(e.name, e.type) for e in robot.effectors])
+
+    # ---- lookups ------------------------------------------------------------------
+    def index(self, name: str) -> int:
+        """Position of effector ``name``; a ConfigError lists the known names."""
+        try:
+            return self._index[name]
+        except (KeyError, TypeError):
+            raise ConfigError(f"unknown effector {name!r}; known: {list(self.names)}") \
+                from None
+
+    def slot(self, name_or_index: str | int) -> EffectorSlot:
+        if isinstance(name_or_index, str):
+            return self.slots[self.index(name_or_index)]
+        return self.slots[name_or_index]
+
+    def __iter__(self) -> Iterator[EffectorSlot]:
+        return iter(self.slots)
+
+    def __len__(self) -> int:
+        return self.count
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, EffectorLayout) and [
+            (s.name, s.kind) for s in self.slots] == [(s.name, s.kind) for s in other.slots]
+
+    def __hash__(self) -> int:
+        return hash(tuple((s.name, s.kind) for s in self.slots))
+
+    def __repr__(self) -> str:
+        return "EffectorLayout(" + ", ".join(f"{s.name}:{s.kind}" for s in self.slots) + ")"
+
+    # ---- vectors ------------------------------------------------------------------
+    def axes(self, flags) -> np.ndarray:
+        """Per-effector booleans spread over the stacked wrench's rows (bool array)."""
+        return np.repeat(np.asarray(flags, dtype=bool), self.sizes)
+
+    def split(self, stacked) -> list[np.ndarray]:
+        """The per-effector parts of a stacked wrench (views)."""
+        stacked = np.asarray(stacked)
+        return [stacked[s.wrench] for s in self.slots]
+
+    def plane_names(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self.slots if s.is_plane)
+
+
+@functools.lru_cache(maxsize=1)
+def default_layout() -> EffectorLayout:
+    """The layout of the default robot description (models/talos.yaml)."""
+    from seiko_drake.robot import load_robot_description
+    return EffectorLayout.from_robot(load_robot_description())
