@@ -109,7 +109,7 @@ def _renorm(R):
 @njit(cache=True)
 def bangbang_plan(p0, v0, target, v_max, a_max):
     """Minimum-time plan from (p0, v0) to (target, 0), |v| <= v_max, |a| <= a_max
-    (scalar; seiko-reference section 5 step 5): (s, D, u0, vc, t1, t2, t3, x1).
+    (scalar; docs/algorithm.md#command-processing step 4): (s, D, u0, vc, t1, t2, t3, x1).
 
     Works in "s-oriented" coordinates: s = +-1 is the direction of the cruise phase,
     chosen as the side of the target relative to the immediate-stop point

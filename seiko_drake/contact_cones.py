@@ -1,10 +1,10 @@
-"""Linearised contact-stability rows (seiko-reference §3.4, paper (9k)).
+"""Linearised contact-stability rows (paper (9k); docs/algorithm.md#contact-stability-rows).
 
 Form: every row is a ONE-SIDED inequality
 
     C lambda + c >= 0
 
-which is the inequality form of seiko-reference §2 (``A_in x + b_in >= 0``) and maps
+which is the one-sided inequality form of both QPs (docs/algorithm.md#qp-form-and-solvers) and maps
 directly onto a QP's linear inequality: Drake
 ``prog.AddLinearConstraint(C, -c, +inf, lambda_vars)`` (see :meth:`ConeRows.bounds`),
 or daqp/quadprog lower-bounded rows ``C lambda >= -c``. For a wrench rate w with
@@ -49,11 +49,12 @@ POINT_ROW_GROUPS: tuple[tuple[str, slice], ...] = (
 class ContactConeParams:
     """Contact-stability parameters of one contact.
 
-    Defaults are the Talos values of seiko-reference §1 (Retargeting effectors):
+    Defaults are the Talos values of the Retargeting (docs/algorithm.md#retargetingconfig):
     mu = 0.6 for all contacts; CoP half-box X = 0.04 m (sole x), Y = 0.03 m (sole y),
-    also used as X, Y in the yaw rows (§3.4); feet normal force 100..1000 N, hands
+    also used as X, Y in the yaw rows; feet normal force 100..1000 N, hands
     10..150 N (see :func:`foot_cone_params`, :func:`hand_cone_params`). Override f_min
-    with ``dataclasses.replace(params, f_min=0.0)`` (contact switching lowers it, §4).
+    with ``dataclasses.replace(params, f_min=0.0)`` (contact switching lowers it,
+    docs/algorithm.md#contact-switching).
     """
     mu: float = 0.6
     cop_x: float = 0.04
@@ -77,17 +78,18 @@ class ContactConeParams:
 
 
 def foot_cone_params(**overrides) -> ContactConeParams:
-    """Feet (plane contacts): mu 0.6, CoP 0.04 x 0.03 m, 100..1000 N (seiko-reference §1)."""
+    """Feet (plane contacts): mu 0.6, CoP 0.04 x 0.03 m, 100..1000 N
+    (docs/algorithm.md#retargetingconfig)."""
     return dataclasses.replace(ContactConeParams(f_min=100.0, f_max=1000.0), **overrides)
 
 
 def hand_cone_params(**overrides) -> ContactConeParams:
-    """Hands (point contacts): mu 0.6, 10..150 N (seiko-reference §1)."""
+    """Hands (point contacts): mu 0.6, 10..150 N (docs/algorithm.md#retargetingconfig)."""
     return dataclasses.replace(ContactConeParams(f_min=10.0, f_max=150.0), **overrides)
 
 
 def default_cone_params(contact_type: str, **overrides) -> ContactConeParams:
-    """§1 defaults for a "plane" (foot) or "point" (hand) contact."""
+    """The default parameters for a "plane" (foot) or "point" (hand) contact."""
     if contact_type == "plane":
         return foot_cone_params(**overrides)
     if contact_type == "point":
@@ -173,7 +175,8 @@ def point_contact_rows(params: ContactConeParams | None = None) -> ConeRows:
 
 
 def contact_rows(contact_type: str, params: ContactConeParams | None = None) -> ConeRows:
-    """Rows of one contact of type "plane" or "point" (params default to §1)."""
+    """Rows of one contact of type "plane" or "point" (params default to the Retargeting's
+    values)."""
     if contact_type == "plane":
         return plane_contact_rows(params)
     if contact_type == "point":

@@ -3,7 +3,7 @@
 :class:`WholeBodyModel` owns a continuous ``MultibodyPlant`` (time_step 0, no
 SceneGraph) built from the same :class:`~seiko_drake.robot.RobotDescription` as the
 simulated station, and computes the quantities both SEIKO QPs need
-(seiko-reference §3.1, §6.2, §7):
+(docs/algorithm.md#whole-body-model):
 
 - g(q), with the PAPER sign: ``M qdd + C + g = S tau + J^T lambda``
   (Drake's ``CalcGravityGeneralizedForces`` returns -g);
@@ -15,7 +15,7 @@ simulated station, and computes the quantities both SEIKO QPs need
   derivative ``D = d/dv [g(q) - sum_i J_i(q)^T lambda_i]`` with each lambda_i held
   fixed in its contact frame, in closed form (see :meth:`equilibrium_derivative`);
 - the flexible-equilibrium blocks T, t of paper eq. (5) and the command change of
-  paper eq. (7) (seiko-reference §6.2).
+  paper eq. (7) (docs/algorithm.md#flexible-equilibrium).
 
 Coordinates are Drake's: ``q = [qw qx qy qz x y z | joints]``, ``v = [w_W v_W | joints]``
 (both base velocities in world), with the controlled joints at the plant's positions
@@ -104,7 +104,7 @@ class ContactLayout:
 
 
 class WholeBodyModel:
-    """The controller's whole-body model of the robot (seiko-reference §2, §3.1, §6.2, §7).
+    """The controller's whole-body model of the robot (docs/algorithm.md#whole-body-model).
 
     Attributes (all in the description's joint order unless said otherwise):
         robot: the RobotDescription.
@@ -114,12 +114,13 @@ class WholeBodyModel:
             controlled joint.
         S: (nv, n) selection matrix; the generalized actuation is ``S @ tau``.
         K: (n,) joint stiffness (N m/rad). lower, upper: URDF limits.
-        reduced_lower, reduced_upper: the Retargeting's margin-reduced limits (§1).
+        reduced_lower, reduced_upper: the Retargeting's margin-reduced limits
+            (docs/algorithm.md#robot-model).
         effort, velocity_limit: URDF effort (N m) and velocity (rad/s) limits.
         effector_names: the effectors of the description.
         total_mass: kg. gravity_W: (3,) gravity acceleration in world.
         default_q: default posture, base placed so that left_sole_link is at the world
-            origin with identity orientation (§3.6).
+            origin with identity orientation (docs/algorithm.md#start-up).
     """
 
     def __init__(self, robot: RobotDescription | None = None, *, compiled: bool = True):
@@ -556,7 +557,7 @@ class WholeBodyModel:
 
     def default_configuration(self, support: str = "left_foot", theta=None) -> np.ndarray:
         """Default posture (or ``theta``), base placed so that the ``support`` effector
-        frame is at the world origin with identity orientation (§3.6)."""
+        frame is at the world origin with identity orientation (docs/algorithm.md#start-up)."""
         e = self._eid(support)
         theta = self.robot.default_posture if theta is None else \
             self._vec(theta, self.n, "theta")
@@ -751,8 +752,8 @@ class WholeBodyModel:
         return self._JW
 
     def contact_jacobian(self, name: str, q=None) -> np.ndarray:
-        """Contact Jacobian of an effector (§2): J such that J^T lambda is the generalized
-        force of its contact wrench lambda.
+        """Contact Jacobian of an effector (docs/algorithm.md#stacked-wrench-layout): J such
+        that J^T lambda is the generalized force of its contact wrench lambda.
 
         plane: (6, nv) body Jacobian of the sole frame expressed in the sole frame, rows
         [angular; linear] = blockdiag(R_WS^T, R_WS^T) J_W.
@@ -855,7 +856,7 @@ class WholeBodyModel:
         lambda_i is held fixed in its contact frame: a plane wrench is fixed in the moving
         sole frame, a point force is fixed in world (through the fixed frame C). Columns
         are w.r.t. Drake's velocity coordinates (tangent perturbation q ⊕ dv). This is
-        A_q of seiko-reference §3.1 and the first block of T in §6.2.
+        A_q of docs/algorithm.md#retargeting-variables and the first block of T of paper eq. (5).
 
         Derivation ("geometric stiffness" over the kinematic tree). Every term is a sum of
         wrenches applied along the tree: gravity is a world-fixed force m_b g at each
@@ -991,7 +992,7 @@ class WholeBodyModel:
 
     def flexible_equilibrium(self, theta_cmd, contacts: Sequence[str], lambda_,
                              q=None) -> tuple[np.ndarray, np.ndarray]:
-        """T (nv, nv + m) and t (nv,) of paper eq. (5), seiko-reference §6.2.
+        """T (nv, nv + m) and t (nv,) of paper eq. (5) (docs/algorithm.md#flexible-equilibrium).
 
         S K dtheta_cmd = T [dq; dlambda] + t, with
           T = [dg/dq - sum_i d(J_i^T lambda_i)/dq + S K S^T | -J^T],
@@ -1004,7 +1005,7 @@ class WholeBodyModel:
         dPhi/dq = D + S K S^T (tau_f DEcreases when theta increases, so -S tau_f
         INcreases: "+"), dPhi/dlambda = -J^T and dPhi/dtheta_cmd = -S K. Hence
         S K dtheta_cmd = (D + S K S^T) dq - J^T dlambda + Phi, i.e. "+ S K S^T"
-        (seiko-reference §6.2 [DIFF], the code adds +K on the joint block).
+        (docs/decisions.md#stiffness-sign-in-eq-5; the authors' code adds +K on the joint block).
         Columns of the q block are Drake tangent coordinates v.
         """
         self._maybe_set(q)

@@ -1,7 +1,7 @@
 """The robot description (models/talos.yaml): joints, limits, stiffness, effectors.
 
 One file read by both the simulated plant and the controller's own model, so that they
-agree on every number (see ../shared/reference/seiko-reference.md §8).
+agree on every number (see docs/algorithm.md#robot-model).
 """
 from __future__ import annotations
 
@@ -120,7 +120,8 @@ class RobotDescription:
 
     @property
     def reduced_lower(self) -> np.ndarray:
-        """Retargeting limits: URDF bound + margin (§1: 15 deg, torso_2 x0.7)."""
+        """Retargeting limits: URDF bound + margin (15 deg, torso_2 x0.7;
+        docs/algorithm.md#retargeting-constraints)."""
         return self.lower + self.position_margin_rad * self._vec("margin_scale")
 
     @property

@@ -5,7 +5,7 @@
 - ``wrench_<effector>`` (6): the F/T reading of each effector, [torque; force] of the
   environment on the robot, at the effector frame origin, expressed in the effector frame.
   It is the reaction force of the weld that carries the contact link (Drake's F/T sensor
-  idiom, pydrake-notes §2.5), with the contact link's own weight compensated (a tare with
+  idiom, docs/decisions.md#ft-sensing), with the contact link's own weight compensated (a tare with
   the link's known mass, as an F/T driver does with its tool mass).
 - ``joint_position``, ``joint_velocity`` (n): encoders, in the robot description's order.
 - ``joint_torque`` (n): the applied (net) actuation of each joint's servo.

@@ -1,4 +1,5 @@
-"""Static force distribution: a consistent (q, lambda, tau) start (seiko-reference §3.6).
+"""Static force distribution: a consistent (q, lambda, tau) start
+(docs/algorithm.md#initialisation).
 
 At a given posture q and set of enabled contacts, solve over the contact wrenches only
 
@@ -8,7 +9,8 @@ At a given posture q and set of enabled contacts, solve over the contact wrenche
                 C lambda + c >= 0                          (contact stability, 9k)
     with        tau = g_J(q) - J_J^T lambda                (joint rows of eq. (2))
 
-(torques are eliminated through the joint rows, §3.1). Weights (seiko-reference §1):
+(torques are eliminated through the joint rows, docs/algorithm.md#retargeting-variables).
+Weights (the Retargeting's, docs/algorithm.md#retargeting-costs):
 torque weight 0.005 on arm_left_1..7 / arm_right_1..4 and 2e-5 on legs and torso;
 wrench weights = scale x vector, plane [1,1,1,1,1,0.01] x 0.002 (enabled feet),
 point [1,1,0.01] x 0.005 (enabled hands); torque limit ratio 0.65.
@@ -31,10 +33,10 @@ from seiko_drake.contact_cones import ContactConeParams, ConeRows, default_cone_
 from seiko_drake.errors import ConfigError, QpFailure
 from seiko_drake.model import WholeBodyModel
 
-#: Torque weights of seiko-reference §1 (arms vs legs and torso).
+#: Torque weights of the Retargeting (arms vs legs and torso).
 ARM_TORQUE_WEIGHT = 0.005
 OTHER_TORQUE_WEIGHT = 2e-5
-#: Wrench weight vectors and enabled scales (§1).
+#: Wrench weight vectors and enabled scales (docs/algorithm.md#retargeting-costs).
 PLANE_WRENCH_WEIGHT = np.array([1.0, 1.0, 1.0, 1.0, 1.0, 0.01])
 POINT_WRENCH_WEIGHT = np.array([1.0, 1.0, 0.01])
 PLANE_ENABLED_SCALE = 0.002
@@ -43,13 +45,13 @@ TORQUE_LIMIT_RATIO = 0.65
 
 
 def default_torque_weights(model: WholeBodyModel) -> np.ndarray:
-    """w_tau (n,): 0.005 for arm_left_1..7 and arm_right_1..4, 2e-5 otherwise (§1)."""
+    """w_tau (n,): 0.005 for arm_left_1..7 and arm_right_1..4, 2e-5 otherwise."""
     return np.array([ARM_TORQUE_WEIGHT if name.startswith("arm_") else OTHER_TORQUE_WEIGHT
                      for name in model.joint_names])
 
 
 def default_wrench_weights(model: WholeBodyModel, contacts: Sequence[str]) -> np.ndarray:
-    """W (m,): the enabled-contact wrench weights of §1, stacked like lambda."""
+    """W (m,): the enabled-contact wrench weights (scale x vector), stacked like lambda."""
     out = []
     for name in contacts:
         if model.wrench_size(name) == 6:
@@ -61,7 +63,7 @@ def default_wrench_weights(model: WholeBodyModel, contacts: Sequence[str]) -> np
 
 @dataclasses.dataclass(frozen=True)
 class StaticSolution:
-    """A quasi-static state consistent with the equilibrium (seiko-reference §3.6).
+    """A quasi-static state consistent with the equilibrium (docs/algorithm.md#initialisation).
 
     lambda_ is stacked in the order of ``contacts``; tau is in the description's joint
     order; base_residual = g_B - J_B^T lambda (6,).
@@ -98,7 +100,8 @@ def solve_static_equilibrium(
         model: the whole-body model (its configuration is set to q).
         q: (nq,) posture.
         contacts: enabled effectors, their order sets the layout of lambda.
-        cone_params: per-contact ContactConeParams (default: §1 feet / hands values).
+        cone_params: per-contact ContactConeParams (default: the feet / hands values of
+            docs/algorithm.md#contact-stability-rows).
         torque_weights: (n,) w_tau (default :func:`default_torque_weights`).
         wrench_weights: (m,) W (default :func:`default_wrench_weights`).
         lambda_target: (m,) wrench target (default 0).

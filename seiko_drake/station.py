@@ -5,7 +5,7 @@ talks to it through the ports listed in :class:`TalosStation` (joint commands in
 torque, F/T and IMU readings out). Ground-truth ports (``plant_state``, ``contact_results``)
 are exported for evaluation and visualisation only, never for control.
 
-Physics (pydrake-notes §2.6-§2.7):
+Physics (docs/algorithm.md#simulated-robot, docs/decisions.md#contact-model):
 - discrete MultibodyPlant (1 ms default) with the SAP solver;
 - each controlled joint is a JointActuator with PdControllerGains (p = K of
   models/talos.yaml = the joint flexibility model of SEIKO, d = servo_damping_s * K) and
@@ -61,7 +61,7 @@ class HandLoad:
 @dataclasses.dataclass
 class ModelErrors:
     """What the simulated robot has that the controller's model does not know."""
-    torso_extra_mass_kg: float = 0.0           # paper: +6.3 kg on the real robot (§11)
+    torso_extra_mass_kg: float = 0.0           # paper: +6.3 kg on the real robot
     torso_mass_offset_m: typing.List[float] = dataclasses.field(
         default_factory=lambda: [0.0, 0.0, 0.1])  # in the torso link frame
     hand_loads: typing.List[HandLoad] = dataclasses.field(default_factory=list)

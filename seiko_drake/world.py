@@ -36,7 +36,7 @@ class SideWall:
     """A vertical wall on one side of the robot: its face is the plane y = y_face.
 
     y_face < 0 is on the robot's right (the right-hand support of the contact-switch
-    experiment, normal +y, seiko-reference §8 / §11.2).
+    experiment, paper Fig. 4, normal +y; docs/algorithm.md#stacked-wrench-layout).
     """
     y_face: float = -0.6
     height: float = 2.0

@@ -1,4 +1,4 @@
-"""EffectorAdmittance LeafSystem (paper eq. (14), seiko-reference §5)."""
+"""EffectorAdmittance LeafSystem (paper eq. (14), docs/algorithm.md#admittance)."""
 import numpy as np
 import pytest
 
@@ -34,7 +34,8 @@ def test_structure():
     out = sys.get_output_port_admittance_velocity()
     assert sys.num_output_ports() == 1 and out.get_name() == "admittance_velocity"
     assert out.size() == 24
-    # stateless, direct feedthrough (computed in the same tick as its consumer, §0)
+    # stateless, direct feedthrough (computed in the same tick as its consumer,
+    # docs/algorithm.md#timing-and-pipeline-wiring)
     assert sys.GetUniquePeriodicDiscreteUpdateAttribute() is None
     assert sys.CreateDefaultContext().num_discrete_state_groups() == 0
     assert sys.HasDirectFeedthrough(0, 0)

@@ -84,8 +84,9 @@ def test_short_run_without_controller(tmp_path):
     assert load_scenario(out / "config.yaml").pipeline.controller.enabled is False
 
 
-# Full experiments (seiko-reference §11), each run once per module (with and without the
-# Controller where the acceptance compares them) and shared by the tests below.
+# Full experiments (paper Figs. 3-6, docs/results.md#paper-figures), each run once per
+# module (with and without the Controller where the acceptance compares them) and
+# shared by the tests below.
 _RUNS = {}
 
 
@@ -123,7 +124,7 @@ def test_full_experiment(tmp_path_factory, name):
 
 @pytest.mark.slow
 def test_wall_push_acceptance(tmp_path_factory):
-    """Fig. 3 (§11.1): with the Controller the hand's normal force follows the 75 N
+    """Fig. 3: with the Controller the hand's normal force follows the 75 N
     plateau within 3 N RMS; without it the error is at least twice as large."""
     cl, _ = _experiment("wall_push", tmp_path_factory)
     ol, _ = _experiment("wall_push", tmp_path_factory, no_controller=True)
@@ -136,7 +137,7 @@ def test_wall_push_acceptance(tmp_path_factory):
 
 @pytest.mark.slow
 def test_contact_switch_against_open_loop(tmp_path_factory):
-    """Fig. 4 (§11.2): with the Controller and the admittance the load transfer is smooth
+    """Fig. 4: with the Controller and the admittance the load transfer is smooth
     (measured 0.5 s slopes of the ReadModel's normal forces) and the foot's touchdown soft;
     the Retargeting alone (no Controller, no admittance: the paper's comparison) transfers
     the load abruptly."""
@@ -168,7 +169,7 @@ def test_contact_switch_rate_within_60_n_per_s(tmp_path_factory):
 
 @pytest.mark.slow
 def test_damping_increases_with_kd(tmp_path):
-    """Fig. 5 acceptance (§11.3): the log decrement of the torso's sagittal rate after
+    """Fig. 5 acceptance: the log decrement of the torso's sagittal rate after
     a push strictly increases from Kd = 0 to 0.01 to 0.05 (first 3 pushes of the damping
     scenario each; measured 0.51 / 0.53 / 0.61, and 0.51 / - / 0.38 with the
     reference's 10 Hz lambda_dot_read filter)."""
@@ -188,7 +189,7 @@ def test_damping_increases_with_kd(tmp_path):
 
 @pytest.mark.slow
 def test_far_reach_acceptance(tmp_path_factory):
-    """Fig. 6 (§11.4): 9 kg unmodelled on the reaching hand, trigger ratio 0.6: no fall
+    """Fig. 6: 9 kg unmodelled on the reaching hand, trigger ratio 0.6: no fall
     and every joint at most at 0.65 of its effort with the Controller; without it the
     robot falls."""
     cl, _ = _experiment("far_reach", tmp_path_factory)

@@ -39,7 +39,7 @@ def test_frames(dut):
     np.testing.assert_allclose(dut.GetOutputPort("wrench_right_foot_W").Eval(ctx),
                                np.r_[R_WS @ raw["right_foot"][:3], R_WS @ raw["right_foot"][3:]],
                                atol=1e-12)
-    # Hands: f_C = R_WC^T R_WE f_E (seiko-reference §6.11).
+    # Hands: f_C = R_WC^T R_WE f_E (docs/algorithm.md#read-model).
     for e in ("left_hand", "right_hand"):
         R_WE = m.effector_pose(e, q_read)[0]
         f_W = R_WE @ raw[e][3:]

@@ -65,7 +65,7 @@ def test_velocity_command_through_the_port(dut):
     assert np.all(np.isfinite(ds))
     theta = dut.GetOutputPort("theta_d").Eval(ctx)
     rate = dut.GetOutputPort("theta_d_rate").Eval(ctx)
-    np.testing.assert_allclose(ds[:25], theta + 0.006 * rate)   # §3.5 look-ahead
+    np.testing.assert_allclose(ds[:25], theta + 0.006 * rate)   # look-ahead
 
 
 def test_open_loop_on_the_station_moves_the_hand_and_stays_up():

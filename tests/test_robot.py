@@ -6,7 +6,7 @@ from seiko_drake.robot import load_robot_description
 
 
 def test_paper_joint_set(robot):
-    # seiko-reference §8: n = 25 = 12 leg + 2 torso + 7 left arm + 4 right arm.
+    # docs/algorithm.md#robot-model: n = 25 = 12 leg + 2 torso + 7 left arm + 4 right arm.
     assert robot.n == 25
     names = robot.joint_names
     assert sum(n.startswith("leg_") for n in names) == 12
@@ -16,7 +16,7 @@ def test_paper_joint_set(robot):
 
 
 def test_reduced_limits_match_reference_table(robot):
-    # seiko-reference §8 "SEIKO range" column.
+    # The Retargeting's reduced ranges (docs/algorithm.md#retargeting-constraints).
     expected = {"torso_1_joint": (-0.9948, 0.9948), "torso_2_joint": (-0.0436, 0.5498),
                 "arm_left_4_joint": (-1.9722, -0.8618), "leg_left_4_joint": (0.2618, 2.3562),
                 "leg_right_1_joint": (-1.3090, 0.0873)}

@@ -123,7 +123,8 @@ def test_encoders_torques_imu(stood, robot):
     np.testing.assert_allclose(st.GetOutputPort("joint_position").Eval(sc), q, atol=1e-12)
     qd = np.array([plant.GetJointByName(j).get_angular_rate(pc) for j in robot.joint_names])
     np.testing.assert_allclose(st.GetOutputPort("joint_velocity").Eval(sc), qd, atol=1e-12)
-    # Servo law tau = -Kp (q - q_d) - Kd v (pydrake-notes §2.6), sampled at the last step
+    # Servo law tau = -Kp (q - q_d) - Kd v (Drake's PdControllerGains;
+    # docs/algorithm.md#simulated-robot), sampled at the last step
     # so compare with a tolerance of one step's change.
     tau = st.GetOutputPort("joint_torque").Eval(sc)
     tau_pd = -robot.K * (q - robot.default_posture) - robot.damping * qd

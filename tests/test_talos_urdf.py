@@ -29,7 +29,8 @@ def test_joint_set(urdf_root, robot):
     assert {"left_hand_frame", "right_hand_frame", "left_sole_link"} <= links
     limits = {j.get("name"): j.find("limit") for j in urdf_root.findall("joint")}
     lim = limits["arm_left_2_joint"]
-    # seiko-reference §8: the paper's robot has 100 N*m here (the URDF says 22.32).
+    # docs/decisions.md#robot-limits-and-geometry: the paper's robot has 100 N*m here
+    # (the URDF says 22.32).
     assert float(lim.get("effort")) == 100.0
 
 
@@ -41,8 +42,8 @@ def test_plant(robot):
     assert plant.num_velocities() == 6 + robot.n
     assert plant.num_actuators() == 0
     mass = plant.CalcTotalMass(plant.CreateDefaultContext())
-    # performance-notes: 90.3 kg for this adapted model (URDF minus the right forearm and
-    # gripper, plus the 2 kg ball hand).
+    # docs/results.md#simulated-robot-measurements: 90.3 kg for this adapted model
+    # (URDF minus the right forearm and gripper, plus the 2 kg ball hand).
     assert mass == pytest.approx(90.27, abs=0.05)
     j = plant.GetJointByName("arm_left_4_joint")
     assert j.position_upper_limits()[0] == pytest.approx(-0.6)

@@ -1,4 +1,4 @@
-"""ComplementaryWrenchFilter LeafSystem (paper eq. (13), seiko-reference §6.9)."""
+"""ComplementaryWrenchFilter LeafSystem (paper eq. (13), docs/algorithm.md#complementary-filter)."""
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
