@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import shutil
 import subprocess
 import sys
@@ -12,9 +13,59 @@ from pathlib import Path
 from seiko_drake.errors import SeikoError
 
 
+def _positive_seconds(text: str) -> float:
+    """argparse type of --duration: the same rule as a scenario's ``duration_s`` (a finite
+    number > 0)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}")
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be > 0 s (like duration_s), got {text}")
+    return value
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        drake = version("drake")
+    except PackageNotFoundError:
+        drake = "not installed"
+    from seiko_drake import __version__
+    return f"seiko-drake {__version__} (drake {drake}, Python {sys.version.split()[0]})"
+
+
+def summary_line(metrics: dict) -> str:
+    """One line for a human, printed after the progress bar and before the JSON metrics,
+    e.g. ``wall_push: 30.0 s simulated in 71.0 s (0.42x real time), no fall, plateau RMS
+    error 1.96 N``. Metrics missing from the dict are left out."""
+    sim, wall = metrics.get("sim_time_s"), metrics.get("wall_time_s")
+    head = f"{metrics.get('scenario', 'scenario')}:"
+    if sim is not None and wall is not None:
+        head += f" {sim:.1f} s simulated in {wall:.1f} s"
+        if wall > 0:
+            head += f" ({sim / wall:.2f}x real time)"
+    parts = [head]
+    if metrics.get("error"):
+        parts.append("stopped by an error")
+    if metrics.get("fell"):
+        at = metrics.get("fell_at_s")
+        parts.append(f"FELL at {at:.2f} s" if at is not None else "FELL")
+    elif "fell" in metrics:
+        parts.append("no fall")
+    if metrics.get("qp_failures"):
+        parts.append(f"{metrics['qp_failures']} QP failures")
+    for key, fmt in (("push_force_rms_error_n", "plateau RMS error {:.2f} N"),
+                     ("log_decrement_median", "log decrement {:.3f}"),
+                     ("hand_reach_m", "hand reach {:.3f} m")):
+        if isinstance(metrics.get(key), (int, float)):
+            parts.append(fmt.format(metrics[key]))
+    return ", ".join(parts)
+
+
 def _load(args):
     from seiko_drake.scenario import load_scenario
-    scenario = load_scenario(args.scenario, overrides=args.set)
+    scenario = load_scenario(args.scenario, overrides=args.set, overrides_source="--set")
     if getattr(args, "no_controller", False):
         # The open-loop counterpart: the Retargeting's command goes to the servos as is.
         scenario.pipeline.controller.enabled = False
@@ -34,11 +85,21 @@ def _cmd_run(args) -> int:
         print(f"Meshcat: {meshcat.web_url()}", flush=True)
     metrics = run_scenario(scenario, meshcat=meshcat, record_dir=args.record,
                            progress=not args.quiet, duration_s=args.duration)
+    print(summary_line(metrics))
     print(json.dumps(metrics, indent=2))
     if args.record:
         print(f"wrote {Path(args.record) / 'replay.html'} and the logs, plots, metrics")
     if args.meshcat and not args.quiet:
-        input("Simulation done; press Enter to close the Meshcat server.")
+        # Only a terminal can press Enter: with stdin a pipe or /dev/null, input() would
+        # raise EOFError (or read a line meant for something else).
+        if sys.stdin is not None and sys.stdin.isatty():
+            try:
+                input("Simulation done; press Enter to close the Meshcat server.")
+            except EOFError:
+                pass
+        else:
+            print("seiko-drake: stdin is not a terminal: not waiting; the Meshcat server "
+                  "closes now (use --record DIR for a replay.html)", file=sys.stderr)
     if metrics.get("error"):
         print(f"seiko-drake: error: the simulation stopped: {metrics['error']}", file=sys.stderr)
         return 1
@@ -82,14 +143,18 @@ def _cmd_grid(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="seiko-drake", description=__doc__)
+    parser.add_argument("--version", action="version", version=_version())
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="simulate a scenario")
     run.add_argument("scenario", help="a diagrams/*.yaml scenario file")
     run.add_argument("--meshcat", action="store_true", help="serve the live Meshcat view")
     run.add_argument("--record", metavar="DIR",
                      help="write replay.html, metrics.json, config.yaml, logs and plots")
-    run.add_argument("--duration", type=float, help="override the scenario's duration (s)")
-    run.add_argument("--set", metavar="YAML", help="inline YAML overriding scenario fields")
+    run.add_argument("--duration", type=_positive_seconds, metavar="SECONDS",
+                     help="override the scenario's duration (s, > 0)")
+    run.add_argument("--set", metavar="YAML", action="append",
+                     help="inline YAML overriding scenario fields, e.g. "
+                     "'pipeline: {controller: {Kd: 2.0}}' (repeatable; a later one wins)")
     run.add_argument("--no-controller", action="store_true",
                      help="SEIKO Retargeting only: sets pipeline.controller.enabled = false")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -97,7 +162,8 @@ def build_parser() -> argparse.ArgumentParser:
     graph = sub.add_parser("graph", help="write the GraphViz picture of the Diagram")
     graph.add_argument("scenario")
     graph.add_argument("-o", "--output", required=True, help="FILE.dot, FILE.svg, FILE.png")
-    graph.add_argument("--set", metavar="YAML")
+    graph.add_argument("--set", metavar="YAML", action="append",
+                       help="inline YAML overriding scenario fields (repeatable)")
     graph.add_argument("--no-controller", action="store_true")
     graph.set_defaults(func=_cmd_graph)
     grid = sub.add_parser("grid", help="robustness grid (Fig. 7): trials in parallel, "
@@ -125,6 +191,9 @@ def main(argv=None) -> int:
     except SeikoError as e:
         print(f"seiko-drake: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("seiko-drake: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -182,8 +182,17 @@ def run_scenario(scenario: Scenario, *, meshcat=None, record_dir: str | Path | N
     """Simulates the scenario and returns its metrics (also written to record_dir, with
     the logs, plots and, if ``replay``, a Meshcat ``replay.html``)."""
     if record_dir is not None and meshcat is None and replay:
-        from pydrake.geometry import Meshcat
-        meshcat = Meshcat()
+        # Only for replay.html: Meshcat.StaticHtml needs a Meshcat, and pydrake's always
+        # runs a server. Bind it to loopback on an ephemeral port (not 7000+, the live
+        # view's) and drop its "listening" log line: nobody is meant to connect.
+        import logging
+        from pydrake.geometry import Meshcat, MeshcatParams
+        drake_log, level = logging.getLogger("drake"), logging.getLogger("drake").level
+        drake_log.setLevel(logging.WARNING)
+        try:
+            meshcat = Meshcat(MeshcatParams(host="localhost", port=0))
+        finally:
+            drake_log.setLevel(level)
     built = build_scenario(scenario, meshcat=meshcat)
     station = built.station
     if meshcat is not None:

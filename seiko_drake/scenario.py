@@ -1,8 +1,10 @@
 """Typed scenario files (diagrams/*.yaml), loaded with Drake's yaml_load_typed.
 
-Unknown keys and badly typed values stop the load with a :class:`ConfigError` that names
-the file and the offending key; value ranges are checked by :meth:`Scenario.validate`
-(and, for the station, when it is built).
+Unknown keys, unknown ``!Tags`` and badly typed values stop the load with a
+:class:`ConfigError` that says where the value came from (the file, or the override
+string) and names the key by its full path, e.g. ``pipeline.controller.Kp: expected a
+float, got 'abc'`` or ``timeline[2] (!PushTo).target_n: ...``. Value ranges are checked
+by :meth:`Scenario.validate` (and, for the station, when it is built).
 
 A scenario is the station (simulated robot and world), an optional SEIKO ``pipeline``
 (``enabled: false`` = the servos hold the default posture) and a ``timeline`` of scripted
@@ -10,11 +12,15 @@ operator events (:mod:`seiko_drake.timeline`).
 """
 
 import dataclasses
+import difflib
 import math
+import types
 import typing
 from pathlib import Path
 
-from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+import numpy as np
+import yaml
+from pydrake.common.yaml import yaml_dump_typed, yaml_load, yaml_load_typed
 
 from seiko_drake.controller import ControllerConfig
 from seiko_drake.errors import ConfigError
@@ -115,24 +121,196 @@ class Scenario:
                         "commands the SEIKO Retargeting: it needs pipeline.enabled: true")
 
 
+# -- checking a YAML document against the schema, with key paths ------------------------
+# yaml_load_typed's own messages name only the last key ("could not convert string to
+# float: 'abc'", or "'_'" inside lists) and list the allowed !Tags as class reprs. This walk
+# follows the same rules (pydrake.common.yaml: int -> float promotion, integral float -> int,
+# numeric strings parsed, booleans only from true/false, an untagged mapping in a Union is
+# its first type) over the raw document, so that the first bad value is reported with its
+# full path. It only checks: the values are then loaded by yaml_load_typed itself.
+
+_PRIMITIVE_NAMES = {bool: "a bool (true or false)", int: "an int", float: "a float",
+                    str: "a string", bytes: "bytes"}
+
+
+def _describe(value) -> str:
+    if value is None:
+        return "null"
+    if isinstance(value, dict):
+        return "a mapping"
+    if isinstance(value, list):
+        return f"a list {value!r}" if len(repr(value)) <= 60 else "a list"
+    return repr(value)
+
+
+def _is_union(schema) -> bool:
+    return typing.get_origin(schema) in (typing.Union, types.UnionType)
+
+
+def _field_types(cls) -> dict:
+    hints = None
+    out = {}
+    for f in dataclasses.fields(cls):
+        t = f.type
+        if isinstance(t, str):  # postponed annotations
+            hints = hints if hints is not None else typing.get_type_hints(cls)
+            t = hints[f.name]
+        out[f.name] = t
+    return out
+
+
+def _tag_name(schema) -> str:
+    return getattr(schema, "__name__", str(schema)).split("[", 1)[0]
+
+
+def _join(path: str, key: str) -> str:
+    return f"{path}.{key}" if path else key
+
+
+def _fail(path: str, message: str) -> typing.NoReturn:
+    raise ConfigError(f"{path}: {message}" if path else message)
+
+
+def _check_primitive(value, schema, path: str) -> None:
+    ok = type(value) is schema
+    if not ok and schema is float:
+        ok = type(value) is int
+    if not ok and schema is int:
+        ok = type(value) is float and value.is_integer()
+    if not ok and schema in (float, int) and type(value) is str:
+        try:
+            schema(value)
+            ok = True
+        except ValueError:
+            ok = False
+    if not ok and schema is bool:
+        ok = value in ("true", "false")
+    if not ok:
+        _fail(path, f"expected {_PRIMITIVE_NAMES[schema]}, got {_describe(value)}")
+
+
+def _check_union(value, schema, path: str) -> None:
+    args = typing.get_args(schema)
+    if not isinstance(value, dict):
+        return  # a scalar in a Union: yaml_load_typed's own rules and message
+    tag = value.get("_tag")
+    if tag is None:
+        chosen = args[0]
+    else:
+        names = {_tag_name(a): a for a in args}
+        chosen = names.get(tag[1:])
+        if chosen is None:
+            allowed = ", ".join(f"!{n}" for n in names)
+            close = difflib.get_close_matches(tag[1:], list(names), n=1)
+            hint = f" (did you mean !{close[0]}?)" if close else ""
+            _fail(path, f"unknown tag {tag}{hint}; allowed: {allowed}")
+        value = {k: v for k, v in value.items() if k != "_tag"}
+    _check_value(value, chosen, f"{path} (!{_tag_name(chosen)})")
+
+
+def _check_value(value, schema, path: str) -> None:
+    if schema in _PRIMITIVE_NAMES:
+        _check_primitive(value, schema, path)
+        return
+    if _is_union(schema):
+        args = typing.get_args(schema)
+        if len(args) == 2 and args[1] is type(None):  # Optional[T]
+            if value is not None:
+                _check_value(value, args[0], path)
+            return
+        _check_union(value, schema, path)
+        return
+    if schema is Path:
+        if not isinstance(value, str):
+            _fail(path, f"expected a path string, got {_describe(value)}")
+        return
+    if schema is np.ndarray:
+        try:
+            np.array(value, dtype=float)
+        except (TypeError, ValueError):
+            _fail(path, f"expected a list of floats, got {_describe(value)}")
+        return
+    origin = typing.get_origin(schema)
+    if origin in (list, typing.List):
+        if not isinstance(value, list):
+            _fail(path, f"expected a list, got {_describe(value)}")
+        (item,) = typing.get_args(schema)
+        for i, v in enumerate(value):
+            _check_value(v, item, f"{path}[{i}]")
+        return
+    if origin in (dict, typing.Dict):
+        if not isinstance(value, dict):
+            _fail(path, f"expected a mapping, got {_describe(value)}")
+        _, item = typing.get_args(schema)
+        for k, v in value.items():
+            _check_value(v, item, _join(path, str(k)))
+        return
+    if dataclasses.is_dataclass(schema):
+        if isinstance(value, dict) and "_tag" in value:
+            _fail(path, f"a {value['_tag']} tag is not allowed here (a {schema.__name__})")
+        if not isinstance(value, dict):
+            _fail(path, f"expected a mapping of {schema.__name__} keys, got {_describe(value)}")
+        _check_mapping(value, schema, path)
+    # anything else: left to yaml_load_typed
+
+
+def _check_mapping(value: dict, schema, path: str) -> None:
+    fields = _field_types(schema)
+    for key in value:
+        if key not in fields:
+            close = difflib.get_close_matches(str(key), list(fields), n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            where = f"{path} ({schema.__name__})" if path else schema.__name__
+            _fail(_join(path, str(key)), f"unknown key{hint}; {where} has: {', '.join(fields)}")
+    for key, v in value.items():
+        _check_value(v, fields[key], _join(path, str(key)))
+
+
+def check_document(document, schema=None) -> None:
+    """Checks a raw YAML document (as parsed by ``pydrake.common.yaml.yaml_load``) against
+    a dataclass schema (default :class:`Scenario`); raises a :class:`ConfigError` naming
+    the first bad key by its full path."""
+    schema = Scenario if schema is None else schema
+    if document is None:
+        raise ConfigError("the YAML document is empty; expected a mapping of "
+                          f"{schema.__name__} keys, e.g. 'duration_s: 2.0'")
+    if not isinstance(document, dict):
+        raise ConfigError(f"expected a YAML mapping of {schema.__name__} keys, e.g. "
+                          f"'duration_s: 2.0', got {_describe(document)}")
+    _check_mapping(document, schema, "")
+
+
+def _load_one(scenario: Scenario, *, data: str | None = None,
+              filename: str | None = None) -> Scenario:
+    try:
+        document = yaml_load(data=data, filename=filename)
+    except yaml.YAMLError as e:
+        raise ConfigError(f"not valid YAML: {e}") from e
+    check_document(document)
+    return yaml_load_typed(schema=Scenario, data=data, filename=filename, defaults=scenario)
+
+
 def load_scenario(path: str | Path | None = None, *,
-                  overrides: str | typing.Sequence[str] | None = None) -> Scenario:
+                  overrides: str | typing.Sequence[str] | None = None,
+                  overrides_source: str = "override") -> Scenario:
     """Loads a scenario file, then applies optional inline YAML override strings (one, or
-    several applied in order; a later one wins)."""
+    several applied in order; a later one wins).
+
+    Errors name their origin: the file's path, or ``{overrides_source} '{text}'`` for an
+    override (the command line passes ``overrides_source="--set"``).
+    """
     scenario = Scenario()
+    if path is not None and not Path(path).is_file():
+        raise ConfigError(f"scenario file not found: {str(path)!r}")
+    where = str(path)
     try:
         if path is not None:
-            path = Path(path)
-            if not path.is_file():
-                raise ConfigError(f"scenario file not found: {str(path)!r}")
-            scenario = yaml_load_typed(schema=Scenario, filename=str(path), defaults=scenario)
+            scenario = _load_one(scenario, filename=str(path))
         for text in ([overrides] if isinstance(overrides, str) else overrides or []):
             if text:
-                scenario = yaml_load_typed(schema=Scenario, data=text, defaults=scenario)
-    except ConfigError:
-        raise
-    except Exception as e:  # yaml_load_typed raises RuntimeError/ValueError with the key
-        where = str(path) if path is not None else "<overrides>"
+                where = f"{overrides_source} {text!r}"
+                scenario = _load_one(scenario, data=text)
+    except Exception as e:  # ours, or yaml_load_typed's RuntimeError/ValueError
         raise ConfigError(f"{where}: {e}") from e
     scenario.validate()
     return scenario

@@ -144,6 +144,12 @@ def test_run_records_replay_metrics_and_config(tmp_path):
     r = _cli("run", str(ROOT / "diagrams" / "stand.yaml"), "--record", str(out),
              "--duration", "1.0", "--quiet", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
+    # A headless record starts no public Meshcat server (and says nothing about one).
+    assert "Meshcat" not in r.stdout + r.stderr
+    # The one-line human summary comes before the JSON metrics.
+    lines = r.stdout.splitlines()
+    assert lines[0] == "stand: 1.0 s simulated in " + lines[0].split(" in ", 1)[1]
+    assert "x real time), no fall" in lines[0] and lines[1] == "{"
     metrics = json.loads((out / "metrics.json").read_text())
     for key in ("sim_time_s", "wall_time_s", "realtime_factor", "fell", "min_base_height_m"):
         assert key in metrics
@@ -169,3 +175,149 @@ def test_graph_dot(tmp_path):
     assert r.returncode == 0, r.stderr
     text = out.read_text()
     assert text.startswith("digraph") and "talos_station" in text
+
+
+# -- the command line as a new user meets it ----------------------------------------------
+def _parse(*argv):
+    from seiko_drake.cli import build_parser
+    return build_parser().parse_args(list(argv))
+
+
+def test_set_value_of_wrong_type_names_the_key_and_the_set_option():
+    from seiko_drake.cli import _load
+    path = str(ROOT / "diagrams" / "wall_push.yaml")
+    with pytest.raises(ConfigError) as e:
+        _load(_parse("run", path, "--set", "duration_s: abc"))
+    assert str(e.value) == "--set 'duration_s: abc': duration_s: expected a float, got 'abc'"
+    with pytest.raises(ConfigError, match=r"^--set 'pipeline: \{controller: \{Kp: x\}\}': "
+                       r"pipeline\.controller\.Kp: expected a float, got 'x'$"):
+        _load(_parse("run", path, "--set", "pipeline: {controller: {Kp: x}}"))
+    # several --set: each is applied in order, the bad one is the one named
+    s = _load(_parse("run", path, "--set", "duration_s: 2", "--set", "fall: {base_drop_m: 0.3}"))
+    assert (s.duration_s, s.fall.base_drop_m) == (2.0, 0.3)
+    with pytest.raises(ConfigError, match=r"^--set 'fall: \{base_tilt_deg: \[1\]\}': "
+                       r"fall\.base_tilt_deg: expected a float, got a list \[1\]$"):
+        _load(_parse("run", path, "--set", "duration_s: 2", "--set", "fall: {base_tilt_deg: [1]}"))
+    # not a mapping at all (a user writing key=value)
+    with pytest.raises(ConfigError, match=r"^--set 'duration_s=3': expected a YAML mapping"):
+        _load(_parse("run", path, "--set", "duration_s=3"))
+
+
+@pytest.mark.parametrize("text, message", [
+    ("pipeline:\n  controller:\n    Kp: abc\n",
+     "pipeline.controller.Kp: expected a float, got 'abc'"),
+    ("pipeline: {enabled: maybe}\n",
+     "pipeline.enabled: expected a bool (true or false), got 'maybe'"),
+    ("pipeline: {controller: {run_init_iterations: 2.5}}\n",
+     "pipeline.controller.run_init_iterations: expected an int, got 2.5"),
+    ("pipeline: {initial_contacts: left_foot}\n",
+     "pipeline.initial_contacts: expected a list, got 'left_foot'"),
+    ("pipeline: {enabled: true}\ntimeline:\n  - !Contact {effector: left_hand, time_s: 1}\n"
+     "  - !PushTo {target_n: high}\n",
+     "timeline[1] (!PushTo).target_n: expected a float, got 'high'"),
+    ("station: {props: [!Wall {distance: [1, 2]}]}\n",
+     "station.props[0] (!Wall).distance: expected a float, got a list [1, 2]"),
+    ("station: {model_errors: {hand_loads: [{mass_kg: heavy}]}}\n",
+     "station.model_errors.hand_loads[0].mass_kg: expected a float, got 'heavy'"),
+    ("station: 3\n", "station: expected a mapping of StationConfig keys, got 3"),
+])
+def test_file_value_of_wrong_type_names_the_file_and_the_full_key_path(tmp_path, text, message):
+    p = tmp_path / "x.yaml"
+    p.write_text("name: x\n" + text)
+    with pytest.raises(ConfigError) as e:
+        load_scenario(p)
+    assert str(e.value) == f"{p}: {message}"
+
+
+def test_unknown_key_is_named_by_its_path_with_a_suggestion(tmp_path):
+    p = tmp_path / "x.yaml"
+    p.write_text("pipeline: {controler: {Kp: 1.0}}\n")
+    with pytest.raises(ConfigError, match=r"x\.yaml: pipeline\.controler: unknown key "
+                       r"\(did you mean 'controller'\?\)"):
+        load_scenario(p)
+
+
+def test_bad_tag_lists_the_allowed_tags_by_name(tmp_path):
+    p = tmp_path / "x.yaml"
+    p.write_text("pipeline: {enabled: true}\ntimeline:\n  - !Velcity {effector: left_hand}\n")
+    with pytest.raises(ConfigError) as e:
+        load_scenario(p)
+    msg = str(e.value)
+    assert msg == (f"{p}: timeline[0]: unknown tag !Velcity (did you mean !Velocity?); "
+                   "allowed: !Velocity, !Contact, !Push, !PushTo, !ExternalPush")
+    p.write_text("station: {props: [!Door {}]}\n")
+    with pytest.raises(ConfigError) as e:
+        load_scenario(p)
+    assert "station.props[0]: unknown tag !Door; allowed: !Wall, !SideWall" in str(e.value)
+    assert "<class" not in str(e.value)
+
+
+@pytest.mark.parametrize("value", ["-1", "0", "nan", "inf", "abc"])
+def test_bad_duration_is_a_usage_error(capsys, value):
+    with pytest.raises(SystemExit) as e:
+        _parse("run", "diagrams/stand.yaml", "--duration", value)
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "argument --duration:" in err and "Traceback" not in err
+    assert ("must be > 0 s" if value != "abc" else "expected a number of seconds") in err
+
+
+def test_duration_rule_is_the_scenario_rule():
+    assert _parse("run", "x.yaml", "--duration", "0.25").duration == 0.25
+    with pytest.raises(ConfigError, match="duration_s must be > 0"):
+        load_scenario(overrides="duration_s: 0")
+
+
+def test_version():
+    from importlib.metadata import version
+    r = _cli("--version", cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith(f"seiko-drake {version('seiko-drake')} (drake "
+                               f"{version('drake')}")
+    import seiko_drake
+    assert seiko_drake.__version__ == version("seiko-drake")
+
+
+def test_summary_line():
+    from seiko_drake.cli import summary_line
+    m = {"scenario": "wall_push", "sim_time_s": 12.0, "wall_time_s": 31.4, "fell": False,
+         "fell_at_s": None, "error": None, "qp_failures": 0, "push_force_rms_error_n": 1.957}
+    assert summary_line(m) == ("wall_push: 12.0 s simulated in 31.4 s (0.38x real time), "
+                               "no fall, plateau RMS error 1.96 N")
+    m.update(fell=True, fell_at_s=3.456, qp_failures=2, push_force_rms_error_n=None,
+             error="RuntimeError at t = 3.5 s")
+    assert summary_line(m) == ("wall_push: 12.0 s simulated in 31.4 s (0.38x real time), "
+                               "stopped by an error, FELL at 3.46 s, 2 QP failures")
+
+
+def test_meshcat_run_without_a_terminal_does_not_wait_for_enter(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "seiko_drake.cli", "run",
+                        str(ROOT / "diagrams" / "stand.yaml"), "--meshcat", "--duration", "0.1"],
+                       cwd=tmp_path, stdin=subprocess.DEVNULL, capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert "EOFError" not in r.stderr and "Traceback" not in r.stderr
+    assert "stdin is not a terminal" in r.stderr
+    assert "Meshcat: http" in r.stdout
+
+
+def test_record_meshcat_is_loopback_and_ephemeral(tmp_path, monkeypatch):
+    """The Meshcat that only builds replay.html listens on localhost, on a port of the OS's
+    choosing (not the 7000+ range of a live --meshcat view)."""
+    import pydrake.geometry
+    from seiko_drake.run import run_scenario
+    real, made = pydrake.geometry.Meshcat, []
+
+    def spy(*args):
+        made.append(args)
+        m = real(*args)
+        made.append(m.port())
+        return m
+
+    monkeypatch.setattr(pydrake.geometry, "Meshcat", spy)
+    run_scenario(load_scenario(ROOT / "diagrams" / "stand.yaml"), record_dir=tmp_path,
+                 progress=False, duration_s=0.05)
+    (params,), port = made
+    assert params.host == "localhost" and params.port == 0
+    assert not 7000 <= port <= 7999
+    assert (tmp_path / "replay.html").stat().st_size > 100_000
