@@ -32,9 +32,13 @@ CONTACTS = ["left_foot", "right_foot", "left_hand", "right_hand"]
 
 
 def _random_lambda(rng):
-    foot = lambda: np.r_[rng.normal(size=3) * 10.0, rng.normal(size=2) * 50.0,
-                         rng.uniform(100.0, 600.0)]
-    hand = lambda: np.r_[rng.normal(size=2) * 20.0, rng.uniform(10.0, 150.0)]
+    def foot():
+        return np.r_[rng.normal(size=3) * 10.0, rng.normal(size=2) * 50.0,
+                     rng.uniform(100.0, 600.0)]
+
+    def hand():
+        return np.r_[rng.normal(size=2) * 20.0, rng.uniform(10.0, 150.0)]
+
     return np.concatenate([foot(), foot(), hand(), hand()])
 
 

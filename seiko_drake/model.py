@@ -148,8 +148,9 @@ class WholeBodyModel:
         self.total_mass = float(self._m_r.sum())
         # Lazily built AutoDiff reference.
         self._plant_ad = None
-        self._q = None
-        self._q_in = None
+        # None only until set_configuration(default_q) below (default_configuration reads it)
+        self._q: np.ndarray = None  # type: ignore[assignment]
+        self._q_in: bytes | None = None
         self._kernel_arrays()
         self.default_q = self.default_configuration()
         self.set_configuration(self.default_q)
@@ -476,18 +477,18 @@ class WholeBodyModel:
                 point.append(i)
                 point_cols.append(np.arange(start, start + 3))
             start += size
-        ids = np.array(ids, dtype=int)
-        plane_eff = ids[list(plane)] if plane else np.zeros(0, dtype=int)
-        point_eff = ids[list(point)] if point else np.zeros(0, dtype=int)
-        plane_cols = np.array(plane_cols, dtype=int).reshape(-1, 6)
+        id_arr = np.array(ids, dtype=int)
+        plane_eff = id_arr[list(plane)] if plane else np.zeros(0, dtype=int)
+        point_eff = id_arr[list(point)] if point else np.zeros(0, dtype=int)
+        plane_col_arr = np.array(plane_cols, dtype=int).reshape(-1, 6)
         point_map = np.zeros((3 * len(point), start))
         for i, (e, cols) in enumerate(zip(point_eff, point_cols)):
             point_map[3 * i:3 * i + 3, cols] = self._R_WC[e]
         lay = ContactLayout(
-            names=key, slices=tuple(slices), size=start, effector_ids=ids,
+            names=key, slices=tuple(slices), size=start, effector_ids=id_arr,
             plane=tuple(plane), point=tuple(point),
             plane_eff=plane_eff, point_eff=point_eff,
-            plane_idx=plane_cols.reshape(-1, 2, 3).transpose(0, 2, 1).copy(),
+            plane_idx=plane_col_arr.reshape(-1, 2, 3).transpose(0, 2, 1).copy(),
             plane_mem=self._eff_mem[:, plane_eff].copy(),
             point_map=point_map,
             point_mem=self._eff_mem[:, point_eff].copy())
@@ -594,10 +595,11 @@ class WholeBodyModel:
         self._q_in = key
         self._q = q
         X = self._body_poses(q, self._context)
-        self._JW = None     # frame Jacobians of all effectors, (ne, 6, nv)
-        self._JC = None     # their contact Jacobians, stacked in effector order (m, nv)
-        self._g = None
-        self._cmm = None
+        # Per-configuration caches, computed on first use.
+        self._JW: np.ndarray | None = None  # frame Jacobians of all effectors, (ne, 6, nv)
+        self._JC: np.ndarray | None = None  # contact Jacobians, in effector order (m, nv)
+        self._g: np.ndarray | None = None
+        self._cmm: np.ndarray | None = None
         if self.compiled:
             (self._R, self._p, self._com, self._R_E, self._p_E, self._A, self._B,
              self._mc_sub) = compiled_kernels.post_fk(

@@ -202,9 +202,8 @@ def load_robot_description(path: str | Path | None = None) -> RobotDescription:
     if len(set(names)) != len(names):
         raise ConfigError(f"{where}: duplicate joint names")
     effectors = []
-    for name, e in _require(raw, "effectors", where).items():
-        e = dict(e, name=name)
-        spec = _build(EffectorSpec, e, f"{where}: effectors.{name}")
+    for name, fields in _require(raw, "effectors", where).items():
+        spec = _build(EffectorSpec, dict(fields, name=name), f"{where}: effectors.{name}")
         if spec.type not in ("plane", "point"):
             raise ConfigError(f"{where}: effectors.{name}.type = {spec.type!r}; "
                               "expected 'plane' or 'point'")

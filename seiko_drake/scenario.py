@@ -245,7 +245,7 @@ def _check_value(value, schema, path: str) -> None:
         for k, v in value.items():
             _check_value(v, item, _join(path, str(k)))
         return
-    if dataclasses.is_dataclass(schema):
+    if isinstance(schema, type) and dataclasses.is_dataclass(schema):
         if isinstance(value, dict) and "_tag" in value:
             _fail(path, f"a {value['_tag']} tag is not allowed here (a {schema.__name__})")
         if not isinstance(value, dict):

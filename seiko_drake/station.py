@@ -22,7 +22,7 @@ from pydrake.geometry import (
     AddCompliantHydroelasticProperties, Box, MeshcatVisualizer, MeshcatVisualizerParams,
     ProximityProperties, Role, Sphere,
 )
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RigidTransform
 from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 from pydrake.multibody.plant import (
     AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig,
@@ -93,7 +93,8 @@ class StationConfig:
         if len(e.torso_mass_offset_m) != 3:
             raise ConfigError("model_errors.torso_mass_offset_m must have 3 components")
         if not (math.isfinite(e.stiffness_scale) and e.stiffness_scale > 0):
-            raise ConfigError(f"model_errors.stiffness_scale must be > 0, got {e.stiffness_scale!r}")
+            raise ConfigError(
+                f"model_errors.stiffness_scale must be > 0, got {e.stiffness_scale!r}")
         for i, load in enumerate(e.hand_loads):
             if load.effector not in robot.effector_names or "hand" not in load.effector:
                 raise ConfigError(f"model_errors.hand_loads[{i}].effector = {load.effector!r} "

@@ -51,11 +51,28 @@ def _fmt(v) -> str:
     return " ".join(f"{x:.12g}" for x in v)
 
 
+def _attr(el: ET.Element, path: str | None, name: str) -> str:
+    """Attribute ``name`` of ``el`` (or of its child at ``path``); a ModelError names what
+    the URDF lacks."""
+    node = el if path is None else el.find(path)
+    value = None if node is None else node.get(name)
+    if value is None:
+        where = f"{path}/@{name}" if path else f"@{name}"
+        raise ModelError(f"URDF <{el.tag} name={el.get('name')!r}> has no {where}")
+    return value
+
+
+def _child(el: ET.Element, path: str) -> ET.Element:
+    node = el.find(path)
+    if node is None:
+        raise ModelError(f"URDF <{el.tag} name={el.get('name')!r}> has no <{path}>")
+    return node
+
+
 def _subtree_links(root: ET.Element, link: str) -> set[str]:
     children: dict[str, list[str]] = {}
     for j in root.findall("joint"):
-        children.setdefault(j.find("parent").get("link"), []).append(
-            j.find("child").get("link"))
+        children.setdefault(_attr(j, "parent", "link"), []).append(_attr(j, "child", "link"))
     out, stack = set(), [link]
     while stack:
         name = stack.pop()
@@ -88,7 +105,7 @@ def adapted_urdf(robot: RobotDescription, *, with_visuals: bool = True) -> str:
     for name in removed:
         root.remove(links.pop(name))
     for jname, j in list(joints.items()):
-        if j.find("child").get("link") in removed:
+        if _attr(j, "child", "link") in removed:
             root.remove(j)
             del joints[jname]
 
@@ -98,9 +115,10 @@ def adapted_urdf(robot: RobotDescription, *, with_visuals: bool = True) -> str:
             raise ModelError(f"locked_joints: no joint {jname!r} in {urdf_file.name}")
         j = joints[jname]
         if j.get("type") != "fixed" and angle != 0.0:
-            origin = j.find("origin")
-            axis = _floats(j.find("axis").get("xyz") if j.find("axis") is not None else "1 0 0")
-            R = RotationMatrix(RollPitchYaw(_floats(origin.get("rpy")))).multiply(
+            origin = _child(j, "origin")
+            axis_el = j.find("axis")  # URDF defaults: axis 1 0 0, rpy 0 0 0
+            axis = _floats(axis_el.get("xyz", "1 0 0") if axis_el is not None else "1 0 0")
+            R = RotationMatrix(RollPitchYaw(_floats(origin.get("rpy", "0 0 0")))).multiply(
                 RotationMatrix(AngleAxis(angle, axis / np.linalg.norm(axis))))
             origin.set("rpy", _fmt(RollPitchYaw(R).vector()))
         j.set("type", "fixed")
@@ -138,7 +156,7 @@ def adapted_urdf(robot: RobotDescription, *, with_visuals: bool = True) -> str:
             if not with_visuals:
                 link.remove(vis)
             elif mesh is not None:
-                fn = mesh.get("filename")
+                fn = _attr(mesh, None, "filename")
                 if not fn.startswith(_PACKAGE_PREFIX):
                     raise ModelError(f"unexpected mesh URI {fn!r}")
                 scale = _floats(mesh.get("scale") or "1 1 1")
