@@ -46,3 +46,15 @@ def test_plant(robot):
     assert mass == pytest.approx(90.27, abs=0.05)
     j = plant.GetJointByName("arm_left_4_joint")
     assert j.position_upper_limits()[0] == pytest.approx(-0.6)
+
+
+def test_missing_urdf_element_is_a_model_error_naming_it():
+    from seiko_drake.errors import ModelError
+    from seiko_drake.talos_urdf import _subtree_links
+    root = ET.fromstring('<robot><link name="a"/><link name="b"/>'
+                         '<joint name="j"><parent link="a"/><child link="b"/></joint></robot>')
+    assert _subtree_links(root, "a") == {"a", "b"}
+    root = ET.fromstring('<robot><link name="a"/><joint name="j"><parent link="a"/></joint>'
+                         '</robot>')
+    with pytest.raises(ModelError, match=r"<joint name='j'> has no child/@link"):
+        _subtree_links(root, "a")
