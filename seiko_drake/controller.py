@@ -23,6 +23,7 @@ crossfaded for 2 s after a reset or a contact switch.
 import dataclasses
 import math
 import time
+import typing
 
 import numpy as np
 
@@ -196,6 +197,26 @@ class ControllerQpContext:
     __slots__ = ("s", "effort", "theta_cmd", "theta_flex", "O", "o0", "T_J", "t_J",
                  "eq_A", "eq_b", "J_W", "R_E", "p_E", "R_d", "p_d", "enabled",
                  "contact_target", "contacts", "dt", "u_cols")
+    s: typing.Any
+    effort: typing.Any
+    theta_cmd: typing.Any
+    theta_flex: typing.Any
+    O: typing.Any
+    o0: typing.Any
+    T_J: typing.Any
+    t_J: typing.Any
+    eq_A: typing.Any
+    eq_b: typing.Any
+    J_W: typing.Any
+    R_E: typing.Any
+    p_E: typing.Any
+    R_d: typing.Any
+    p_d: typing.Any
+    enabled: typing.Any
+    contact_target: typing.Any
+    contacts: typing.Any
+    dt: typing.Any
+    u_cols: typing.Any
 
 
 class SeikoControllerCore:
@@ -459,7 +480,7 @@ class SeikoControllerCore:
             return inp.lambda_d_rate * axes
         # The feedback part of (10) ramps in with the output crossfade: only the
         # crossfaded share r of the offset reaches the robot, so full-gain feedback would
-        # wind the offset up (docs/decisions.md#feedback-during-crossfade).
+        # wind the offset up (docs/decisions.md#feedback-during-the-crossfade).
         r = float(s.crossfade[0])
         return (inp.lambda_d_rate + r * (self.effort_rate(inp) - inp.lambda_d_rate)) * axes
 

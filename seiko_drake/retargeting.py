@@ -223,6 +223,23 @@ class RetargetingQpContext:
     __slots__ = ("s", "targets", "theta", "model", "contacts", "J_W", "R_E", "p_E",
                  "A_J", "b_J", "eq_A", "eq_b", "enabled", "contact_target", "dt", "vJ",
                  "u_cols")
+    s: typing.Any
+    targets: typing.Any
+    theta: typing.Any
+    model: typing.Any
+    contacts: typing.Any
+    J_W: typing.Any
+    R_E: typing.Any
+    p_E: typing.Any
+    A_J: typing.Any
+    b_J: typing.Any
+    eq_A: typing.Any
+    eq_b: typing.Any
+    enabled: typing.Any
+    contact_target: typing.Any
+    dt: typing.Any
+    vJ: typing.Any
+    u_cols: typing.Any
 
 
 def _pose_row(R, p) -> np.ndarray:
@@ -429,7 +446,7 @@ class SeikoRetargetingCore:
                 s.lam[sl] = 0.0
             elif want == 1.0 and s.disabling[k]:
                 # An enable request during a removal cancels the removal; the contact
-                # keeps its (reduced) load (docs/decisions.md#enable-during-removal).
+                # keeps its (reduced) load (docs/decisions.md#enable-request-during-a-removal).
                 s.disabling[k] = False
             active = s.enabled[k] and not s.disabling[k] and not just_enabled
             if active and cmd.push[k] and not s.pushing[k]:

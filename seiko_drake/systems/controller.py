@@ -43,8 +43,9 @@ class SeikoController(LeafSystem):
     filter's lambda_filtered and lambda_read_rate (m, eq. (13)); the measured joint
     torques (n).
 
-    Control law (paper Sec. IV, docs/algorithm.md#controller): feedback (10) -> effort rates; adaptive torque
-    limits (12); QP (11) on the flexible model (eq. (5), + S K S^T); offset rate from (7).
+    Control law (docs/algorithm.md#controller): feedback (10) -> effort rates; adaptive
+    torque limits (12); QP (11) on the flexible model (eq. (5), + S K S^T); offset rate
+    from (7).
 
     Outputs: ``desired_state`` (2n) = [theta_cmd; theta_cmd rate] for the plant's PD
     servos, theta_cmd = theta_d + lookahead_s theta_d_rate + crossfaded offset o; it reads

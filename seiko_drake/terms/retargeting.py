@@ -138,7 +138,7 @@ class JointStepBounds:
 @dataclasses.dataclass(frozen=True, eq=False)
 class SwitchingRateBounds:
     """The normal-force rate of a contact being switched changes by at most
-    ``force_accel`` per second (docs/decisions.md#contact-switch-ramp).
+    ``force_accel`` per second (docs/decisions.md#smooth-contact-switch-ramp).
 
     A disabling contact accelerates to the rate limit and brakes
     (|w_n| <= sqrt(2 a lambda_n)) so that it reaches zero with zero rate; a contact
