@@ -531,8 +531,40 @@ def trial_overrides(trial: Trial) -> str:
 
 
 def trial_scenario(trial: Trial):
+    """The base scenario with the trial's name, duration, hand load, controller variant
+    and timeline (the two ``!Velocity`` legs: out at ``v`` and back at ``v``)."""
+    from seiko_drake.campaign import replace_fields
     from seiko_drake.scenario import load_scenario
-    return load_scenario(trial.base_scenario, overrides=trial_overrides(trial))
+    from seiko_drake.station import HandLoad
+    from seiko_drake.timeline import Velocity
+    v = trial.velocity_cm_s / 100.0
+    t1 = trial.start_s + trial.motion_s
+    t2 = t1 + trial.hold_s
+    t3 = t2 + trial.motion_s
+    loads = ([HandLoad(effector=trial.effector, mass_kg=trial.mass_kg,
+                       time_s=trial.load_time_s, at=trial.load_at)]
+             if trial.mass_kg > 0 else [])
+    ctrl = VARIANT_CONTROLLER[trial.variant]
+    timeline = [
+        Velocity(effector=trial.effector, start_s=trial.start_s, end_s=t1,
+                 twist=[0.0, 0.0, 0.0] + [v * c for c in trial.direction]),
+        Velocity(effector=trial.effector, start_s=t2, end_s=t3,
+                 twist=[0.0, 0.0, 0.0] + [-v * c for c in trial.direction]),
+    ]
+    scenario = replace_fields(load_scenario(trial.base_scenario), {
+        "name": (f"grid_{trial.variant}_v{trial.velocity_cm_s:g}_m{trial.mass_kg:g}"
+                 f"_t{trial.trial}"),
+        "description": "robustness grid trial (seiko-reference 11.5)",
+        "duration_s": trial.duration_s,
+        "station.model_errors.hand_loads": loads,
+        "pipeline.enabled": True,
+        "pipeline.initial_contacts": ["left_foot", "right_foot"],
+        "pipeline.controller.enabled": ctrl["enabled"],
+        "pipeline.controller.torque_limits": ctrl["torque_limits"],
+        "timeline": timeline,
+    })
+    scenario.validate()
+    return scenario
 
 
 def run_trial(trial: Trial) -> dict:

@@ -367,3 +367,22 @@ def test_resume_refuses_trials_run_with_other_targets(tmp_path):
         grid.run_grid(cfg, base, out, workers=1, trial_fn=_fake_trial, progress=False)
     with pytest.raises(ConfigError, match="trial index 2 is not in this grid"):
         grid.check_rows_used_targets([dict(rows[0], trial="2")], [(0.61, (1, 0, 0))] * 2)
+
+
+def _committed_grid_trials(sample=(0, 37, 151, 302, 488, 749)):
+    """Some trials of the committed full grid (its targets read back, not probed)."""
+    out = Path(__file__).resolve().parents[1] / "examples" / "results" / "grid"
+    cfg, base = grid.load_grid_config(GRIDS / "grid.yaml")
+    targets = grid.read_targets_csv(out / "targets.csv", cfg)
+    trials = grid.enumerate_trials(cfg, base, targets)
+    return [trials[i] for i in sample]
+
+
+def test_typed_trial_scenarios_equal_the_yaml_overrides():
+    quick, base = grid.load_grid_config(GRIDS / "grid.yaml", quick=True)
+    trials = grid.enumerate_trials(quick, base) + _committed_grid_trials()
+    assert {t.variant for t in trials} == set(grid.VARIANTS)
+    assert {t.mass_kg for t in trials} >= {0.0, 12.0}
+    for t in trials:
+        old = load_scenario(t.base_scenario, overrides=grid.trial_overrides(t))
+        assert grid.trial_scenario(t) == old, t
