@@ -499,37 +499,6 @@ def enumerate_trials(cfg: GridConfig, base_scenario: str | Path,
     return trials
 
 
-def trial_overrides(trial: Trial) -> str:
-    """The YAML overriding the base scenario for one trial."""
-    v = trial.velocity_cm_s / 100.0
-    t1 = trial.start_s + trial.motion_s
-    t2 = t1 + trial.hold_s
-    t3 = t2 + trial.motion_s
-    out = [0, 0, 0] + [v * c for c in trial.direction]
-    back = [0, 0, 0] + [-v * c for c in trial.direction]
-    loads = (f"[{{effector: {trial.effector}, mass_kg: {trial.mass_kg!r}, "
-             f"time_s: {trial.load_time_s!r}, at: {trial.load_at}}}]"
-             if trial.mass_kg > 0 else "[]")
-    ctrl = VARIANT_CONTROLLER[trial.variant]
-    name = (f"grid_{trial.variant}_v{trial.velocity_cm_s:g}_m{trial.mass_kg:g}"
-            f"_t{trial.trial}")
-    return "\n".join([
-        f"name: {name}",
-        "description: robustness grid trial (seiko-reference 11.5)",
-        f"duration_s: {trial.duration_s!r}",
-        f"station: {{model_errors: {{hand_loads: {loads}}}}}",
-        "pipeline: {enabled: true, initial_contacts: [left_foot, right_foot], "
-        f"controller: {{enabled: {str(ctrl['enabled']).lower()}, "
-        f"torque_limits: {str(ctrl['torque_limits']).lower()}}}}}",
-        "timeline:",
-        f"  - !Velocity {{effector: {trial.effector}, start_s: {trial.start_s!r}, "
-        f"end_s: {t1!r}, twist: {out!r}}}",
-        f"  - !Velocity {{effector: {trial.effector}, start_s: {t2!r}, end_s: {t3!r}, "
-        f"twist: {back!r}}}",
-        "",
-    ])
-
-
 def trial_scenario(trial: Trial):
     """The base scenario with the trial's name, duration, hand load, controller variant
     and timeline (the two ``!Velocity`` legs: out at ``v`` and back at ``v``)."""

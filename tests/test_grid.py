@@ -1,19 +1,26 @@
 """Robustness grid runner (seiko_drake.grid): config, enumeration, resume, summaries."""
 import csv
 import dataclasses
+import typing
 from pathlib import Path
 
 import numpy as np
 
 import pytest
 
+from pydrake.common.yaml import yaml_load_typed
+
 from seiko_drake import grid
+from seiko_drake.campaign import replace_fields
 from seiko_drake.errors import ConfigError
 from seiko_drake.scenario import load_scenario
+from seiko_drake.station import HandLoad
+from seiko_drake.timeline import TimelineEvent
 
 DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"
 # Not diagrams/*.yaml: test_scenario_cli loads every diagrams/*.yaml as a scenario.
 GRIDS = DIAGRAMS / "grids"
+TRIAL_SCENARIOS = Path(__file__).resolve().parent / "data" / "grid_trial_scenarios.yaml"
 
 
 def _write(tmp_path, text, name="g.yaml"):
@@ -90,7 +97,7 @@ def test_trial_targets_and_scenario(tmp_path):
     assert [t.trial for t in trials] == [i for i in range(3) for _ in range(n_cells)]
     assert len({(t.variant, t.velocity_cm_s, t.mass_kg) for t in trials[:n_cells]}) == n_cells
     t = next(t for t in trials if t.variant == "open_loop" and t.mass_kg == 6.0)
-    sc = load_scenario(base, overrides=grid.trial_overrides(t))
+    sc = grid.trial_scenario(t)
     assert not sc.pipeline.controller.enabled and sc.pipeline.enabled
     assert sc.pipeline.initial_contacts == ["left_foot", "right_foot"]
     assert [(h.effector, h.mass_kg) for h in sc.station.model_errors.hand_loads] == [
@@ -103,7 +110,7 @@ def test_trial_targets_and_scenario(tmp_path):
     assert [a + b for a, b in zip(out.twist, back.twist)] == pytest.approx([0] * 6)
     assert sc.duration_s == pytest.approx(back.end_s + cfg.protocol.settle_s)
     nt = next(t for t in trials if t.variant == "no_torque_limits" and t.mass_kg == 0.0)
-    sc = load_scenario(base, overrides=grid.trial_overrides(nt))
+    sc = grid.trial_scenario(nt)
     assert sc.pipeline.controller.enabled and not sc.pipeline.controller.torque_limits
     assert sc.station.model_errors.hand_loads == []
 
@@ -239,7 +246,7 @@ def test_quick_grid_runs(tmp_path):
 def test_trial_load_position_reaches_the_station(tmp_path):
     cfg, base = grid.load_grid_config(_write(tmp_path, "protocol: {load_at: wrist}\n"))
     t = next(t for t in grid.enumerate_trials(cfg, base) if t.mass_kg == 9.0)
-    sc = load_scenario(base, overrides=grid.trial_overrides(t))
+    sc = grid.trial_scenario(t)
     assert [(h.effector, h.mass_kg, h.at) for h in sc.station.model_errors.hand_loads] == [
         ("left_hand", 9.0, "wrist")]
 
@@ -378,11 +385,61 @@ def _committed_grid_trials(sample=(0, 37, 151, 302, 488, 749)):
     return [trials[i] for i in sample]
 
 
-def test_typed_trial_scenarios_equal_the_yaml_overrides():
+def _sample_trials():
     quick, base = grid.load_grid_config(GRIDS / "grid.yaml", quick=True)
-    trials = grid.enumerate_trials(quick, base) + _committed_grid_trials()
+    return grid.enumerate_trials(quick, base) + _committed_grid_trials()
+
+
+@dataclasses.dataclass
+class TrialChanges:
+    """What a trial changes in its base scenario (tests/data/grid_trial_scenarios.yaml)."""
+    key: typing.List[str] = dataclasses.field(default_factory=list)
+    name: str = ""
+    description: str = ""
+    duration_s: float = 0.0
+    hand_loads: typing.List[HandLoad] = dataclasses.field(default_factory=list)
+    pipeline_enabled: bool = False
+    initial_contacts: typing.List[str] = dataclasses.field(default_factory=list)
+    controller_enabled: bool = False
+    torque_limits: bool = False
+    timeline: typing.List[TimelineEvent] = dataclasses.field(default_factory=list)
+
+
+@dataclasses.dataclass
+class TrialChangesFile:
+    trials: typing.List[TrialChanges] = dataclasses.field(default_factory=list)
+
+
+_CHANGED = {"name": "name", "description": "description", "duration_s": "duration_s",
+            "hand_loads": "station.model_errors.hand_loads",
+            "pipeline_enabled": "pipeline.enabled",
+            "initial_contacts": "pipeline.initial_contacts",
+            "controller_enabled": "pipeline.controller.enabled",
+            "torque_limits": "pipeline.controller.torque_limits", "timeline": "timeline"}
+
+
+def _get(obj, path):
+    for part in path.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def _changes(trial, scenario) -> TrialChanges:
+    return TrialChanges(key=[str(k) for k in trial.key],
+                        **{f: _get(scenario, path) for f, path in _CHANGED.items()})
+
+
+def test_trial_scenarios_are_the_recorded_ones():
+    """Each sampled trial's Scenario is its base scenario with the recorded changes
+    (written by the YAML-override path that the typed one replaced) and no other."""
+    expected = yaml_load_typed(schema=TrialChangesFile, filename=str(TRIAL_SCENARIOS))
+    trials = _sample_trials()
     assert {t.variant for t in trials} == set(grid.VARIANTS)
     assert {t.mass_kg for t in trials} >= {0.0, 12.0}
-    for t in trials:
-        old = load_scenario(t.base_scenario, overrides=grid.trial_overrides(t))
-        assert grid.trial_scenario(t) == old, t
+    assert [c.key for c in expected.trials] == [[str(k) for k in t.key] for t in trials]
+    for t, want in zip(trials, expected.trials):
+        sc = grid.trial_scenario(t)
+        assert _changes(t, sc) == want, t
+        base = load_scenario(t.base_scenario)
+        unchanged = replace_fields(sc, {p: _get(base, p) for p in _CHANGED.values()})
+        assert unchanged == base, t
