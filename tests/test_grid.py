@@ -443,3 +443,31 @@ def test_trial_scenarios_are_the_recorded_ones():
         base = load_scenario(t.base_scenario)
         unchanged = replace_fields(sc, {p: _get(base, p) for p in _CHANGED.values()})
         assert unchanged == base, t
+
+
+RESULTS = Path(__file__).resolve().parents[1] / "examples" / "results" / "grid"
+
+
+def test_committed_grid_summaries_rebuild_byte_identical(tmp_path):
+    """examples/results/grid/: success.csv and success.md rebuilt from its trials.csv
+    are the committed ones; its trials used the targets of its targets.csv."""
+    cfg, base = grid.load_grid_config(GRIDS / "grid.yaml")
+    assert (RESULTS / "grid_config.yaml").read_text() == grid.yaml_dump_typed(cfg)
+    (tmp_path / "trials.csv").write_bytes((RESULTS / "trials.csv").read_bytes())
+    grid.write_summaries(tmp_path, cfg)
+    for name in ("success.csv", "success.md"):
+        assert (tmp_path / name).read_bytes() == (RESULTS / name).read_bytes(), name
+    targets = grid.read_targets_csv(RESULTS / "targets.csv", cfg)
+    assert targets is not None
+    rows = grid.read_trials_csv(RESULTS / "trials.csv")
+    assert len(rows) == 750 and len(grid.done_keys(rows)) == 750
+    grid.check_rows_used_targets(rows, targets)
+
+
+@pytest.mark.slow
+def test_committed_grid_targets_rebuild_byte_identical(tmp_path):
+    """The 10 edge probes of the committed grid (~35 s) give its targets.csv again."""
+    cfg, base = grid.load_grid_config(GRIDS / "grid.yaml")
+    grid.write_targets_csv(tmp_path / "targets.csv", cfg, base)
+    assert ((tmp_path / "targets.csv").read_bytes()
+            == (RESULTS / "targets.csv").read_bytes())
