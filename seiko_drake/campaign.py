@@ -61,7 +61,7 @@ class CampaignResult:
     summary: typing.Any = None
 
     def as_dict(self) -> dict:
-        return dataclasses.asdict(self)
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
 
 class InlineExecutor(concurrent.futures.Executor):

@@ -8,10 +8,10 @@ import numpy as np
 
 import pytest
 
-from pydrake.common.yaml import yaml_load_typed
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-from seiko_drake import grid
-from seiko_drake.campaign import replace_fields
+from seiko_drake import grid, grid_targets
+from seiko_drake.campaign import check_resumed_rows, replace_fields
 from seiko_drake.errors import ConfigError
 from seiko_drake.scenario import load_scenario
 from seiko_drake.station import HandLoad
@@ -145,7 +145,7 @@ def test_run_grid_resumes(tmp_path):
     out.mkdir()
     _write_trials_csv(out / "trials.csv", [_fake_trial(t) for t in first])  # interrupted
     # an earlier run of this grid left its config behind
-    (out / "grid_config.yaml").write_text(grid.yaml_dump_typed(cfg))
+    (out / "grid_config.yaml").write_text(yaml_dump_typed(cfg))
     # A part of 7 trials: the next ones in order (trial index 0 of the last 7 cells).
     r = grid.run_grid(cfg, base, out, workers=1, trial_fn=counting, progress=False, limit=7)
     assert r["skipped"] == 5 and r["ran"] == 7 and r["remaining"] == 12
@@ -166,7 +166,7 @@ def test_run_grid_resumes(tmp_path):
     for f in ("success.csv", "success.md", "heatmap.png"):
         assert (out / f).stat().st_size > 0
     # another grid into the same folder is refused
-    other = grid.dataclasses.replace(cfg, seed=1)
+    other = dataclasses.replace(cfg, seed=1)
     with pytest.raises(ConfigError, match="another grid"):
         grid.run_grid(other, base, out, workers=1, trial_fn=counting, progress=False)
 
@@ -329,8 +329,8 @@ def _edge_grid_folder(tmp_path, distances=(0.61, 0.66)):
                   "protocol: {reach: edge}\n"))
     out = tmp_path / "out"
     out.mkdir()
-    (out / "grid_config.yaml").write_text(grid.yaml_dump_typed(cfg))
-    targets = [(d, grid._seeded_target(cfg, i)[1]) for i, d in enumerate(distances)]
+    (out / "grid_config.yaml").write_text(yaml_dump_typed(cfg))
+    targets = [(d, grid.seeded_target(cfg, i)[1]) for i, d in enumerate(distances)]
     with (out / "targets.csv").open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=grid.TARGET_COLUMNS)
         w.writeheader()
@@ -347,7 +347,7 @@ def test_resumed_edge_grid_reads_its_targets_instead_of_probing(tmp_path, monkey
 
     def no_probe(*args, **kwargs):
         raise AssertionError("a resumed grid probed the edge again")
-    monkeypatch.setattr(grid, "protocol_edge_reach", no_probe)
+    monkeypatch.setattr(grid_targets, "protocol_edge_reach", no_probe)
     ran = []
 
     def counting(trial):
@@ -372,8 +372,11 @@ def test_resume_refuses_trials_run_with_other_targets(tmp_path):
     _write_trials_csv(out / "trials.csv", rows)
     with pytest.raises(ConfigError, match=r"trial 0 .* ran with distance_m 0.5"):
         grid.run_grid(cfg, base, out, workers=1, trial_fn=_fake_trial, progress=False)
-    with pytest.raises(ConfigError, match="trial index 2 is not in this grid"):
-        grid.check_rows_used_targets([dict(rows[0], trial="2")], [(0.61, (1, 0, 0))] * 2)
+    # a row of a trial index the grid does not have (a hand-edited trials.csv)
+    _write_trials_csv(out / "trials.csv", [dict(rows[0], distance_m="0.61", trial="2")])
+    with pytest.raises(ConfigError, match=r"trial \('open_loop', 5.0, 0.0, 2\) is not "
+                                          r"one of the trials of this grid"):
+        grid.run_grid(cfg, base, out, workers=1, trial_fn=_fake_trial, progress=False)
 
 
 def _committed_grid_trials(sample=(0, 37, 151, 302, 488, 749)):
@@ -452,7 +455,7 @@ def test_committed_grid_summaries_rebuild_byte_identical(tmp_path):
     """examples/results/grid/: success.csv and success.md rebuilt from its trials.csv
     are the committed ones; its trials used the targets of its targets.csv."""
     cfg, base = grid.load_grid_config(GRIDS / "grid.yaml")
-    assert (RESULTS / "grid_config.yaml").read_text() == grid.yaml_dump_typed(cfg)
+    assert (RESULTS / "grid_config.yaml").read_text() == yaml_dump_typed(cfg)
     (tmp_path / "trials.csv").write_bytes((RESULTS / "trials.csv").read_bytes())
     grid.write_summaries(tmp_path, cfg)
     for name in ("success.csv", "success.md"):
@@ -461,7 +464,9 @@ def test_committed_grid_summaries_rebuild_byte_identical(tmp_path):
     assert targets is not None
     rows = grid.read_trials_csv(RESULTS / "trials.csv")
     assert len(rows) == 750 and len(grid.done_keys(rows)) == 750
-    grid.check_rows_used_targets(rows, targets)
+    trials = grid.enumerate_trials(cfg, base, targets)
+    check_resumed_rows(rows, grid.grid_campaign(cfg, trials))   # raises if not
+    assert grid.done_keys(rows) == {t.key for t in trials}
 
 
 @pytest.mark.slow
