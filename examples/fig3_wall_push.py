@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "diagrams" / "wall_push.yaml"
 CONDITIONS = [
     ex.Condition("controller", "Retargeting + Controller"),
-    ex.Condition("open_loop", "Retargeting only", ("pipeline: {controller: {enabled: false}}",)),
+    ex.Condition("open_loop", "Retargeting only", (("pipeline.controller.enabled", False),)),
 ]
 KEYS = ("push_force_rms_error_n", "push_force_rms_error_whole_push_n",
         "push_force_plateau_mean_measured_n", "foot_tangential_rms_error_n",

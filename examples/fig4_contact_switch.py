@@ -21,7 +21,7 @@ SCENARIO = ROOT / "diagrams" / "contact_switch.yaml"
 CONDITIONS = [
     ex.Condition("controller", "Retargeting + Controller + admittance"),
     ex.Condition("open_loop", "Retargeting only (no Controller, no admittance)",
-                 ("pipeline: {controller: {enabled: false}, use_admittance: false}",)),
+                 (("pipeline.controller.enabled", False), ("pipeline.use_admittance", False))),
 ]
 KEYS = ("max_vertical_force_rate_n_per_s.left_foot", "max_vertical_force_rate_n_per_s.right_foot",
         "touchdown_peak_force_n.right_foot", "max_base_tilt_deg", "max_torque_ratio",

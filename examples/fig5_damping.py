@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "diagrams" / "damping.yaml"
 KDS = (0.0, 0.01, 0.05)   # seiko-reference §11.3
 CONDITIONS = [ex.Condition(f"kd_{kd:g}", f"Kd = {kd:g}",
-                           (f"pipeline: {{controller: {{Kd: {kd!r}}}}}",)) for kd in KDS]
+                           (("pipeline.controller.Kd", kd),)) for kd in KDS]
 KEYS = ("log_decrement", "log_decrement_p20", "log_decrement_p80", "damping_ratio_median",
         "max_base_tilt_deg")
 WINDOW_S = 3.0

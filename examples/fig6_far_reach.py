@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "diagrams" / "far_reach.yaml"
 CONDITIONS = [
     ex.Condition("controller", "Retargeting + Controller (torque law r = 0.6)"),
-    ex.Condition("open_loop", "Retargeting only", ("pipeline: {controller: {enabled: false}}",)),
+    ex.Condition("open_loop", "Retargeting only", (("pipeline.controller.enabled", False),)),
 ]
 KEYS = ("hand_reach_m", "max_torque_ratio", "fell_at_s", "controller_min_torque_limit_ratio",
         "max_base_tilt_deg")

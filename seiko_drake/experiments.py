@@ -1,41 +1,57 @@
 """Paper-figure experiments: one scenario under several conditions, several trials each.
 
 The scripts in ``examples/`` (one per figure of the paper) describe their conditions --
-e.g. "with the Controller" / "without" (``--no-controller``), or one Kd each -- as inline
-YAML overrides of a scenario file, and :func:`run_trials` runs every (condition, trial)
-pair, in parallel processes, each into its own record folder::
+e.g. "with the Controller" / "without" (``--no-controller``), or one Kd each -- as typed
+field assignments on a scenario file (``("pipeline.controller.enabled", False)``,
+applied with :func:`seiko_drake.campaign.replace_fields`), and :func:`run_trials` runs
+every (condition, trial) pair with the campaign runner (:mod:`seiko_drake.campaign`), in
+parallel processes, each into its own record folder::
 
     OUT/<condition>/trial_<i>/{metrics.json, logs.npz, config.yaml, *.png[, replay.html]}
 
 Trials differ by the sensors' noise seed (``station.sensors.seed = i``): the same
 scenario, another realisation of the F/T, encoder and torque noise. Only trial 0 of each
-condition writes a Meshcat replay (they are ~10 MB each). A finished run (its
-``metrics.json`` exists) is not run again, so an interrupted script resumes.
+condition writes a Meshcat replay (they are ~10 MB each). Each finished run appends a
+row to ``OUT/trials.csv``, so an interrupted script resumes; a run recorded there with
+another scenario (its digest) or ``--duration`` than the script would run now is refused.
 :func:`load_trials` reads the results back for the figure.
 """
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
+import hashlib
 import json
+import time
 import typing
 from pathlib import Path
 
 import numpy as np
 
-from seiko_drake.parallel import map_unordered
+from seiko_drake.campaign import Campaign, git_commit, replace_fields, run_campaign
+
+__all__ = ["Condition", "TrialRun", "TrialResult", "TRIAL_COLUMNS", "run_trials",
+           "load_trials", "by_condition", "summarize", "write_summary", "band",
+           "SENSOR_NOISE", "example_parser", "conditions_with_noise", "plot_trials",
+           "plot_wrench_tracking", "print_summary", "pyplot", "save_figure",
+           "figure_main"]
+
+#: An assignment of a scenario field: its dotted name and its value.
+Override = tuple[str, typing.Any]
 
 
 @dataclasses.dataclass(frozen=True)
 class Condition:
     """One arm of a comparison: a name (its folder), a label (for the figure) and the
-    YAML overrides applied to the scenario, in order."""
+    scenario fields it sets, in order (``(("pipeline.controller.Kd", 0.05),)``)."""
     name: str
     label: str
-    overrides: tuple[str, ...] = ()
+    overrides: tuple[Override, ...] = ()
 
 
 @dataclasses.dataclass(frozen=True)
 class TrialRun:
+    """One run of a condition: a campaign trial keyed by (condition, trial index)."""
     scenario: str
     condition: Condition
     trial: int
@@ -45,6 +61,30 @@ class TrialRun:
     @property
     def record_dir(self) -> Path:
         return Path(self.out) / self.condition.name / f"trial_{self.trial}"
+
+    @property
+    def key(self) -> tuple[str, int]:
+        return (self.condition.name, self.trial)
+
+    @property
+    def label(self) -> str:
+        return f"{self.trial} of {self.condition.name}"
+
+    def build_scenario(self):
+        """The scenario file with the condition's fields and the trial's noise seed."""
+        from seiko_drake.scenario import load_scenario
+        scenario = replace_fields(load_scenario(self.scenario),
+                                  [*self.condition.overrides,
+                                   ("station.sensors.seed", int(self.trial))])
+        scenario.validate()
+        return scenario
+
+    def target(self) -> dict:
+        """What a resumed run must have run with: the scenario (digest) and duration."""
+        from pydrake.common.yaml import yaml_dump_typed
+        text = yaml_dump_typed(self.build_scenario())
+        return {"duration_s": self.duration_s,
+                "scenario_sha256": hashlib.sha256(text.encode()).hexdigest()[:16]}
 
 
 @dataclasses.dataclass
@@ -57,24 +97,36 @@ class TrialResult:
     scenario: object          # the run's seiko_drake.scenario.Scenario (its config.yaml)
 
 
-def seed_override(trial: int) -> str:
-    return f"station: {{sensors: {{seed: {int(trial)}}}}}"
+TRIAL_COLUMNS = ("condition", "trial", "duration_s", "scenario_sha256", "fell",
+                 "sim_time_s", "wall_time_s", "record_dir", "commit", "error")
 
 
-def _run_one(job: TrialRun) -> None:
-    """One run into its record folder (its metrics.json is the result)."""
+def _run_one(job: TrialRun) -> dict:
+    """One run into its record folder (its metrics.json is the result); its CSV row."""
     from seiko_drake.run import run_scenario
-    from seiko_drake.scenario import load_scenario
-    scenario = load_scenario(job.scenario,
-                             overrides=list(job.condition.overrides) + [seed_override(job.trial)])
-    run_scenario(scenario, record_dir=job.record_dir, progress=False,
-                 duration_s=job.duration_s, replay=job.trial == 0)
+    wall0 = time.perf_counter()
+    m = run_scenario(job.build_scenario(), record_dir=job.record_dir, progress=False,
+                     duration_s=job.duration_s, replay=job.trial == 0)
+    return {"condition": job.condition.name, "trial": job.trial,
+            **{k: "" if v is None else v for k, v in job.target().items()},
+            "fell": int(bool(m.get("fell"))), "sim_time_s": m.get("sim_time_s", ""),
+            "wall_time_s": round(time.perf_counter() - wall0, 3),
+            "record_dir": str(job.record_dir), "commit": git_commit(),
+            "error": m.get("error") or ""}
+
+
+def _row_key(row: dict) -> tuple[str, int]:
+    return (row["condition"], int(row["trial"]))
 
 
 def run_trials(scenario: str | Path, conditions: typing.Sequence[Condition], trials: int,
                out: str | Path, *, workers: int = 2, duration_s: float | None = None,
-               progress: bool = True) -> list[TrialRun]:
-    """Runs every (condition, trial) not already in ``out`` and returns all the jobs."""
+               progress: bool = True,
+               summaries: typing.Callable[[list[TrialRun]], typing.Any] | None = None,
+               executor: concurrent.futures.Executor | None = None) -> list[TrialRun]:
+    """Runs every (condition, trial) not already in ``out/trials.csv``, then
+    ``summaries(jobs)`` (the summaries and the figure), and returns all the jobs
+    (trial-index-major). ``executor``: see :func:`seiko_drake.campaign.run_campaign`."""
     if trials < 1:
         raise ValueError(f"trials must be >= 1, got {trials}")
     names = [c.name for c in conditions]
@@ -82,17 +134,9 @@ def run_trials(scenario: str | Path, conditions: typing.Sequence[Condition], tri
         raise ValueError(f"condition names must be unique, got {names}")
     jobs = [TrialRun(str(scenario), c, i, str(out), duration_s)
             for i in range(trials) for c in conditions]
-    todo = [j for j in jobs if not (j.record_dir / "metrics.json").is_file()]
-    bar = None
-    if progress:
-        from tqdm import tqdm
-        bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), unit="run", desc="trials",
-                   smoothing=0.0)
-    try:
-        map_unordered(_run_one, todo, workers=workers, bar=bar)
-    finally:
-        if bar is not None:
-            bar.close()
+    campaign = Campaign("trials", jobs, _run_one, TRIAL_COLUMNS, _row_key,
+                        summarize=None if summaries is None else lambda _: summaries(jobs))
+    run_campaign(campaign, out, workers=workers, executor=executor, progress=progress)
     return jobs
 
 
@@ -154,9 +198,11 @@ def band(traces: typing.Sequence[np.ndarray], lo: float = 20.0, hi: float = 80.0
 #: Sensor noise of the example trials (an assumption, not from the paper: the order of
 #: magnitude of a 6-axis F/T sensor's and a joint torque sensor's noise, and of an
 #: encoder's resolution). The trials of a condition differ by its seed only.
-SENSOR_NOISE = ("station: {sensors: {ft_force: {std: 0.5}, ft_torque: {std: 0.05}, "
-                "joint_torque: {std: 0.2}, joint_position: {std: 1.0e-5}, "
-                "joint_velocity: {std: 1.0e-3}, gyro: {std: 1.0e-3}}}")
+SENSOR_NOISE: tuple[Override, ...] = (
+    ("station.sensors.ft_force.std", 0.5), ("station.sensors.ft_torque.std", 0.05),
+    ("station.sensors.joint_torque.std", 0.2),
+    ("station.sensors.joint_position.std", 1.0e-5),
+    ("station.sensors.joint_velocity.std", 1.0e-3), ("station.sensors.gyro.std", 1.0e-3))
 
 
 def example_parser(description: str, *, trials: int, out: str):
@@ -177,7 +223,7 @@ def example_parser(description: str, *, trials: int, out: str):
 def conditions_with_noise(conditions: typing.Sequence[Condition], noise: bool) -> list[Condition]:
     if not noise:
         return list(conditions)
-    return [dataclasses.replace(c, overrides=(SENSOR_NOISE,) + tuple(c.overrides))
+    return [dataclasses.replace(c, overrides=SENSOR_NOISE + tuple(c.overrides))
             for c in conditions]
 
 
@@ -233,19 +279,21 @@ def figure_main(argv, *, description: str, name: str, scenario: str | Path,
                 conditions: typing.Sequence[Condition], keys: typing.Sequence[str],
                 figure: typing.Callable[[list, Path], None], trials: int) -> int:
     """The whole ``main()`` of a figure script: parse the command line
-    (:func:`example_parser`), run the trials, write ``OUT/summary.json`` and
-    ``OUT/<name>.png`` (``figure(results, path)``) and print the summary."""
+    (:func:`example_parser`), run the trials and, at the end, write ``OUT/summary.json``
+    and ``OUT/<name>.png`` (``figure(results, path)``) and print the summary."""
     import sys
     args = example_parser(description, trials=trials, out=f"out/{name}").parse_args(argv)
-    jobs = run_trials(scenario, conditions_with_noise(conditions, not args.no_noise),
-                      args.trials, args.out, workers=args.workers, duration_s=args.duration,
-                      progress=not args.quiet)
-    results = load_trials(jobs)
-    summary = summarize(results, keys)
     command = ["python"] + (sys.argv if argv is None else [f"examples/{name}.py", *argv])
-    write_summary(args.out, summary, " ".join(command))
     png = Path(args.out) / f"{name}.png"
-    figure(results, png)
-    print_summary(summary, keys)
-    print(f"wrote {png} and {Path(args.out) / 'summary.json'}")
+
+    def write_outputs(jobs: list[TrialRun]) -> None:
+        results = load_trials(jobs)
+        summary = summarize(results, keys)
+        write_summary(args.out, summary, " ".join(command))
+        figure(results, png)
+        print_summary(summary, keys)
+        print(f"wrote {png} and {Path(args.out) / 'summary.json'}")
+    run_trials(scenario, conditions_with_noise(conditions, not args.no_noise), args.trials,
+               args.out, workers=args.workers, duration_s=args.duration,
+               progress=not args.quiet, summaries=write_outputs)
     return 0
