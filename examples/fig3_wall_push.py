@@ -28,11 +28,15 @@ KEYS = ("push_force_rms_error_n", "push_force_rms_error_whole_push_n",
 HAND_N, LEFT_FOOT_FX = 14, 3   # indices in the stacked 18-vector lambda
 
 
+def main(argv=None) -> int:
+    """Runs the trials, then writes the figure and the summary (``figure`` below)."""
+    return ex.figure_main(argv, description=__doc__.splitlines()[0], name="fig3_wall_push",
+                          scenario=SCENARIO, conditions=CONDITIONS, keys=KEYS,
+                          figure=figure, trials=5)
+
+
 def figure(results, path: Path) -> None:
-    plt = ex.pyplot()
-    groups = ex.by_condition(results)
-    fig, axes = plt.subplots(2, len(groups), figsize=(6 * len(groups), 6.5), sharex=True,
-                             sharey="row", squeeze=False)
+    groups, fig, axes = ex.condition_axes(results, rows=2, height=6.5)
     for col, rs in enumerate(groups.values()):
         ax = axes[0, col]
         ex.plot_wrench_tracking(ax, rs, HAND_N, color="tab:orange")
@@ -45,12 +49,6 @@ def figure(results, path: Path) -> None:
         ax.set_xlabel("time [s]")
         ax.legend(loc="lower left", fontsize=8)
     ex.save_figure(fig, path, "Wall push (paper Fig. 3): hand normal force and foot tangential force")
-
-
-def main(argv=None) -> int:
-    return ex.figure_main(argv, description=__doc__.splitlines()[0], name="fig3_wall_push",
-                          scenario=SCENARIO, conditions=CONDITIONS, keys=KEYS,
-                          figure=figure, trials=5)
 
 
 if __name__ == "__main__":

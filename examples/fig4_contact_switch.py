@@ -30,12 +30,16 @@ NORMAL = {"left foot": 5, "right foot": 11, "right hand": 17}
 RIGHT_FOOT_Z = 5   # effector_position columns: 3 k + 2, k = 1
 
 
+def main(argv=None) -> int:
+    """Runs the trials, then writes the figure and the summary (``figure`` below)."""
+    return ex.figure_main(argv, description=__doc__.splitlines()[0], name="fig4_contact_switch",
+                          scenario=SCENARIO, conditions=CONDITIONS, keys=KEYS,
+                          figure=figure, trials=1)
+
+
 def figure(results, path: Path) -> None:
-    plt = ex.pyplot()
-    groups = ex.by_condition(results)
     rows = len(NORMAL) + 1
-    fig, axes = plt.subplots(rows, len(groups), figsize=(6 * len(groups), 2.3 * rows + 0.6),
-                             sharex=True, sharey="row", squeeze=False)
+    groups, fig, axes = ex.condition_axes(results, rows=rows, height=2.3 * rows + 0.6)
     for col, rs in enumerate(groups.values()):
         for row, (name, j) in enumerate(NORMAL.items()):
             ax = axes[row, col]
@@ -54,12 +58,6 @@ def figure(results, path: Path) -> None:
         ax.set_xlabel("time [s]")
         ax.legend(loc="best", fontsize=7)
     ex.save_figure(fig, path, "Contact switch of the right foot (paper Fig. 4)")
-
-
-def main(argv=None) -> int:
-    return ex.figure_main(argv, description=__doc__.splitlines()[0], name="fig4_contact_switch",
-                          scenario=SCENARIO, conditions=CONDITIONS, keys=KEYS,
-                          figure=figure, trials=1)
 
 
 if __name__ == "__main__":

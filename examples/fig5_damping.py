@@ -28,6 +28,13 @@ KEYS = ("log_decrement", "log_decrement_p20", "log_decrement_p80", "damping_rati
 WINDOW_S = 3.0
 
 
+def main(argv=None) -> int:
+    """Runs the trials, then writes the figure and the summary (``figure`` below)."""
+    return ex.figure_main(argv, description=__doc__.splitlines()[0], name="fig5_damping",
+                          scenario=SCENARIO, conditions=CONDITIONS, keys=KEYS,
+                          figure=figure, trials=1)
+
+
 def push_windows(result):
     """The sagittal rate in the WINDOW_S after the end of each push (equal lengths)."""
     L = result.logs
@@ -71,12 +78,6 @@ def figure(results, path: Path) -> None:
     axes[1].set_xlabel("Kd")
     axes[1].set_ylabel("log decrement per push (bar: median)")
     ex.save_figure(fig, path, "Whole-body damping (paper Fig. 5)")
-
-
-def main(argv=None) -> int:
-    return ex.figure_main(argv, description=__doc__.splitlines()[0], name="fig5_damping",
-                          scenario=SCENARIO, conditions=CONDITIONS, keys=KEYS,
-                          figure=figure, trials=1)
 
 
 if __name__ == "__main__":

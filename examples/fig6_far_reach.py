@@ -29,14 +29,18 @@ JOINTS = ("arm_right_2_joint", "leg_left_3_joint", "leg_right_3_joint")
 FEET_N = {"left foot": 5, "right foot": 11}
 
 
+def main(argv=None) -> int:
+    """Runs the trials, then writes the figure and the summary (``figure`` below)."""
+    return ex.figure_main(argv, description=__doc__.splitlines()[0], name="fig6_far_reach",
+                          scenario=SCENARIO, conditions=CONDITIONS, keys=KEYS,
+                          figure=figure, trials=1)
+
+
 def figure(results, path: Path) -> None:
-    plt = ex.pyplot()
     robot = load_robot_description()
     names = list(robot.joint_names)
     effort = np.asarray(robot.effort)
-    groups = ex.by_condition(results)
-    fig, axes = plt.subplots(3, len(groups), figsize=(6 * len(groups), 8.5), sharex=True,
-                             sharey="row", squeeze=False)
+    groups, fig, axes = ex.condition_axes(results, rows=3, height=8.5)
     for col, rs in enumerate(groups.values()):
         ax = axes[0, col]
         ratio = lambda L: np.abs(L["joint_torque"]) / effort
@@ -56,12 +60,6 @@ def figure(results, path: Path) -> None:
             ax.legend(loc="lower left", fontsize=7)
         axes[-1, col].set_xlabel("time [s]")
     ex.save_figure(fig, path, "Far reach with a 9 kg unmodelled load (paper Fig. 6)")
-
-
-def main(argv=None) -> int:
-    return ex.figure_main(argv, description=__doc__.splitlines()[0], name="fig6_far_reach",
-                          scenario=SCENARIO, conditions=CONDITIONS, keys=KEYS,
-                          figure=figure, trials=1)
 
 
 if __name__ == "__main__":

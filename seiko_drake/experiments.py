@@ -33,7 +33,8 @@ from seiko_drake.campaign import Campaign, git_commit, replace_fields, run_campa
 __all__ = ["Condition", "TrialRun", "TrialResult", "TRIAL_COLUMNS", "run_trials",
            "load_trials", "by_condition", "summarize", "write_summary", "band",
            "SENSOR_NOISE", "example_parser", "conditions_with_noise", "plot_trials",
-           "plot_wrench_tracking", "print_summary", "pyplot", "save_figure",
+           "plot_wrench_tracking", "print_summary", "pyplot", "condition_axes",
+           "save_figure",
            "figure_main"]
 
 #: An assignment of a scenario field: its dotted name and its value.
@@ -266,6 +267,16 @@ def pyplot():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     return plt
+
+
+def condition_axes(results: typing.Sequence[TrialResult], *, rows: int, height: float):
+    """``(groups, fig, axes)``: the results by condition (:func:`by_condition`) and a
+    figure with one column of ``rows`` axes per condition (shared time axis, rows
+    sharing their y axis), 6 inches wide per column and ``height`` high."""
+    groups = by_condition(results)
+    fig, axes = pyplot().subplots(rows, len(groups), figsize=(6 * len(groups), height),
+                                  sharex=True, sharey="row", squeeze=False)
+    return groups, fig, axes
 
 
 def save_figure(fig, path: Path, title: str) -> None:
