@@ -22,10 +22,17 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "diagrams" / "damping.yaml"
 KDS = (0.0, 0.01, 0.05)   # seiko-reference §11.3
 CONDITIONS = [ex.Condition(f"kd_{kd:g}", f"Kd = {kd:g}",
-                           (f"pipeline: {{controller: {{Kd: {kd!r}}}}}",)) for kd in KDS]
+                           (("pipeline.controller.Kd", kd),)) for kd in KDS]
 KEYS = ("log_decrement", "log_decrement_p20", "log_decrement_p80", "damping_ratio_median",
         "max_base_tilt_deg")
 WINDOW_S = 3.0
+
+
+def main(argv=None) -> int:
+    """Runs the trials, then writes the figure and the summary (``figure`` below)."""
+    return ex.figure_main(argv, description=__doc__.splitlines()[0], name="fig5_damping",
+                          scenario=SCENARIO, conditions=CONDITIONS, keys=KEYS,
+                          figure=figure, trials=1)
 
 
 def push_windows(result):
@@ -71,12 +78,6 @@ def figure(results, path: Path) -> None:
     axes[1].set_xlabel("Kd")
     axes[1].set_ylabel("log decrement per push (bar: median)")
     ex.save_figure(fig, path, "Whole-body damping (paper Fig. 5)")
-
-
-def main(argv=None) -> int:
-    return ex.figure_main(argv, description=__doc__.splitlines()[0], name="fig5_damping",
-                          scenario=SCENARIO, conditions=CONDITIONS, keys=KEYS,
-                          figure=figure, trials=1)
 
 
 if __name__ == "__main__":

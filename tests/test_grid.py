@@ -1,19 +1,26 @@
 """Robustness grid runner (seiko_drake.grid): config, enumeration, resume, summaries."""
 import csv
 import dataclasses
+import typing
 from pathlib import Path
 
 import numpy as np
 
 import pytest
 
-from seiko_drake import grid
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+
+from seiko_drake import grid, grid_targets
+from seiko_drake.campaign import check_resumed_rows, replace_fields
 from seiko_drake.errors import ConfigError
 from seiko_drake.scenario import load_scenario
+from seiko_drake.station import HandLoad
+from seiko_drake.timeline import TimelineEvent
 
 DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"
 # Not diagrams/*.yaml: test_scenario_cli loads every diagrams/*.yaml as a scenario.
 GRIDS = DIAGRAMS / "grids"
+TRIAL_SCENARIOS = Path(__file__).resolve().parent / "data" / "grid_trial_scenarios.yaml"
 
 
 def _write(tmp_path, text, name="g.yaml"):
@@ -90,7 +97,7 @@ def test_trial_targets_and_scenario(tmp_path):
     assert [t.trial for t in trials] == [i for i in range(3) for _ in range(n_cells)]
     assert len({(t.variant, t.velocity_cm_s, t.mass_kg) for t in trials[:n_cells]}) == n_cells
     t = next(t for t in trials if t.variant == "open_loop" and t.mass_kg == 6.0)
-    sc = load_scenario(base, overrides=grid.trial_overrides(t))
+    sc = grid.trial_scenario(t)
     assert not sc.pipeline.controller.enabled and sc.pipeline.enabled
     assert sc.pipeline.initial_contacts == ["left_foot", "right_foot"]
     assert [(h.effector, h.mass_kg) for h in sc.station.model_errors.hand_loads] == [
@@ -103,7 +110,7 @@ def test_trial_targets_and_scenario(tmp_path):
     assert [a + b for a, b in zip(out.twist, back.twist)] == pytest.approx([0] * 6)
     assert sc.duration_s == pytest.approx(back.end_s + cfg.protocol.settle_s)
     nt = next(t for t in trials if t.variant == "no_torque_limits" and t.mass_kg == 0.0)
-    sc = load_scenario(base, overrides=grid.trial_overrides(nt))
+    sc = grid.trial_scenario(nt)
     assert sc.pipeline.controller.enabled and not sc.pipeline.controller.torque_limits
     assert sc.station.model_errors.hand_loads == []
 
@@ -138,7 +145,7 @@ def test_run_grid_resumes(tmp_path):
     out.mkdir()
     _write_trials_csv(out / "trials.csv", [_fake_trial(t) for t in first])  # interrupted
     # an earlier run of this grid left its config behind
-    (out / "grid_config.yaml").write_text(grid.yaml_dump_typed(cfg))
+    (out / "grid_config.yaml").write_text(yaml_dump_typed(cfg))
     # A part of 7 trials: the next ones in order (trial index 0 of the last 7 cells).
     r = grid.run_grid(cfg, base, out, workers=1, trial_fn=counting, progress=False, limit=7)
     assert r["skipped"] == 5 and r["ran"] == 7 and r["remaining"] == 12
@@ -159,7 +166,7 @@ def test_run_grid_resumes(tmp_path):
     for f in ("success.csv", "success.md", "heatmap.png"):
         assert (out / f).stat().st_size > 0
     # another grid into the same folder is refused
-    other = grid.dataclasses.replace(cfg, seed=1)
+    other = dataclasses.replace(cfg, seed=1)
     with pytest.raises(ConfigError, match="another grid"):
         grid.run_grid(other, base, out, workers=1, trial_fn=counting, progress=False)
 
@@ -239,7 +246,7 @@ def test_quick_grid_runs(tmp_path):
 def test_trial_load_position_reaches_the_station(tmp_path):
     cfg, base = grid.load_grid_config(_write(tmp_path, "protocol: {load_at: wrist}\n"))
     t = next(t for t in grid.enumerate_trials(cfg, base) if t.mass_kg == 9.0)
-    sc = load_scenario(base, overrides=grid.trial_overrides(t))
+    sc = grid.trial_scenario(t)
     assert [(h.effector, h.mass_kg, h.at) for h in sc.station.model_errors.hand_loads] == [
         ("left_hand", 9.0, "wrist")]
 
@@ -323,8 +330,8 @@ def _edge_grid_folder(tmp_path, distances=(0.61, 0.66)):
                   "protocol: {reach: edge}\n"))
     out = tmp_path / "out"
     out.mkdir()
-    (out / "grid_config.yaml").write_text(grid.yaml_dump_typed(cfg))
-    targets = [(d, grid._seeded_target(cfg, i)[1]) for i, d in enumerate(distances)]
+    (out / "grid_config.yaml").write_text(yaml_dump_typed(cfg))
+    targets = [(d, grid.seeded_target(cfg, i)[1]) for i, d in enumerate(distances)]
     with (out / "targets.csv").open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=grid.TARGET_COLUMNS)
         w.writeheader()
@@ -341,7 +348,7 @@ def test_resumed_edge_grid_reads_its_targets_instead_of_probing(tmp_path, monkey
 
     def no_probe(*args, **kwargs):
         raise AssertionError("a resumed grid probed the edge again")
-    monkeypatch.setattr(grid, "protocol_edge_reach", no_probe)
+    monkeypatch.setattr(grid_targets, "protocol_edge_reach", no_probe)
     ran = []
 
     def counting(trial):
@@ -366,5 +373,107 @@ def test_resume_refuses_trials_run_with_other_targets(tmp_path):
     _write_trials_csv(out / "trials.csv", rows)
     with pytest.raises(ConfigError, match=r"trial 0 .* ran with distance_m 0.5"):
         grid.run_grid(cfg, base, out, workers=1, trial_fn=_fake_trial, progress=False)
-    with pytest.raises(ConfigError, match="trial index 2 is not in this grid"):
-        grid.check_rows_used_targets([dict(rows[0], trial="2")], [(0.61, (1, 0, 0))] * 2)
+    # a row of a trial index the grid does not have (a hand-edited trials.csv)
+    _write_trials_csv(out / "trials.csv", [dict(rows[0], distance_m="0.61", trial="2")])
+    with pytest.raises(ConfigError, match=r"trial \('open_loop', 5.0, 0.0, 2\) is not "
+                                          r"one of the trials of this grid"):
+        grid.run_grid(cfg, base, out, workers=1, trial_fn=_fake_trial, progress=False)
+
+
+def _committed_grid_trials(sample=(0, 37, 151, 302, 488, 749)):
+    """Some trials of the committed full grid (its targets read back, not probed)."""
+    out = Path(__file__).resolve().parents[1] / "examples" / "results" / "grid"
+    cfg, base = grid.load_grid_config(GRIDS / "grid.yaml")
+    targets = grid.read_targets_csv(out / "targets.csv", cfg)
+    trials = grid.enumerate_trials(cfg, base, targets)
+    return [trials[i] for i in sample]
+
+
+def _sample_trials():
+    quick, base = grid.load_grid_config(GRIDS / "grid.yaml", quick=True)
+    return grid.enumerate_trials(quick, base) + _committed_grid_trials()
+
+
+@dataclasses.dataclass
+class TrialChanges:
+    """What a trial changes in its base scenario (tests/data/grid_trial_scenarios.yaml)."""
+    key: typing.List[str] = dataclasses.field(default_factory=list)
+    name: str = ""
+    description: str = ""
+    duration_s: float = 0.0
+    hand_loads: typing.List[HandLoad] = dataclasses.field(default_factory=list)
+    pipeline_enabled: bool = False
+    initial_contacts: typing.List[str] = dataclasses.field(default_factory=list)
+    controller_enabled: bool = False
+    torque_limits: bool = False
+    timeline: typing.List[TimelineEvent] = dataclasses.field(default_factory=list)
+
+
+@dataclasses.dataclass
+class TrialChangesFile:
+    trials: typing.List[TrialChanges] = dataclasses.field(default_factory=list)
+
+
+_CHANGED = {"name": "name", "description": "description", "duration_s": "duration_s",
+            "hand_loads": "station.model_errors.hand_loads",
+            "pipeline_enabled": "pipeline.enabled",
+            "initial_contacts": "pipeline.initial_contacts",
+            "controller_enabled": "pipeline.controller.enabled",
+            "torque_limits": "pipeline.controller.torque_limits", "timeline": "timeline"}
+
+
+def _get(obj, path):
+    for part in path.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def _changes(trial, scenario) -> TrialChanges:
+    return TrialChanges(key=[str(k) for k in trial.key],
+                        **{f: _get(scenario, path) for f, path in _CHANGED.items()})
+
+
+def test_trial_scenarios_are_the_recorded_ones():
+    """Each sampled trial's Scenario is its base scenario with the recorded changes
+    (written by the YAML-override path that the typed one replaced) and no other."""
+    expected = yaml_load_typed(schema=TrialChangesFile, filename=str(TRIAL_SCENARIOS))
+    trials = _sample_trials()
+    assert {t.variant for t in trials} == set(grid.VARIANTS)
+    assert {t.mass_kg for t in trials} >= {0.0, 12.0}
+    assert [c.key for c in expected.trials] == [[str(k) for k in t.key] for t in trials]
+    for t, want in zip(trials, expected.trials):
+        sc = grid.trial_scenario(t)
+        assert _changes(t, sc) == want, t
+        base = load_scenario(t.base_scenario)
+        unchanged = replace_fields(sc, {p: _get(base, p) for p in _CHANGED.values()})
+        assert unchanged == base, t
+
+
+RESULTS = Path(__file__).resolve().parents[1] / "examples" / "results" / "grid"
+
+
+def test_committed_grid_summaries_rebuild_byte_identical(tmp_path):
+    """examples/results/grid/: success.csv and success.md rebuilt from its trials.csv
+    are the committed ones; its trials used the targets of its targets.csv."""
+    cfg, base = grid.load_grid_config(GRIDS / "grid.yaml")
+    assert (RESULTS / "grid_config.yaml").read_text() == yaml_dump_typed(cfg)
+    (tmp_path / "trials.csv").write_bytes((RESULTS / "trials.csv").read_bytes())
+    grid.write_summaries(tmp_path, cfg)
+    for name in ("success.csv", "success.md"):
+        assert (tmp_path / name).read_bytes() == (RESULTS / name).read_bytes(), name
+    targets = grid.read_targets_csv(RESULTS / "targets.csv", cfg)
+    assert targets is not None
+    rows = grid.read_trials_csv(RESULTS / "trials.csv")
+    assert len(rows) == 750 and len(grid.done_keys(rows)) == 750
+    trials = grid.enumerate_trials(cfg, base, targets)
+    check_resumed_rows(rows, grid.grid_campaign(cfg, trials))   # raises if not
+    assert grid.done_keys(rows) == {t.key for t in trials}
+
+
+@pytest.mark.slow
+def test_committed_grid_targets_rebuild_byte_identical(tmp_path):
+    """The 10 edge probes of the committed grid (~35 s) give its targets.csv again."""
+    cfg, base = grid.load_grid_config(GRIDS / "grid.yaml")
+    grid.write_targets_csv(tmp_path / "targets.csv", cfg, base)
+    assert ((tmp_path / "targets.csv").read_bytes()
+            == (RESULTS / "targets.csv").read_bytes())
