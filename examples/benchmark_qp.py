@@ -2,8 +2,8 @@
 
 A sequence of slowly varying random QPs (56 variables, dense Hessian of condition 1e7,
 24 equality rows, 200 one-sided inequality rows with ~20 active; see
-``MakeRandomFeasibleQpSequence``) is solved by every path, interleaved problem by problem
-(the order rotates), each path with its own ``DenseQp`` so that warm starts stay separate.
+``MakeRandomFeasibleQpSequence`` in tests/qp_data.py) is solved by every path, interleaved
+problem by problem (the order rotates), each path with its own ``DenseQp`` so that warm starts stay separate.
 The time is ``QpResult.solve_time``: the whole ``DenseQp.Solve`` call (input checks, data
 transfer — for Drake solvers the in-place program update —, solver, accuracy check).
 
@@ -28,10 +28,15 @@ import json
 import platform
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
-from seiko_drake.qp import DenseQp, MakeRandomFeasibleQpSequence, kClarabelReferenceOptions
+from seiko_drake.qp import DenseQp, kClarabelReferenceOptions
+
+# The random problems are test data (tests/qp_data.py), not part of the package.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from qp_data import MakeRandomFeasibleQpSequence  # noqa: E402
 
 _ALL_PATHS = ("daqp", "daqp_cold", "daqp_raw", "clarabel", "clarabel_ref", "osqp", "sync")
 _DATA_KEYS = ("H", "g", "A_eq", "b_eq", "A_in", "lb", "ub", "x_lb", "x_ub")

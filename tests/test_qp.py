@@ -3,7 +3,7 @@
 Accuracy measure used throughout: ``‖x − x_ref‖₂ / max(‖x_ref‖₂, 1)`` (relative to the
 solution norm). The random problems are SEIKO-Controller-shaped (56 variables, dense
 Hessian of condition 1e7, 24 equality rows, 200 one-sided rows with ~20 active) and built
-from a known optimum ``x*`` (see ``MakeRandomFeasibleQpSequence``).
+from a known optimum ``x*`` (see ``MakeRandomFeasibleQpSequence`` in tests/qp_data.py).
 """
 from __future__ import annotations
 
@@ -17,7 +17,6 @@ from seiko_drake.qp import (
     AccumulateLeastSquares,
     DenseQp,
     InitialQpDiagnostics,
-    MakeRandomFeasibleQpSequence,
     QpDiagnostics,
     RecordQpDiagnostics,
     kClarabelReferenceOptions,
@@ -25,6 +24,8 @@ from seiko_drake.qp import (
     kDiagnosticsSize,
     kStatusCodes,
 )
+
+from qp_data import MakeRandomFeasibleQpSequence
 
 NX, NEQ, NIN = 56, 24, 200
 _DATA_KEYS = ("H", "g", "A_eq", "b_eq", "A_in", "lb", "ub", "x_lb", "x_ub")
