@@ -1,0 +1,160 @@
+"""The Diagram of a scenario: the station driven by the SEIKO pipeline or a posture hold.
+
+The station (simulated Talos) is driven either by a constant default-posture hold
+(``pipeline.enabled: false``) or by the SEIKO pipeline (Retargeting -> Controller ->
+servos, seiko_drake.pipeline), whose command inputs come from the scenario's timeline
+(:class:`~seiko_drake.timeline.CommandTimeline`, which also applies external pushes).
+Every logged signal gets a ``LogVectorOutput`` (see :data:`seiko_drake.logs.SENSOR_LOGS`
+and :data:`seiko_drake.logs.LOG_DESCRIPTIONS`).
+"""
+from __future__ import annotations
+
+import copy
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+
+from seiko_drake.logs import SENSOR_LOGS
+from seiko_drake.scenario import Scenario
+from seiko_drake.station import TalosStation
+from seiko_drake.timeline import EFFECTORS, CommandTimeline, body_indices_for
+
+__all__ = ["StepTimer", "BuiltScenario", "build_scenario", "graphviz"]
+
+_TIMELINE_COMMANDS = ("velocity_command", "contact_desired", "push_mode", "push_force_rate")
+
+
+class StepTimer:
+    """Wall time of every call of ``obj.step`` (a timing hook on the SEIKO cores).
+
+    The LeafSystems call ``self._core.step(...)`` in their discrete update, so replacing
+    the bound method on the core instance measures the update's computation (QP build,
+    solve, integration) without the input evaluation of upstream systems.
+    """
+
+    def __init__(self, obj):
+        self.samples: list[float] = []
+        inner = obj.step
+
+        def step(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return inner(*args, **kwargs)
+            finally:
+                self.samples.append(time.perf_counter() - t0)
+
+        obj.step = step
+
+    def summary_ms(self) -> dict:
+        if not self.samples:
+            return {"median": None, "p95": None, "max": None, "count": 0}
+        s = np.asarray(self.samples) * 1e3
+        return {"median": float(np.median(s)), "p95": float(np.percentile(s, 95)),
+                "max": float(s.max()), "count": int(s.size)}
+
+
+@dataclass
+class BuiltScenario:
+    scenario: Scenario
+    station: TalosStation
+    diagram: object
+    station_system: object
+    loggers: dict
+    pipeline: object = None          # seiko_drake.pipeline.SeikoPipeline or None
+    timeline: CommandTimeline | None = None
+    timers: dict = field(default_factory=dict)
+
+
+class _Loggers:
+    """Adds log sinks to ``builder`` at the scenario's log period; ``sinks``: name ->
+    VectorLogSink, in the order they were added."""
+
+    def __init__(self, builder, period: float):
+        self.sinks: dict = {}
+        self._builder, self._period = builder, period
+
+    def log(self, name: str, port) -> None:
+        self.sinks[name] = LogVectorOutput(port, self._builder, publish_period=self._period)
+
+
+def _add_timeline(builder, scenario: Scenario, station: TalosStation, st):
+    if not scenario.timeline:
+        return None
+    timeline = builder.AddSystem(CommandTimeline(
+        scenario.timeline, body_indices=body_indices_for(scenario.timeline, station.plant)))
+    timeline.set_name("timeline")
+    if timeline.has_external_pushes:
+        builder.Connect(timeline.GetOutputPort("applied_spatial_force"),
+                        st.GetInputPort("applied_spatial_force"))
+    return timeline
+
+
+def _add_pipeline(builder, scenario: Scenario, station: TalosStation, st, timeline,
+                  loggers: _Loggers):
+    """The SEIKO pipeline, fed by the timeline, with its signals logged."""
+    from seiko_drake.pipeline import add_seiko_pipeline
+    cfg = scenario.pipeline
+    pipeline = add_seiko_pipeline(
+        builder, st, robot=station.robot,
+        retargeting=copy.deepcopy(cfg.retargeting),
+        controller=copy.deepcopy(cfg.controller),
+        wrench_filter=copy.deepcopy(cfg.wrench_filter),
+        admittance=copy.deepcopy(cfg.admittance),
+        use_admittance=cfg.use_admittance,
+        initial_contacts=tuple(cfg.initial_contacts))
+    rt, ctrl = pipeline.retargeting, pipeline.controller
+    timers = {"retargeting": StepTimer(rt.core), "controller": StepTimer(ctrl.core)}
+    log = loggers.log
+    if timeline is not None:
+        for name in _TIMELINE_COMMANDS:
+            builder.Connect(timeline.GetOutputPort(name), rt.GetInputPort(name))
+            log(name, timeline.GetOutputPort(name))
+        builder.Connect(rt.GetOutputPort("lambda_d"), timeline.GetInputPort("lambda_d"))
+    for name in ("q_d", "lambda_d", "tau_d", "contact_state"):
+        log(name, rt.GetOutputPort(name))
+    log("retargeting_diagnostics", rt.GetOutputPort("diagnostics"))
+    log("lambda_flex", ctrl.GetOutputPort("lambda_flex"))
+    log("controller_diagnostics", ctrl.GetOutputPort("diagnostics"))
+    log("servo_command", ctrl.GetOutputPort("desired_state"))
+    log("lambda_filtered", pipeline.wrench_filter.GetOutputPort("lambda_filtered"))
+    for e in EFFECTORS:
+        log(f"lambda_read_{e}", pipeline.read_model.GetOutputPort(f"wrench_{e}"))
+    if pipeline.admittance is not None:
+        log("admittance_velocity", pipeline.admittance.GetOutputPort("admittance_velocity"))
+    return pipeline, timers
+
+
+def _add_posture_hold(builder, station: TalosStation, st) -> None:
+    command = builder.AddSystem(ConstantVectorSource(station.default_desired_state()))
+    command.set_name("posture_hold")
+    builder.Connect(command.get_output_port(), st.GetInputPort("desired_state"))
+
+
+def build_scenario(scenario: Scenario, *, meshcat=None) -> BuiltScenario:
+    """The full Diagram of a scenario: station + (SEIKO pipeline or posture hold) +
+    timeline + loggers (publish period ``scenario.log_period_s``)."""
+    builder = DiagramBuilder()
+    station = TalosStation(scenario.station, meshcat=meshcat)
+    st = builder.AddSystem(station.diagram)
+    loggers = _Loggers(builder, scenario.log_period_s)
+    timeline = _add_timeline(builder, scenario, station, st)
+    pipeline, timers = None, {}
+    if scenario.pipeline.enabled:
+        pipeline, timers = _add_pipeline(builder, scenario, station, st, timeline, loggers)
+    else:
+        _add_posture_hold(builder, station, st)
+    for name in SENSOR_LOGS:
+        loggers.log(name, st.GetOutputPort(name))
+    loggers.log("plant_state", st.GetOutputPort("plant_state"))
+    diagram = builder.Build()
+    diagram.set_name(f"seiko_drake_{scenario.name}")
+    return BuiltScenario(scenario, station, diagram, st, loggers.sinks, pipeline, timeline,
+                         timers)
+
+
+def graphviz(scenario: Scenario) -> str:
+    built = build_scenario(scenario)
+    return built.diagram.GetGraphvizString(max_depth=2)
