@@ -26,7 +26,7 @@ from numba import njit
 # --------------------------------------------------------------------------- SO(3)
 @njit(cache=True)
 def _exp(x, y, z, out):
-    """out = exp([w]x), w = (x, y, z) (filters.rotvec_exp)."""
+    """out = exp([w]x), w = (x, y, z) (se3.so3_exp_unchecked, same rule and branches)."""
     th2 = x * x + y * y + z * z
     if th2 < 1e-12:
         a, b = 1.0 - th2 / 6.0, 0.5 - th2 / 24.0
@@ -47,7 +47,8 @@ def _exp(x, y, z, out):
 
 @njit(cache=True)
 def _log(R, out):
-    """out = log(R)^v, angle in [0, pi] (filters.rotvec_log, same branches)."""
+    """out = log(R)^v, angle in [0, pi] (se3.so3_log_unchecked with zero_below=0, same
+    rule and branches)."""
     vx = 0.5 * (R[2, 1] - R[1, 2])
     vy = 0.5 * (R[0, 2] - R[2, 0])
     vz = 0.5 * (R[1, 0] - R[0, 1])

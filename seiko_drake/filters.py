@@ -31,7 +31,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from seiko_drake import compiled
+from seiko_drake import compiled, se3
 from seiko_drake.errors import ConfigError
 
 # Stacked wrench layout shared by the systems (order of models/talos.yaml effectors):
@@ -74,54 +74,16 @@ def skew(w) -> np.ndarray:
 
 
 def rotvec_exp(w) -> np.ndarray:
-    """exp([w]×) by Rodrigues' formula (Taylor expansion near 0).
-
-    I + a [w]× + b [w]×², evaluated entry by entry on Python floats (the filters call
-    it on 3-vectors every tick; numpy's per-call overhead would dominate).
-    """
-    x, y, z = np.asarray(w, dtype=float).tolist()
-    th2 = x * x + y * y + z * z
-    if th2 < 1e-12:
-        a, b = 1.0 - th2 / 6.0, 0.5 - th2 / 24.0
-    else:
-        th = math.sqrt(th2)
-        a, b = math.sin(th) / th, (1.0 - math.cos(th)) / th2
-    # [w]×² = w wᵀ − |w|² I
-    bxy, bxz, byz = b * x * y, b * x * z, b * y * z
-    return np.array([[1.0 - b * (y * y + z * z), bxy - a * z, bxz + a * y],
-                     [bxy + a * z, 1.0 - b * (x * x + z * z), byz - a * x],
-                     [bxz - a * y, byz + a * x, 1.0 - b * (x * x + y * y)]])
+    """exp([w]×) (:func:`seiko_drake.se3.so3_exp_unchecked`: Rodrigues, series near 0)."""
+    return se3.so3_exp_unchecked(w)
 
 
 def rotvec_log(R) -> np.ndarray:
-    """log(R)^∨, the rotation vector of R (angle in [0, π]).
-
-    Angle from atan2(|skew part|, (tr R − 1)/2), which is the trace formula of
-    seiko-reference §2 but well conditioned; the axis comes from the skew part,
-    or from the symmetric part near π. Below 1e-6 rad the first-order value
-    (R − Rᵀ)^∨/2 is returned instead of exactly zero, so that the filters converge
-    all the way.
-    """
-    R = np.asarray(R, dtype=float)
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
-    vx, vy, vz = 0.5 * (r21 - r12), 0.5 * (r02 - r20), 0.5 * (r10 - r01)
-    s = math.sqrt(vx * vx + vy * vy + vz * vz)  # sin θ
-    c = max(-1.0, min(1.0, 0.5 * (r00 + r11 + r22 - 1.0)))  # cos θ
-    th = math.atan2(s, c)
-    if th < 1e-6:
-        return np.array([vx, vy, vz])
-    if c > -0.9:
-        k = th / s
-        return np.array([k * vx, k * vy, k * vz])
-    # Near π: (R + Rᵀ)/2 = cos θ I + (1 − cos θ) k kᵀ.
-    v = np.array([vx, vy, vz])
-    B = 0.5 * (R + R.T) - c * np.eye(3)
-    i = int(np.argmax(np.diag(B)))
-    k = B[:, i] / math.sqrt(max(B[i, i], 1e-300) * (1.0 - c))
-    k /= np.linalg.norm(k)
-    if k @ v < 0.0:
-        k = -k
-    return th * k
+    """log(R)^∨, the rotation vector of R (angle in [0, π]), by
+    :func:`seiko_drake.se3.so3_log_unchecked` with ``zero_below=0``: below 1e-6 rad the
+    first-order value (R − Rᵀ)^∨/2 is returned instead of the reference's zero, so that
+    the filters converge all the way."""
+    return se3.so3_log_unchecked(np.asarray(R, dtype=float), 0.0)
 
 
 def orthonormalize(R) -> np.ndarray:

@@ -23,6 +23,36 @@ Conventions (seiko-reference §2):
   translates ``p_WB += v_W dt`` and adds ``dt * theta_dot`` to the joints; the
   quaternion is renormalised. The joint block of q must follow the same order
   as the joint block of v (``WholeBodyModel`` checks this on the plant).
+
+Small angles (the one rule of the project's SO(3) exp/log: :func:`so3_exp` and
+:func:`so3_log` here, called by ``filters.rotvec_exp``/``rotvec_log``, and their numba
+twins ``compiled._exp``/``compiled._log``, tested against these):
+
+- exp: Rodrigues ``I + a [w]_x + b [w]_x^2``, ``a = sin t / t``, ``b = (1 - cos t)/t^2``;
+  below ``EXP_SERIES_BELOW = 1e-6`` rad, ``a = 1 - t^2/6``, ``b = 1/2 - t^2/24``, whose
+  truncation errors (``t^4/120 = 8.3e-27``, ``t^4/720 = 1.4e-27`` at 1e-6) are far
+  below one rounding of the entries. Above it the cancellation in ``1 - cos t`` costs
+  ``b`` a relative 2e-16/t^2 (2e-4 at 1e-6), but ``b`` enters R times ``t^2``, so the
+  entries stay within ~eps: measured against 80-bit references (4000 random rotations
+  per band), max entry error 5.6e-17 below 1e-6 rad, 1.1e-16 in [1e-6, 1e-2),
+  4.9e-16 up to pi.
+- log: below ``LOG_FIRST_ORDER_BELOW = 1e-6`` rad (and not zeroed by ``zero_below``) the
+  first-order ``vee(R - R^T)/2 = sin(t) axis`` is returned: relative error ``t^2/6 <
+  1.7e-13``, absolute ``t^3/6 < 1.7e-19`` rad (measured max 1.5e-19); above it
+  ``(t / sin t) vee(R - R^T)/2`` (max error 2.2e-19 below 1e-3 rad, 4.4e-16 up to 2.5
+  rad); where ``cos t <= LOG_SYMMETRIC_AXIS_BELOW_COS = -0.9`` (t >= 154 deg), where the
+  skew part vanishes, the axis comes from the symmetric part (max error 8.9e-16 within
+  0.45 rad of pi: the conditioning of a rotation near pi).
+- Why these thresholds: the earlier se3 rule (exp series to ``t^4`` below 1e-4 rad, log
+  axis from the symmetric part below cos -0.99) measured as accurate (5.6e-17 in
+  [1e-6, 1e-4)); this one was already the filters' and the compiled kernels', so the
+  whole command chain keeps its exact results, and the QP pose errors (log with
+  ``zero_below = 1e-6``) change only for rotation errors beyond 154 deg, by rounding.
+- :func:`quat_exp` (a different map: to a quaternion, used by :func:`integrate`) keeps its
+  series ``cos(t/2) = 1 - t^2/8``, ``sin(t/2)/t = 1/2 - t^2/48`` below 1e-4 rad
+  (truncation ``t^4/384 = 2.6e-19``, ``t^4/3840 = 2.6e-20``): its closed form has no
+  cancellation, so the threshold only avoids 0/0 and changing it would change the bits
+  of every integration step.
 """
 from __future__ import annotations
 
@@ -34,6 +64,14 @@ from seiko_drake.errors import ConfigError
 
 #: Below this angle (rad) the reference's rotation log returns zero (§2).
 LOG_ZERO_BELOW = 1e-6
+#: Below this angle (rad) :func:`so3_exp` uses the series of its coefficients.
+EXP_SERIES_BELOW = 1e-6
+_EXP_SERIES_BELOW_SQ = 1e-12  # EXP_SERIES_BELOW ** 2
+#: Below this angle (rad) the (exact) :func:`so3_log` returns ``vee(R - R^T)/2``.
+LOG_FIRST_ORDER_BELOW = 1e-6
+#: Where cos(angle) is at most this (angle >= 154.2 deg), :func:`so3_log` takes the axis
+#: from the symmetric part of R.
+LOG_SYMMETRIC_AXIS_BELOW_COS = -0.9
 
 _I3 = np.eye(3)
 
@@ -84,18 +122,30 @@ def skew(w) -> np.ndarray:
 
 
 def so3_exp(w) -> np.ndarray:
-    """exp([w]_x) by Rodrigues' formula (Taylor series below 1e-4 rad)."""
-    w = _array(w, (3,), "w")
-    th2 = float(w @ w)
-    if th2 < 1e-8:
-        a = 1.0 - th2 / 6.0 + th2 * th2 / 120.0          # sin(th)/th
-        b = 0.5 - th2 / 24.0 + th2 * th2 / 720.0          # (1-cos(th))/th^2
+    """exp([w]_x) by Rodrigues' formula (see :func:`so3_exp_unchecked`)."""
+    return so3_exp_unchecked(_array(w, (3,), "w"))
+
+
+def so3_exp_unchecked(w) -> np.ndarray:
+    """:func:`so3_exp` without the argument checks (hot path: the command filters call it
+    every tick), for any 3-sequence of floats.
+
+    ``I + a [w]_x + b [w]_x^2`` with ``a = sin(t)/t``, ``b = (1 - cos(t))/t^2`` (series
+    below :data:`EXP_SERIES_BELOW` rad, see the module's "Small angles" section), written
+    entry by entry on Python floats (numpy's per-call overhead would dominate on 3x3).
+    """
+    x, y, z = np.asarray(w, dtype=float).tolist()
+    th2 = x * x + y * y + z * z
+    if th2 < _EXP_SERIES_BELOW_SQ:
+        a, b = 1.0 - th2 / 6.0, 0.5 - th2 / 24.0
     else:
         th = math.sqrt(th2)
-        a = math.sin(th) / th
-        b = (1.0 - math.cos(th)) / th2
-    W = skew(w)
-    return _I3 + a * W + b * (W @ W)
+        a, b = math.sin(th) / th, (1.0 - math.cos(th)) / th2
+    # [w]_x^2 = w w^T - |w|^2 I
+    bxy, bxz, byz = b * x * y, b * x * z, b * y * z
+    return np.array([[1.0 - b * (y * y + z * z), bxy - a * z, bxz + a * y],
+                     [bxy + a * z, 1.0 - b * (x * x + z * z), byz - a * x],
+                     [bxz - a * y, byz + a * x, 1.0 - b * (x * x + y * y)]])
 
 
 def so3_log(R, zero_below: float = LOG_ZERO_BELOW) -> np.ndarray:
@@ -105,30 +155,38 @@ def so3_log(R, zero_below: float = LOG_ZERO_BELOW) -> np.ndarray:
     reference uses 1e-6; pass 0 for the exact log). Angles are in [0, pi].
     """
     R = _array(R, (3, 3), "R")
-    return _so3_log_unchecked(R, zero_below)
+    return so3_log_unchecked(R, zero_below)
 
 
-def _so3_log_unchecked(R: np.ndarray, zero_below: float) -> np.ndarray:
+def so3_log_unchecked(R: np.ndarray, zero_below: float = LOG_ZERO_BELOW) -> np.ndarray:
+    """:func:`so3_log` without the argument checks (hot path), for a (3, 3) ndarray.
+
+    The angle is ``atan2(|v|, (tr R - 1)/2)`` with ``v = vee(R - R^T)/2 = sin(t) axis``;
+    below :data:`LOG_FIRST_ORDER_BELOW` rad the result is ``v`` itself, above it
+    ``(t / |v|) v`` while ``cos t > LOG_SYMMETRIC_AXIS_BELOW_COS``, and beyond that (near
+    pi, where ``v`` vanishes) the axis comes from the symmetric part
+    ``(R + R^T)/2 = cos(t) I + (1 - cos t) axis axis^T`` with the sign of ``v``.
+    """
     # On Python floats: called several times per tick on 3x3 matrices, where numpy's
     # per-call overhead would dominate.
     (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
-    sx, sy, sz = 0.5 * (r21 - r12), 0.5 * (r02 - r20), 0.5 * (r10 - r01)
-    sin_th = math.sqrt(sx * sx + sy * sy + sz * sz)
-    cos_th = 0.5 * (r00 + r11 + r22 - 1.0)
-    th = math.atan2(sin_th, cos_th)
+    vx, vy, vz = 0.5 * (r21 - r12), 0.5 * (r02 - r20), 0.5 * (r10 - r01)
+    s = math.sqrt(vx * vx + vy * vy + vz * vz)  # sin(t)
+    c = max(-1.0, min(1.0, 0.5 * (r00 + r11 + r22 - 1.0)))  # cos(t)
+    th = math.atan2(s, c)
     if th < zero_below:
         return np.zeros(3)
-    if cos_th > -0.99:
-        # th/sin(th) ~ 1 + th^2/6 for tiny angles (sin_th may be 0 when th is 0).
-        k = th / sin_th if sin_th > 1e-12 else 1.0 + th * th / 6.0
-        return np.array([k * sx, k * sy, k * sz])
-    s = np.array([sx, sy, sz])
-    # Near pi the skew part vanishes: axis from the symmetric part,
-    # (R + R^T)/2 = cos(th) I + (1 - cos(th)) a a^T.
-    B = (0.5 * (R + R.T) - cos_th * _I3) / (1.0 - cos_th)
+    if th < LOG_FIRST_ORDER_BELOW:
+        return np.array([vx, vy, vz])
+    if c > LOG_SYMMETRIC_AXIS_BELOW_COS:
+        k = th / s
+        return np.array([k * vx, k * vy, k * vz])
+    v = np.array([vx, vy, vz])
+    B = 0.5 * (R + R.T) - c * _I3
     i = int(np.argmax(np.diag(B)))
-    axis = B[:, i] / math.sqrt(max(B[i, i], 1e-300))
-    if axis @ s < 0.0:
+    axis = B[:, i] / math.sqrt(max(B[i, i], 1e-300) * (1.0 - c))
+    axis /= np.linalg.norm(axis)
+    if axis @ v < 0.0:
         axis = -axis
     return th * axis
 
@@ -139,10 +197,10 @@ def clamp_norm(x, max_norm: float) -> np.ndarray:
     max_norm = _finite_scalar(max_norm, "max_norm")
     if max_norm < 0.0:
         raise ConfigError(f"max_norm: must be >= 0, got {max_norm!r}")
-    return _clamp_norm(x, max_norm)
+    return clamp_norm_unchecked(x, max_norm)
 
 
-def _clamp_norm(x: np.ndarray, max_norm: float) -> np.ndarray:
+def clamp_norm_unchecked(x: np.ndarray, max_norm: float) -> np.ndarray:
     """:func:`clamp_norm` without the argument checks (internal hot path)."""
     nrm = math.sqrt(float(x @ x))
     if nrm > max_norm:
@@ -254,7 +312,7 @@ def rotation_error(R_target, R, zero_below: float = LOG_ZERO_BELOW) -> np.ndarra
     """e_R = log(R_target R^T), world frame (seiko-reference §2)."""
     R_target = _array(R_target, (3, 3), "R_target")
     R = _array(R, (3, 3), "R")
-    return _so3_log_unchecked(R_target @ R.T, zero_below)
+    return so3_log_unchecked(R_target @ R.T, zero_below)
 
 
 def pose_error(X_target, X, zero_below: float = LOG_ZERO_BELOW) -> np.ndarray:
@@ -265,17 +323,17 @@ def pose_error(X_target, X, zero_below: float = LOG_ZERO_BELOW) -> np.ndarray:
     R_t, p_t = _as_Rp(X_target, "X_target")
     R, p = _as_Rp(X, "X")
     out = np.empty(6)
-    out[:3] = _so3_log_unchecked(R_t @ R.T, zero_below)
+    out[:3] = so3_log_unchecked(R_t @ R.T, zero_below)
     out[3:] = p_t - p
     return out
 
 
-def _pose_error(R_t: np.ndarray, p_t: np.ndarray, R: np.ndarray, p: np.ndarray,
+def pose_error_unchecked(R_t: np.ndarray, p_t: np.ndarray, R: np.ndarray, p: np.ndarray,
                 zero_below: float = LOG_ZERO_BELOW) -> np.ndarray:
     """:func:`pose_error` of (R_t, p_t) w.r.t. (R, p), without the argument checks
     (internal hot path: the SEIKO QPs evaluate it for every effector every tick)."""
     out = np.empty(6)
-    out[:3] = _so3_log_unchecked(R_t @ R.T, zero_below)
+    out[:3] = so3_log_unchecked(R_t @ R.T, zero_below)
     out[3:] = p_t - p
     return out
 
@@ -310,10 +368,10 @@ def integrate(q, v, dt: float = 1.0) -> np.ndarray:
     ``p <- p + v_W dt``, ``theta <- theta + dt theta_dot``; Q renormalised.
     """
     q, v, dt = _check_qv(q, v, dt)
-    return _integrate(q, v, dt)
+    return integrate_unchecked(q, v, dt)
 
 
-def _integrate(q: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
+def integrate_unchecked(q: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
     """:func:`integrate` without the argument checks (internal hot path)."""
     out = np.empty_like(q)
     Q = _quat_multiply(_quat_exp((v[0:3] * dt).tolist()), q[0:4].tolist())
@@ -358,3 +416,10 @@ def normalize_configuration(q) -> np.ndarray:
     out = q.copy()
     out[0:4] /= n
     return out
+
+
+# ---- deprecated private names (other modules imported them before they were public) ----
+_integrate = integrate_unchecked  # deprecated alias, to be removed at merge
+_pose_error = pose_error_unchecked  # deprecated alias, to be removed at merge
+_clamp_norm = clamp_norm_unchecked  # deprecated alias, to be removed at merge
+_so3_log_unchecked = so3_log_unchecked  # deprecated alias, to be removed at merge

@@ -117,6 +117,29 @@ def test_kernel_log_exp_match_numpy_including_near_pi(angle):
         assert np.abs(out - F.rotvec_log(R)).max() < 1e-12
 
 
+def test_kernel_log_exp_match_se3_on_random_rotations():
+    """The numba twins against seiko_drake.se3 (the one implementation of the rule) on
+    random rotations of every branch: angles log-uniform in [1e-12, 1e-3] (both sides of
+    the 1e-6 thresholds), uniform in [0, pi], and within [1e-9, 0.5] of pi (both sides
+    of the symmetric-part switch at cos = -0.9)."""
+    from seiko_drake import se3
+    rng = np.random.default_rng(21)
+    angles = np.concatenate([10.0 ** rng.uniform(-12, -3, 300), rng.uniform(0, np.pi, 300),
+                             np.pi - 10.0 ** rng.uniform(-9, np.log10(0.5), 300)])
+    E, out = np.empty((3, 3)), np.empty(3)
+    worst_exp = worst_log = 0.0
+    for angle in angles:
+        w = rng.normal(size=3)
+        w *= angle / np.linalg.norm(w)
+        compiled._exp(w[0], w[1], w[2], E)
+        R = se3.so3_exp(w)
+        worst_exp = max(worst_exp, np.abs(E - R).max())
+        compiled._log(R, out)
+        worst_log = max(worst_log, np.abs(out - se3.so3_log(R, zero_below=0.0)).max())
+    assert worst_exp < 1e-15
+    assert worst_log < 2e-15   # measured 4.4e-16 (the near-pi axis normalisation)
+
+
 def test_compiled_forward_kinematics_matches_drake(models):
     """The kernel's body poses against Drake's EvalBodyPoseInWorld (random q, joints
     beyond their limits and random base poses included)."""

@@ -50,6 +50,62 @@ def test_log_is_zero_below_threshold_and_exact_when_asked():
     np.testing.assert_allclose(se3.so3_log(se3.so3_exp(w2)), w2, rtol=1e-8)
 
 
+def _angles_small_to_pi():
+    """Angles across every branch of the rule: tiny, both sides of the 1e-6 series and
+    first-order thresholds, generic, both sides of cos = -0.9 (154.16 deg), near pi."""
+    c = math.acos(se3.LOG_SYMMETRIC_AXIS_BELOW_COS)
+    return ([0.0, 1e-12, 1e-9, 3e-7, 1e-6 * (1 - 1e-9), 1e-6, 1e-6 * (1 + 1e-9), 2e-6,
+             1e-4, 0.3, 1.5, 2.5, c - 1e-9, c + 1e-9, math.pi - 1e-2, math.pi - 1e-6,
+             math.pi - 1e-9])
+
+
+def test_small_angle_rule_against_drake_and_80_bit_exp():
+    """exp stays within ~1 rounding of an 80-bit Rodrigues (and of Drake's) on every
+    branch (measured 1.1e-16 below 1e-2 rad, 4.9e-16 above);
+    the exact log (zero_below=0) inverts it to 2e-15 absolute (near pi too: the sign of
+    the skew part picks the axis) and, at small angles, to the first-order rule's
+    relative t^2/6 (1.7e-13 at 1e-6 rad)."""
+    rng = np.random.default_rng(11)
+    L = np.longdouble
+    for angle in _angles_small_to_pi():
+        for _ in range(30):
+            w = _random_rotvec(rng, angle) if angle > 0 else np.zeros(3)
+            R = se3.so3_exp(w)
+            if angle > 0:
+                tol = 2.5e-16 if angle < 1e-2 else 1e-15
+                R_drake = RotationMatrix(AngleAxis(angle, w / angle)).matrix()
+                assert np.abs(R - R_drake).max() < tol, angle
+                th, W = L(angle), se3.skew(w).astype(L)
+                R_80 = np.eye(3, dtype=L) + (np.sin(th) / th) * W \
+                    + ((1 - np.cos(th)) / (th * th)) * (W @ W)
+                assert float(np.abs(R.astype(L) - R_80).max()) < tol, angle
+            w_back = se3.so3_log(R, zero_below=0.0)
+            tol_log = 2e-13 * angle if angle < 1e-5 else 2e-15
+            assert np.abs(w_back - w).max() <= tol_log, angle
+
+
+def test_filters_rotvec_helpers_are_the_se3_rule():
+    """filters.rotvec_exp/rotvec_log are se3's exp and exact log, to the bit."""
+    from seiko_drake import filters as F
+    rng = np.random.default_rng(12)
+    for angle in _angles_small_to_pi():
+        w = _random_rotvec(rng, angle) if angle > 0 else np.zeros(3)
+        R = se3.so3_exp(w)
+        np.testing.assert_array_equal(F.rotvec_exp(w), R)
+        np.testing.assert_array_equal(F.rotvec_log(R), se3.so3_log(R, zero_below=0.0))
+    # the reference's zeroing stays the default of se3 (the QP pose errors), not the
+    # filters' (they must converge all the way)
+    R = se3.so3_exp([5e-7, 0.0, 0.0])
+    assert not se3.so3_log(R).any() and F.rotvec_log(R)[0] > 0.0
+
+
+def test_deprecated_private_aliases_are_the_public_functions():
+    assert se3._integrate is se3.integrate_unchecked
+    assert se3._pose_error is se3.pose_error_unchecked
+    assert se3._clamp_norm is se3.clamp_norm_unchecked
+    assert se3._so3_log_unchecked is se3.so3_log_unchecked
+
+
 def test_pose_error_world_frame_and_clamps():
     rng = np.random.default_rng(3)
     R = se3.so3_exp(_random_rotvec(rng, 1.0))
