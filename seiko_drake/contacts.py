@@ -31,7 +31,7 @@ LINEAR = slice(3, 6)
 
 def pose_error(target: np.ndarray, R: np.ndarray, p: np.ndarray) -> np.ndarray:
     """[e_R; e_p] from the pose (R, p) to ``target`` (12: row-major R (9), then p (3))."""
-    return se3._pose_error(target[:9].reshape(3, 3), target[9:], R, p)
+    return se3.pose_error_unchecked(target[:9].reshape(3, 3), target[9:], R, p)
 
 
 class Contact:

@@ -503,7 +503,7 @@ class SeikoControllerCore:
         m, c, dt = self.model, self.config, self.config.dt
         u, w = x[:self.nv], x[self.nv:]
         o_dot = self.K_inv * (A_T[self.vJ] @ x + t[self.vJ] / dt)
-        s.q = se3._integrate(s.q, u, dt)
+        s.q = se3.integrate_unchecked(s.q, u, dt)
         s.lam = (s.lam + dt * w) * axes
         s.w = w * axes
         o_new = s.o + dt * o_dot

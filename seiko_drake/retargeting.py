@@ -569,7 +569,7 @@ class SeikoRetargetingCore:
         ramp = float(s.ramp[0])
         x *= ramp
         s.ramp[0] = min(1.0, ramp + dt / c.startup_ramp_s)
-        q_next = se3._integrate(s.q, u, dt)
+        q_next = se3.integrate_unchecked(s.q, u, dt)
         q_next[m.q_index] = np.minimum(np.maximum(q_next[m.q_index], self.theta_min),
                                        self.theta_max)
         s.q = q_next

@@ -78,13 +78,13 @@ class FreeEffectorTracking:
         for c in ctx.contacts:
             k = c.index
             if not ctx.s.enabled[k]:
-                err = se3._pose_error(R_d[k], p_d[k], R_E[k], p_E[k])
+                err = se3.pose_error_unchecked(R_d[k], p_d[k], R_E[k], p_E[k])
                 if c.slot.is_plane:
                     ls.Add(J_W[k], err / ctx.dt, self.foot_pose_weights, cols=u)
                 else:
                     ls.Add(J_W[k, 3:], err[3:] / ctx.dt, self.hand_position_weight, cols=u)
             elif not c.slot.is_plane:
-                e_R = se3._so3_log_unchecked(R_d[k] @ R_E[k].T, se3.LOG_ZERO_BELOW)
+                e_R = se3.so3_log_unchecked(R_d[k] @ R_E[k].T, se3.LOG_ZERO_BELOW)
                 ls.Add(J_W[k, :3], e_R / ctx.dt, self.enabled_hand_orientation_weight,
                        cols=u)
 

@@ -69,12 +69,12 @@ class EffectorPoseTask:
         for c in ctx.contacts:
             k = c.index
             if not ctx.s.enabled[k]:
-                err = se3._pose_error(targets[k][:3, :3], targets[k][:3, 3], R_E[k], p_E[k])
-                err[:3] = se3._clamp_norm(err[:3], self.clamp_rad)
-                err[3:] = se3._clamp_norm(err[3:], self.clamp_m)
+                err = se3.pose_error_unchecked(targets[k][:3, :3], targets[k][:3, 3], R_E[k], p_E[k])
+                err[:3] = se3.clamp_norm_unchecked(err[:3], self.clamp_rad)
+                err[3:] = se3.clamp_norm_unchecked(err[3:], self.clamp_m)
                 ls.Add(J_W[k], err / ctx.dt, self.pose_weights[k], cols=ctx.u_cols)
             elif not c.slot.is_plane:
-                e_R = se3._clamp_norm(se3._so3_log_unchecked(
+                e_R = se3.clamp_norm_unchecked(se3.so3_log_unchecked(
                     targets[k][:3, :3] @ R_E[k].T, se3.LOG_ZERO_BELOW), self.clamp_rad)
                 ls.Add(J_W[k, :3], e_R / ctx.dt, self.point_orientation_weight,
                        cols=ctx.u_cols)
