@@ -3,7 +3,8 @@
 A sequence of slowly varying random QPs (56 variables, dense Hessian of condition 1e7,
 24 equality rows, 200 one-sided inequality rows with ~20 active; see
 ``MakeRandomFeasibleQpSequence`` in tests/qp_data.py) is solved by every path, interleaved
-problem by problem (the order rotates), each path with its own ``DenseQp`` so that warm starts stay separate.
+problem by problem (the order rotates), each path with its own ``DenseQp`` so that warm
+starts stay separate.
 The time is ``QpResult.solve_time``: the whole ``DenseQp.Solve`` call (input checks, data
 transfer — for Drake solvers the in-place program update —, solver, accuracy check).
 

@@ -48,7 +48,8 @@ def figure(results, path: Path) -> None:
         ax.set_ylabel("left foot sagittal f_x [N]")
         ax.set_xlabel("time [s]")
         ax.legend(loc="lower left", fontsize=8)
-    ex.save_figure(fig, path, "Wall push (paper Fig. 3): hand normal force and foot tangential force")
+    ex.save_figure(fig, path,
+                   "Wall push (paper Fig. 3): hand normal force and foot tangential force")
 
 
 if __name__ == "__main__":

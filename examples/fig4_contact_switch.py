@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
-"""Fig. 4 (seiko-reference §11.2): right-foot contact switch, with vs without Controller.
+"""Fig. 4 (paper Fig. 4): right-foot contact switch, with vs without Controller.
 
-    python examples/fig4_contact_switch.py [--trials 1] [--workers 2] [--out out/fig4_contact_switch]
+    python examples/fig4_contact_switch.py [--trials 1] [--workers 2]
+                                           [--out out/fig4_contact_switch]
 
 Both feet and the right hand (on a side wall) start in contact; the right foot is
 disabled (its load ramps down at <= 60 N/s), lifted, lowered and re-enabled. The paper
@@ -49,7 +50,9 @@ def figure(results, path: Path) -> None:
                 ax.set_title(rs[0].condition.label)
                 ax.legend(loc="best", fontsize=7)
         ax = axes[-1, col]
-        z0 = lambda L: L["effector_position"][0, RIGHT_FOOT_Z]
+
+        def z0(L):
+            return L["effector_position"][0, RIGHT_FOOT_Z]
         ex.plot_trials(ax, rs, lambda L: L["effector_position"][:, RIGHT_FOOT_Z] - z0(L),
                        label="measured", color="tab:green",
                        desired=lambda L: L["effector_position_d"][:, RIGHT_FOOT_Z]

@@ -43,7 +43,9 @@ def figure(results, path: Path) -> None:
     groups, fig, axes = ex.condition_axes(results, rows=3, height=8.5)
     for col, rs in enumerate(groups.values()):
         ax = axes[0, col]
-        ratio = lambda L: np.abs(L["joint_torque"]) / effort
+
+        def ratio(L):
+            return np.abs(L["joint_torque"]) / effort
         ex.plot_trials(ax, rs, lambda L: ratio(L).max(axis=1), label="max over joints",
                        color="k")
         for j, c in zip(JOINTS, ("tab:blue", "tab:orange", "tab:green")):

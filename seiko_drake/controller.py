@@ -130,13 +130,16 @@ class ControllerConfig:
             if isinstance(v, float) and not math.isfinite(v):
                 raise ConfigError(f"ControllerConfig.{f.name} must be finite, got {v!r}")
         if not self.start_time_s >= 0:
-            raise ConfigError(f"ControllerConfig.start_time_s must be >= 0, got {self.start_time_s!r}")
+            raise ConfigError(f"ControllerConfig.start_time_s must be >= 0, got "
+                              f"{self.start_time_s!r}")
         for name in ("dt", "crossfade_s", "offset_max", "torque_filter_hz"):
             if not getattr(self, name) > 0:
-                raise ConfigError(f"ControllerConfig.{name} must be > 0, got {getattr(self, name)!r}")
+                raise ConfigError(f"ControllerConfig.{name} must be > 0, got "
+                                  f"{getattr(self, name)!r}")
         for name in ("Kp", "Kd", "torque_ratio"):
             if getattr(self, name) < 0:
-                raise ConfigError(f"ControllerConfig.{name} must be >= 0, got {getattr(self, name)!r}")
+                raise ConfigError(f"ControllerConfig.{name} must be >= 0, got "
+                                  f"{getattr(self, name)!r}")
         if self.derivative not in ("closed_form", "autodiff"):
             raise ConfigError(f"ControllerConfig.derivative must be 'closed_form' or "
                               f"'autodiff', got {self.derivative!r}")

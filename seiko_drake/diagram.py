@@ -9,6 +9,8 @@ and :data:`seiko_drake.logs.LOG_DESCRIPTIONS`).
 """
 from __future__ import annotations
 
+import typing
+
 import copy
 import time
 from dataclasses import dataclass, field
@@ -61,10 +63,10 @@ class StepTimer:
 class BuiltScenario:
     scenario: Scenario
     station: TalosStation
-    diagram: object
-    station_system: object
+    diagram: typing.Any              # pydrake Diagram
+    station_system: typing.Any
     loggers: dict
-    pipeline: object = None          # seiko_drake.pipeline.SeikoPipeline or None
+    pipeline: typing.Any = None          # seiko_drake.pipeline.SeikoPipeline or None
     timeline: CommandTimeline | None = None
     timers: dict = field(default_factory=dict)
 

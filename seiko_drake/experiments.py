@@ -167,11 +167,12 @@ def summarize(results: typing.Iterable[TrialResult], keys: typing.Sequence[str])
     also ``fell`` (how many trials fell) and ``trials``."""
     table = {}
     for name, rs in by_condition(results).items():
-        row = {"trials": len(rs), "fell": sum(bool(r.metrics.get("fell")) for r in rs)}
+        row: dict = {"trials": len(rs),
+                     "fell": sum(bool(r.metrics.get("fell")) for r in rs)}
         for key in keys:
             vals = []
             for r in rs:
-                v = r.metrics
+                v: typing.Any = r.metrics
                 for part in key.split("."):
                     v = v.get(part) if isinstance(v, dict) else None
                 vals.append(None if v is None else float(v))

@@ -88,9 +88,9 @@ class GridConfig:
                 bad(f"masses_kg[{i}]", f"must be >= 0, got {m!r}")
         if not self.variants:
             bad("variants", "must list at least one variant")
-        for i, v in enumerate(self.variants):
-            if v not in VARIANTS:
-                bad(f"variants[{i}]", f"= {v!r} is not one of {list(VARIANTS)}")
+        for i, variant in enumerate(self.variants):
+            if variant not in VARIANTS:
+                bad(f"variants[{i}]", f"= {variant!r} is not one of {list(VARIANTS)}")
         if len(set(self.variants)) != len(self.variants):
             bad("variants", f"has duplicates: {self.variants}")
         if self.trials_per_cell < 1:

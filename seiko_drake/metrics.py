@@ -128,7 +128,7 @@ def contact_switch_metrics(scenario, logs: dict, *, slope_window_s: float = 0.5,
     t = logs["time"]
     enabled = logs["contact_state"][:, :lay.count] > 0.5
     lam_d, lam = logs["lambda_d"], logs["lambda_read"]
-    windows = []
+    windows: list[dict] = []
     for e in events:
         k = lay.index(e.effector)
         i0 = int(np.searchsorted(t, e.time_s))
@@ -248,7 +248,7 @@ def log_decrement(w: np.ndarray):
     amps = amps[first:]
     signs = np.sign(w[idx][first:])
     # Keep alternating-sign extrema (one per half period), the largest of each run.
-    seq = []
+    seq: list = []
     for a, s in zip(amps, signs):
         if seq and seq[-1][1] == s:
             if a > seq[-1][0]:
@@ -310,7 +310,7 @@ def reach_metrics(scenario, logs: dict, *, upright_tilt_deg: float = 30.0,
             p_d = logs["effector_position_d"][:n_up, 3 * k:3 * k + 3]
             reach_d[eff] = float(np.max((p_d[i0:] - p_d[i0]) @ u))
     hands = [reach[e] for e in reach if e.endswith("hand")]
-    out = {"effector_reach_m": reach, "effector_reach_m_desired": reach_d}
+    out: dict = {"effector_reach_m": reach, "effector_reach_m_desired": reach_d}
     if hands:
         out["hand_reach_m"] = max(hands)
     return out

@@ -603,7 +603,8 @@ class SeikoRetargetingCore:
         m.set_configuration(s.q)
         return m.gravity_vector()[:6] - m.contact_jacobians()[:, :6].T @ s.lam
 
-    def _project_base_equilibrium(self, s: RetargetingState, axes: np.ndarray) -> None:
+    def _project_base_equilibrium(self, s: RetargetingState,
+                                  axes: np.ndarray) -> np.ndarray:
         """Minimum-norm change of the enabled wrenches that zeroes the base rows of the
         equilibrium at the integrated q_d; returns the base residual after it.
 

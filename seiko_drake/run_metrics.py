@@ -93,7 +93,7 @@ def _qp_metrics(built: BuiltScenario, root, logs: dict) -> dict:
     ct_d = p.controller.GetOutputPort("diagnostics").Eval(p.controller.GetMyContextFromRoot(root))
     rt_fail = int(rt_d[_diag_index(RT_DIAG, "qp_num_failures")])
     ct_fail = int(ct_d[_diag_index(CTRL_DIAG, "qp_num_failures")])
-    m = {
+    m: dict = {
         "qp_failures": rt_fail + ct_fail,
         "retargeting_qp_failures": rt_fail,
         "controller_qp_failures": ct_fail,

@@ -121,7 +121,7 @@ def validate_timeline(events, *, where: str = "timeline",
                 v = getattr(ev, field)
                 if not (_finite(v) and v >= 0):
                     fail(field, "must be a finite time >= 0", v)
-        if hasattr(ev, "end_s"):
+        if isinstance(ev, (Velocity, Push, PushTo)):
             if not _finite(ev.end_s):
                 fail("end_s", "must be a finite time", ev.end_s)
             if not ev.end_s > ev.start_s:
@@ -149,7 +149,7 @@ def validate_timeline(events, *, where: str = "timeline",
             for field in ("force", "torque", "point"):
                 _vector(tag, field, getattr(ev, field), 3)
     # Two Contact events of one effector at the same instant would be ambiguous.
-    seen = {}
+    seen: dict[tuple, int] = {}
     for i, ev in enumerate(events):
         if isinstance(ev, Contact):
             key = (ev.effector, float(ev.time_s))
@@ -282,15 +282,15 @@ class CommandTimeline(LeafSystem):
         for e in self._push:
             if _active(t, e.start_s, e.end_s):
                 out[self.layout.index(e.effector)] += e.force_rate_n_per_s
-        for e in self._push_to:
-            if _active(t, e.start_s, e.end_s):
+        for p in self._push_to:
+            if _active(t, p.start_s, p.end_s):
                 if lambda_d is None:
                     raise ConfigError("CommandTimeline: a !PushTo event needs the lambda_d "
                                       "input connected")
-                slot = self.layout.slot(e.effector)
-                rate = (e.target_n - float(lambda_d[slot.normal])) / e.time_constant_s
-                k = slot.index
-                out[k] += float(np.clip(rate, -e.max_rate_n_per_s, e.max_rate_n_per_s))
+                slot = self.layout.slot(p.effector)
+                rate = (p.target_n - float(lambda_d[slot.normal])) / p.time_constant_s
+                out[slot.index] += float(np.clip(rate, -p.max_rate_n_per_s,
+                                                 p.max_rate_n_per_s))
         return out
 
     def applied_forces_at(self, t: float) -> list:

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from seiko_drake.contact_cones import ContactConeParams, contact_rows
-from seiko_drake.retargeting import RetargetingCommand, RetargetingConfig, SeikoRetargetingCore
+from seiko_drake.retargeting import RetargetingCommand, SeikoRetargetingCore
 
 LF, RF, LH, RH = range(4)
 

@@ -60,8 +60,8 @@ def _BadBounds(qp: QpData) -> tuple[str, str] | None:
             return ("invalid_input",
                     f"{RowName(qp, int(nan[0]), lower)} is NaN "
                     f"({len(nan)} NaN entries in that array block)")
-    for i in bad:
-        i = int(i)
+    for b in bad:
+        i = int(b)
         if bl[i] == _kInf or bu[i] == -_kInf:
             return ("invalid_input",
                     f"{RowName(qp, i, bl[i] == _kInf)} is "

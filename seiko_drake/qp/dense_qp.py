@@ -7,6 +7,8 @@ class adds the program (built once, its bindings updated in place), the solve st
 """
 from __future__ import annotations
 
+import typing
+
 import math
 import time
 from typing import Mapping
@@ -84,7 +86,7 @@ class DenseQp(QpData):
             )
         self._violation_tol = violation_tol
         self._BuildProgram(var_name)
-        self._strategies: dict[str, object] = {}
+        self._strategies: dict[str, typing.Any] = {}
         self._options_by_solver: dict[str, dict] = {}
         self._default_solver = "daqp"
         self.SetSolver(solver, solver_options or {})

@@ -86,8 +86,8 @@ class _DaqpStrategy:
                     f"unknown daqp option '{key}'; valid: {', '.join(_kDaqpSettings)}"
                 )
         self._options = options
-        self._lam = None  # previous multipliers (None = cold start)
-        self._lam_ws = None
+        self._lam: np.ndarray | None = None  # previous multipliers (None = cold start)
+        self._lam_ws: np.ndarray | None = None
 
     def ResetWarmStart(self) -> None:
         self._lam = None
@@ -95,7 +95,7 @@ class _DaqpStrategy:
     def Solve(self, qp: "DenseQp"):
         bu, bl = qp._bu_all, qp._bl_all
         dual_start = None
-        if self._lam is not None:
+        if self._lam is not None and self._lam_ws is not None:
             # Do not ask for a bound to be active that has since become infinite.
             lam = self._lam_ws
             np.copyto(lam, self._lam)
@@ -165,7 +165,7 @@ class _DrakeStrategy:
                     f"{name} option {key!r}: value {value!r} must be an int, float or str"
                 )
             self._options.SetOption(cls.id(), key, value)
-        self._x_prev = None
+        self._x_prev: np.ndarray | None = None
 
     def ResetWarmStart(self) -> None:
         self._x_prev = None

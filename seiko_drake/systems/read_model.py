@@ -89,7 +89,8 @@ class ReadModel(LeafSystem):
                     sl = slice(sl.start + self._half, sl.stop + self._half)
                 self.DeclareVectorOutputPort(
                     f"wrench_{e}{suffix}", sizes[k],
-                    lambda ctx, out, sl=sl: out.SetFromVector(self._cache.Eval(ctx).get_value()[sl]),
+                    lambda ctx, out, sl=sl: out.SetFromVector(
+                        self._cache.Eval(ctx).get_value()[sl]),
                     prerequisites_of_calc={self._cache.ticket()})
 
     def support(self, enabled) -> str:
@@ -139,6 +140,8 @@ class ReadModel(LeafSystem):
                 out[sl.start + h:sl.stop + h] = np.concatenate([R_WE @ raw[:3], R_WE @ raw[3:]])
             else:
                 f_W = R_WE @ raw[3:]
-                out[sl] = self._R_WC[k].T @ f_W
+                R_WC = self._R_WC[k]
+                assert R_WC is not None   # a point contact has a contact frame
+                out[sl] = R_WC.T @ f_W
                 out[sl.start + h:sl.stop + h] = f_W
         value.get_mutable_value().SetFromVector(out)

@@ -69,7 +69,8 @@ class EffectorPoseTask:
         for c in ctx.contacts:
             k = c.index
             if not ctx.s.enabled[k]:
-                err = se3.pose_error_unchecked(targets[k][:3, :3], targets[k][:3, 3], R_E[k], p_E[k])
+                err = se3.pose_error_unchecked(targets[k][:3, :3], targets[k][:3, 3],
+                                               R_E[k], p_E[k])
                 err[:3] = se3.clamp_norm_unchecked(err[:3], self.clamp_rad)
                 err[3:] = se3.clamp_norm_unchecked(err[3:], self.clamp_m)
                 ls.Add(J_W[k], err / ctx.dt, self.pose_weights[k], cols=ctx.u_cols)
