@@ -1,4 +1,4 @@
-# seiko-reference §11.2 (paper Fig. 4): contact switch of the right foot.
+# Paper Fig. 4: contact switch of the right foot (docs/results.md#what-the-contact-switch-needed).
 # Initial contacts: both feet + the right ball hand on a wall at the robot's right (point
 # contact, normal +y). The right foot is disabled (its load ramps down at <= 60 N/s to
 # the left foot and the right hand), lifted ~5 cm, lowered until it touches the ground
@@ -23,7 +23,7 @@ pipeline:
   enabled: true
   initial_contacts: [left_foot, right_foot, right_hand]
   retargeting:
-    # The feet's wrench-rate limit, lowered from the reference's 60 N/s (§1) so that the
+    # The feet's wrench-rate limit, lowered from the reference's 60 N/s so that the
     # MEASURED transfer stays within 60 N/s: the measured force follows lambda_d with
     # transients of +10..+30 N/s above its rate (the Kp loop catching up, the hand
     # sliding on the wall). Measured (smooth switching ramp, noise-free): lambda_d at

@@ -1,4 +1,4 @@
-# seiko-reference §11.3 (paper Fig. 5): whole-body damping.
+# Paper Fig. 5: whole-body damping (docs/results.md#how-kd-adds-damping).
 # Double support, Controller on; 10 short pushes on the torso, 4 s apart; the metric is
 # the logarithmic decrement of the sagittal angular velocity of the IMU (gyroscope
 # rotated to world, y component) after each push (metrics: log_decrement_median and its

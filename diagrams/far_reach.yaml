@@ -1,4 +1,4 @@
-# seiko-reference §11.4 (paper Fig. 6): far reach with an unmodelled load.
+# Paper Fig. 6: far reach with an unmodelled load (docs/decisions.md#far-reach-command).
 # Double support; the right (ball) hand is driven forward, an unmodelled 9 kg load is
 # attached to it during the motion, and the Controller's torque-limit law (12) triggers
 # at |tau_read|/tau_max = 0.6. The operator drives the hand until the law engages on

@@ -1,4 +1,4 @@
-# seiko-reference §11.1 (paper Fig. 3): wall pushing, wrench-distribution tracking.
+# Paper Fig. 3: wall pushing, wrench-distribution tracking.
 # Double support; the left hand moves forward to a wall, becomes a point contact (its
 # fixed contact frame has its normal along -x world), then pushing mode ramps the
 # desired normal force to 75 N at the 10 N/s limit, holds it, and ramps it back.

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Fig. 3 (seiko-reference §11.1): wall push to 75 N, with vs without the Controller.
+"""Paper Fig. 3: wall push to 75 N, with vs without the Controller
+(docs/decisions.md#wall-push-geometry).
 
     python examples/fig3_wall_push.py [--trials 5] [--workers 2] [--out out/fig3_wall_push]
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Fig. 5 (seiko-reference §11.3): whole-body damping for Kd in {0, 0.01, 0.05}.
+"""Paper Fig. 5 (docs/results.md#how-kd-adds-damping): whole-body damping for Kd in {0, 0.01, 0.05}.
 
     python examples/fig5_damping.py [--trials 1] [--workers 2] [--out out/fig5_damping]
 
@@ -20,7 +20,7 @@ from seiko_drake.timeline import ExternalPush
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "diagrams" / "damping.yaml"
-KDS = (0.0, 0.01, 0.05)   # seiko-reference §11.3
+KDS = (0.0, 0.01, 0.05)   # paper Fig. 5
 CONDITIONS = [ex.Condition(f"kd_{kd:g}", f"Kd = {kd:g}",
                            (("pipeline.controller.Kd", kd),)) for kd in KDS]
 KEYS = ("log_decrement", "log_decrement_p20", "log_decrement_p80", "damping_ratio_median",

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Fig. 6 (seiko-reference §11.4): far reach with a 9 kg unmodelled hand load.
+"""Paper Fig. 6 (docs/decisions.md#far-reach-command): far reach with a 9 kg unmodelled hand load.
 
     python examples/fig6_far_reach.py [--trials 1] [--workers 2] [--out out/fig6_far_reach]
 

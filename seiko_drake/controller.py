@@ -1,4 +1,4 @@
-"""SEIKO Controller (paper QP (11), eqs. (5), (7), (10), (12); seiko-reference §6).
+"""SEIKO Controller (paper QP (11), eqs. (5), (7), (10), (12); docs/algorithm.md#controller).
 
 The Controller keeps a *flexible* model of the robot: the predicted deflected posture
 q_flex and wrenches lambda_flex under the joint springs tau = K (theta_cmd - theta)
@@ -71,30 +71,31 @@ STARTUP_TICKS = 2
 
 @dataclasses.dataclass
 class ControllerConfig:
-    """Weights, gains and limits; defaults from seiko-reference §1 unless said."""
+    """Weights, gains and limits; defaults from docs/algorithm.md#controllerconfig unless said."""
     dt: float = 0.002
     solver: str = "daqp"
     derivative: str = "closed_form"    # or "autodiff" (the slow reference path)
     enabled: bool = True               # False: theta_cmd = theta_d (Retargeting only)
     torque_limits: bool = True         # False: drop (11i) and law (12) (robustness grid)
-    # Feedback law (10), rate form (§6.8): Kp in 1/s, Kd dimensionless.
-    # Reference (§1): 0.2 1/s (RhIO default, a 5 s time constant). Changed to 1.0: on the
+    # Feedback law (10), rate form (docs/algorithm.md#feedback-law): Kp in 1/s, Kd dimensionless.
+    # Reference: 0.2 1/s (RhIO default, a 5 s time constant). Changed to 1.0: on the
     # simulated Talos with a 6.3 kg unmodelled torso mass 0.1 m to the left, the foot
     # load-distribution error (30 N open loop) fell only to 6.8 N after 8 s with 0.2,
     # to 1.1 N after 3 s (0.5 N steady) with 1.0, and oscillated by +-8 N with 2.0.
+    # See docs/decisions.md#feedback-gain-kp.
     Kp: float = 1.0
-    Kd: float = 0.02                   # paper experiments value (§1: RhIO default 0.005)
+    Kd: float = 0.02                   # paper's value (RhIO 0.005), docs/decisions.md#kd-value
     # +1 = the authors' implementation (+Kd lambda_dot_read), -1 = the paper's printed
-    # sign (seiko-reference §6.8). Decided by the damping experiment (§11.3: 40 N x 0.1 s
-    # sagittal torso pushes, pelvis-IMU pitch rate, log decrement delta over the first
-    # peaks; servo damping 0.005 K): Kp 0.2, Kd 0 -> delta 0.712 (period 0.78 s);
-    # Kd 0.05 with +: delta 0.668, period 0.93 s (softer, stable); with -: a 3.2 Hz yaw
-    # limit cycle appears (unstable); Kd 0.01 with -: 0.686, period 0.74 s. With Kp 1.0:
-    # Kd 0 -> 0.47, Kd 0.05 (+) -> 0.31 (stable), (-) -> unstable. Neither sign adds
-    # damping to this plant, whose sway is already damped (0.755 open loop); + is the
-    # only stable one, so + is kept. See the issue notes.
+    # sign (docs/decisions.md#damping-sign). Decided by the damping experiment (paper
+    # Fig. 5; here 40 N x 0.1 s sagittal torso pushes, pelvis-IMU pitch rate, log
+    # decrement delta over the first peaks; servo damping 0.005 K): Kp 0.2, Kd 0 -> delta
+    # 0.712 (period 0.78 s); Kd 0.05 with +: delta 0.668, period 0.93 s (softer, stable);
+    # with -: a 3.2 Hz yaw limit cycle appears (unstable); Kd 0.01 with -: 0.686, period
+    # 0.74 s. With Kp 1.0: Kd 0 -> 0.47, Kd 0.05 (+) -> 0.31 (stable), (-) -> unstable.
+    # Neither sign adds damping to this plant, whose sway is already damped (0.755 open
+    # loop); + is the only stable one, so + is kept. See docs/decisions.md#damping-sign.
     damping_sign: float = 1.0
-    # Costs (§6.4).
+    # Costs, paper (11b)-(11e) (docs/algorithm.md#controller-costs).
     base_weight: float = 1e-6
     foot_effort_weight: float = 0.1
     hand_effort_weight: float = 10.0
@@ -104,24 +105,25 @@ class ControllerConfig:
     foot_orientation_weight: float = 20.0
     hand_position_weight: float = 20.0
     enabled_hand_orientation_weight: float = 100.0
-    # Limits (§6.5, §1).
+    # Limits, paper (11f)-(11i) (docs/algorithm.md#controller-constraints).
     offset_max: float = 0.5            # rad
-    # Torque law (12) (§6.10).
+    # Torque law (12) (docs/algorithm.md#torque-limit-law).
     torque_ratio: float = 0.75         # trigger r (0.6 in the far-reach experiment)
     torque_eps1: float = 1.0           # N m
     torque_eps2_rate: float = 10.0     # N m/s (0.02 N m per tick)
     torque_eps3_ratio: float = 0.1     # x tau_URDF (ratio band)
-    torque_filter_hz: float = 2.0      # measured torque low-pass (§1 low-level)
-    # Switching (§4 "Controller side", §6.7).
+    torque_filter_hz: float = 2.0      # measured torque low-pass of law (12)
+    # Switching (docs/algorithm.md#contact-synchronisation-and-crossfade,
+    # docs/algorithm.md#flexible-equilibrium-step).
     run_init_iterations: int = 3
     run_init_elastic_weight: float = 1.0  # x k_i
     crossfade_s: float = 2.0
     lookahead_s: float = 0.006
     # The Controller resets (and its feedback starts) at this time; before it the robot
     # is posture-controlled by theta_d_ahead. The reference starts SEIKO on a robot that
-    # already stands (§3.6, §9 start-up); our simulation starts at touchdown, and a
+    # already stands (docs/algorithm.md#start-up); our simulation starts at touchdown, and a
     # complementary filter (0.2 Hz) seeded during the ~0.1 s touchdown transient would
-    # carry a ~200 N bias for seconds.
+    # carry a ~200 N bias for seconds. See docs/decisions.md#controller-start-time.
     start_time_s: float = 0.5
 
     def validate(self) -> None:

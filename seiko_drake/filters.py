@@ -1,14 +1,18 @@
 """Pure-numpy filters of the SEIKO pipeline (no pydrake systems).
 
-What is here (seiko-reference §4, §5, §6.9, paper eqs. (8), (13), (14)):
+What is here (paper eqs. (8), (13), (14); docs/algorithm.md):
 
-* first-order low-pass on vectors and on rotations (slerp), §5 step 4;
-* the time-optimal bang-bang filter on vectors and on rotations, §5 step 5;
-* the reference ("anchor") integration inside the clamp ball, §5 step 2;
-* :class:`CommandProcessor`, the per-effector chain of §5 (eq. 8), and
-  :class:`PushForceFilter`, the push-mode normal-force chain of §4;
-* the complementary wrench filter, eq. (13), and :class:`WrenchDerivative`, §6.9;
-* the effector admittance, eq. (14), end of §5.
+* first-order low-pass on vectors and on rotations (slerp),
+  docs/algorithm.md#command-processing step 3;
+* the time-optimal bang-bang filter on vectors and on rotations,
+  docs/algorithm.md#command-processing step 4;
+* the reference ("anchor") integration inside the clamp ball,
+  docs/algorithm.md#command-processing step 2;
+* :class:`CommandProcessor`, the per-effector chain of eq. (8), and
+  :class:`PushForceFilter`, the push-mode normal-force chain of docs/algorithm.md#pushing-mode;
+* the complementary wrench filter, eq. (13), and :class:`WrenchDerivative`,
+  docs/algorithm.md#wrench-derivative;
+* the effector admittance, eq. (14), docs/algorithm.md#admittance.
 
 State design: **pure functions**, ``(state, input) -> new state``. Filter objects
 (:class:`CommandProcessor`, :class:`PushForceFilter`, :class:`WrenchDerivative`)
@@ -22,7 +26,8 @@ on unpack.
 Conventions: spatial vectors are [angular; linear] (twists [ω; v], wrenches
 [torque; force]), all in world frame unless stated; poses are 4×4 homogeneous
 matrices X = [[R, p], [0, 1]] (``RigidTransform.GetAsMatrix4()``). Rotation
-increments are applied by left multiplication R ← exp([δ]×) R (seiko-reference §2).
+increments are applied by left multiplication R ← exp([δ]×) R
+(docs/algorithm.md#coordinates-and-integration).
 """
 
 import dataclasses
@@ -34,7 +39,7 @@ import numpy as np
 from seiko_drake import compiled, se3
 from seiko_drake.errors import ConfigError
 
-DT: float = 0.002  # pipeline period Δt, 500 Hz (seiko-reference §1 "Timing")
+DT: float = 0.002  # pipeline period Δt, 500 Hz (docs/algorithm.md#timing-and-pipeline-wiring)
 
 
 # --------------------------------------------------------------------------- helpers
@@ -110,17 +115,18 @@ def pose(R, p) -> np.ndarray:
 
 # --------------------------------------------------------------------------- low-pass
 def lowpass_alpha(cutoff_hz: float, dt: float = DT) -> float:
-    """α = (1 − ωΔt/2)/(1 + ωΔt/2), ω = 2π f_c (seiko-reference §5 step 4).
+    """α = (1 − ωΔt/2)/(1 + ωΔt/2), ω = 2π f_c (docs/algorithm.md#command-processing,
+    step 3).
 
-    At Δt = 0.002 s: 2 Hz → 0.97518, 0.2 Hz → 0.997490, 10 Hz → 0.88177 (§1).
+    At Δt = 0.002 s: 2 Hz → 0.97518, 0.2 Hz → 0.997490, 10 Hz → 0.88177 (reference values).
     """
     h = math.pi * cutoff_hz * dt  # ωΔt/2
     return (1.0 - h) / (1.0 + h)
 
 
 def lowpass_step(y, x, alpha: float) -> np.ndarray:
-    """y ← α y + (1 − α) x (first order, §5 step 4). Closed form for constant x:
-    y_k = x + α^k (y_0 − x)."""
+    """y ← α y + (1 − α) x (first order, docs/algorithm.md#command-processing step 3).
+    Closed form for constant x: y_k = x + α^k (y_0 − x)."""
     return alpha * np.asarray(y, dtype=float) + (1.0 - alpha) * np.asarray(x, dtype=float)
 
 
@@ -131,7 +137,7 @@ def slerp(R_a, R_b, fraction: float) -> np.ndarray:
 
 
 def lowpass_rotation_step(R_y, R_x, alpha: float) -> np.ndarray:
-    """Rotation low-pass: slerp from R_y toward R_x with fraction 1 − α (§5 step 4)."""
+    """Rotation low-pass: slerp from R_y toward R_x with fraction 1 − α (command step 3)."""
     return slerp(R_y, R_x, 1.0 - alpha)
 
 
@@ -165,7 +171,7 @@ def bangbang_min_time(pos, vel, target, v_max: float, a_max: float) -> np.ndarra
 
 
 def bangbang_step(pos, vel, target, v_max: float, a_max: float, dt: float = DT):
-    """Time-optimal bang-bang filter, per component (seiko-reference §5 step 5).
+    """Time-optimal bang-bang filter, per component (docs/algorithm.md#command-processing step 4).
 
     Plans the minimum-time trajectory from (pos, vel) to (target, 0) under
     |v| ≤ v_max, |a| ≤ a_max and returns its (position, velocity) at t = dt.
@@ -190,7 +196,7 @@ def _bangbang_lists(pos: list, vel: list, target: list, v_max: float, a_max: flo
 
 def bangbang_rotation_step(R_state, omega, R_in, w_max: float, dw_max: float,
                            dt: float = DT):
-    """Rotation bang-bang (§5 step 5): the scalar filter runs on each component of
+    """Rotation bang-bang (command processing, step 4): the scalar filter runs on each component of
     Δ* = log(R_in R_stateᵀ) starting from 0 with velocity ω; then
     R_state ← exp(Δ) R_state. Returns (R_state, ω) new."""
     R_state = np.asarray(R_state, dtype=float)
@@ -202,7 +208,7 @@ def bangbang_rotation_step(R_state, omega, R_in, w_max: float, dw_max: float,
 
 # --------------------------------------------------------------------------- anchor
 def _ball_step(e, delta, radius):
-    """Signed step length along delta/|delta| for the clamp ball of §5 step 2.
+    """Signed step length along delta/|delta| for the clamp ball of the command processing, step 2.
 
     e = anchor − centre. Intersect e + s·u with |·| = radius; step = min(|δ|, s_far).
     Returns None when there is nothing to do (δ = 0 or no intersection)."""
@@ -229,7 +235,7 @@ def _ball_step_lists(e: list, delta: list, radius: float):
 
 
 def anchor_step_position(p_anchor, p_center, delta, radius: float) -> np.ndarray:
-    """Anchor position update with the clamp ball (seiko-reference §5 step 2).
+    """Anchor position update with the clamp ball (docs/algorithm.md#command-processing step 2).
 
     Moves by δ = Δt·v, clipped to the far intersection of the line with the sphere of
     ``radius`` around the current desired position: a move that would leave the ball
@@ -251,7 +257,7 @@ def _anchor_step_position_lists(p_anchor: list, p_center: list, delta: list,
 
 
 def anchor_step_rotation(R_anchor, R_center, delta, radius: float) -> np.ndarray:
-    """Anchor orientation update with the clamp ball (§5 step 2).
+    """Anchor orientation update with the clamp ball (command processing, step 2).
 
     The distance is ‖log(R_anchor R_dᵀ)‖; the line–sphere rule of
     :func:`anchor_step_position` is applied to e = log(R_anchor R_dᵀ) and the step is
@@ -277,10 +283,11 @@ def anchor_step_rotation(R_anchor, R_center, delta, radius: float) -> np.ndarray
 # --------------------------------------------------------------------------- eq. (8)
 @dataclasses.dataclass
 class CommandFilterConfig:
-    """Limits of the free-effector command filters — seiko-reference §1/§5."""
+    """Limits of the free-effector command filters of paper eq. (8)
+    (docs/algorithm.md#commandfilterconfig)."""
 
     dt: float = DT
-    max_linear_velocity: float = 0.2        # m/s, bang-bang (§1 "Command filters")
+    max_linear_velocity: float = 0.2        # m/s, bang-bang (docs/algorithm.md#commandfilterconfig)
     max_linear_acceleration: float = 2.0    # m/s²
     max_angular_velocity: float = 1.0       # rad/s
     max_angular_acceleration: float = 3.0   # rad/s²
@@ -318,13 +325,13 @@ _COMMAND_ROTATIONS = np.r_[3:12, 15:24, 30:39]
 
 
 class CommandProcessor:
-    """Per-effector command chain of seiko-reference §5 (paper eq. (8)).
+    """Per-effector command chain of paper eq. (8) (docs/algorithm.md#command-processing).
 
     Each tick for a free effector: ν = ν_op + ν_adm ([ω; v], world) → anchor
     integration in the clamp ball about X^d (step 2) → 2 Hz low-pass (step 4) →
     bang-bang (step 5) → X_target. The VR clutch offset (step 3) is identity
     (velocity-only devices). For enabled contacts call :meth:`reset` with the stored
-    target every tick instead of :meth:`step` (§5, commands are ignored in contact).
+    target every tick instead of :meth:`step` (commands are ignored in contact).
 
     Pure: ``state`` is a flat array of :attr:`state_size`; see :class:`CommandState`.
     """
@@ -458,10 +465,10 @@ class CommandProcessor:
         return new, pose(b_R, b_p)
 
 
-# --------------------------------------------------------------------------- §4 push
+# --------------------------------------------------------------------------- push force
 @dataclasses.dataclass
 class PushForceConfig:
-    """Push-mode normal-force command filter — seiko-reference §1/§4."""
+    """Push-mode normal-force command filter — docs/algorithm.md#pushforceconfig."""
 
     dt: float = DT
     clamp: float = 5.0           # N, about the current normal force
@@ -476,7 +483,7 @@ class PushForceConfig:
 
 
 class PushForceFilter:
-    """Scalar push-force chain of seiko-reference §4.
+    """Scalar push-force chain of docs/algorithm.md#pushing-mode.
 
     λ_cmd ← clip(λ_cmd + Δt·λ̇_op, λ_n − 5, λ_n + 5) (λ_n = current normal force),
     then 2 Hz low-pass, then bang-bang (10 N/s, 100 N/s²); the output is the
@@ -508,22 +515,23 @@ class PushForceFilter:
         return new, new[2]
 
 
-# --------------------------------------------------------------------------- §6.9
+# --------------------------------------------------------------------------- wrench estimation
 @dataclasses.dataclass
 class WrenchFilterConfig:
-    """Measured-wrench estimation — seiko-reference §1 "Estimation" / §6.9."""
+    """Measured-wrench estimation — docs/algorithm.md#wrenchfilterconfig."""
 
     dt: float = DT
     complementary_cutoff_hz: float = 0.2   # eq. (13): α = 0.997490 at 500 Hz
     derivative_window: float = 0.05        # s, finite-difference horizon τ
     derivative_buffer_size: int = 100      # ring-buffer samples
-    # Low-pass of lambda_dot_read (§6.9), changed from the reference's 10 Hz (α = 0.88177)
-    # to 2 Hz (α = 0.97518). The Kd term of (10) damps only through this lag: in rate
-    # form it integrates to an offset proportional to the measured wrench (a softening),
-    # and only its component in quadrature with the sway removes energy. At the
-    # simulated Talos's ~1 Hz sway the 10 Hz filter + 0.05 s differencing lag ~15 deg:
-    # log decrement 0.51 / 0.38 for Kd 0 / 0.05 (it fell); at 2 Hz, ~36 deg:
-    # 0.51 / 0.53 / 0.61 for Kd 0 / 0.01 / 0.05 (damping scenario, 3 pushes each).
+    # Low-pass of lambda_dot_read (docs/decisions.md#wrench-derivative-low-pass), changed
+    # from the reference's 10 Hz (α = 0.88177) to 2 Hz (α = 0.97518). The Kd term of (10)
+    # damps only through this lag: in rate form it integrates to an offset proportional to
+    # the measured wrench (a softening), and only its component in quadrature with the
+    # sway removes energy. At the simulated Talos's ~1 Hz sway the 10 Hz filter + 0.05 s
+    # differencing lag ~15 deg: log decrement 0.51 / 0.38 for Kd 0 / 0.05 (it fell); at
+    # 2 Hz, ~36 deg: 0.51 / 0.53 / 0.61 for Kd 0 / 0.01 / 0.05 (damping scenario, 3 pushes
+    # each).
     derivative_cutoff_hz: float = 2.0
 
     def __post_init__(self):
@@ -548,7 +556,7 @@ def derivative_lag(window: float, dt: float) -> int:
 
 def complementary_step(lam_tilde, lam_read, w_prev, active, alpha: float,
                        dt: float = DT) -> np.ndarray:
-    """Complementary filter, paper eq. (13) / seiko-reference §6.9.
+    """Complementary filter, paper eq. (13), docs/algorithm.md#complementary-filter.
 
     λ̃ ← α(λ̃ + Δt·w_prev) + (1 − α) λ_read where ``active`` (contact enabled and
     controller integrating), else λ̃ = λ_read. ``active`` broadcasts per component.
@@ -561,12 +569,12 @@ def complementary_step(lam_tilde, lam_read, w_prev, active, alpha: float,
 
 
 class WrenchDerivative:
-    """Measured-wrench derivative of seiko-reference §6.9, for ``size`` components.
+    """Measured-wrench derivative (docs/algorithm.md#wrench-derivative), for ``size`` components.
 
     raw = (λ(t) − λ(t−τ))/τ, with t−τ the newest sample at least ``window`` old
     (L = 25 ticks), or the oldest one available right after a reset (τ = 0 → 0);
     then a first-order low-pass (``derivative_cutoff_hz``). Samples are equally spaced
-    by dt (forced Δt, §9), so ages are counted in ticks. State (flat) = [rate (size),
+    by dt (the forced Δt), so ages are counted in ticks. State (flat) = [rate (size),
     head, count, ring buffer (buffer_size × size)]; all zeros = freshly reset.
     """
 
@@ -637,7 +645,7 @@ class AdmittanceChannel:
 
 @dataclasses.dataclass
 class AdmittanceConfig:
-    """Effector admittance gains — seiko-reference §1 "Admittance (14)" / §5."""
+    """Effector admittance gains — paper eq. (14), docs/algorithm.md#admittanceconfig."""
 
     hand_force: AdmittanceChannel = dataclasses.field(       # N, m/(N·s), m/s
         default_factory=lambda: AdmittanceChannel(10.0, 0.003, 0.1))
@@ -667,7 +675,8 @@ def deadband_gain_clamp(x, channel: AdmittanceChannel) -> np.ndarray:
 
 
 def admittance_velocity(wrench_W, config: AdmittanceConfig | None = None) -> np.ndarray:
-    """Admittance twist [ω; v] (6, world) of a free effector, paper eq. (14) / §5.
+    """Admittance twist [ω; v] (6, world) of a free effector, paper eq. (14),
+    docs/algorithm.md#admittance.
 
     ``wrench_W``: wrench applied by the environment on the robot, in world frame —
     [torque; force] (6) for a foot (both channels), force (3) for a hand (force

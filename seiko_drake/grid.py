@@ -1,4 +1,4 @@
-"""Robustness grid (seiko-reference §11.5, paper Fig. 7): ``seiko-drake grid CONFIG.yaml``.
+"""Robustness grid (paper Fig. 7): ``seiko-drake grid CONFIG.yaml``.
 
 A typed grid config (:class:`GridConfig`, loaded with Drake's ``yaml_load_typed``; an
 unknown key or a bad value stops with a :class:`~seiko_drake.errors.ConfigError` naming

@@ -25,8 +25,9 @@ class TrialProtocol:
     yaw_spread_deg: float = 20.0   # direction: yaw, pitch uniform in +- spread about it
     pitch_spread_deg: float = 10.0
     # How far: "uniform" draws the distance uniform in distance_m; "edge" puts the
-    # target at the edge of feasibility (§11.5): the reach of the Retargeting alone along
-    # the trial's direction (see edge_reach) minus edge_margin_m.
+    # target at the edge of feasibility (docs/decisions.md#grid-edge-of-feasibility): the reach
+    # of the Retargeting alone along the trial's direction (see edge_reach) minus
+    # edge_margin_m.
     reach: str = "uniform"
     distance_m: typing.List[float] = dataclasses.field(default_factory=lambda: [0.35, 0.45])
     edge_margin_m: float = 0.02    # "edge": so the hand arrives, and comes back to its start
@@ -98,7 +99,7 @@ class GridConfig:
         if self.seed < 0:
             bad("seed", f"must be >= 0, got {self.seed}")
         if p.effector != "left_hand":
-            bad("protocol.effector", f"must be 'left_hand' (§11.5), got {p.effector!r}")
+            bad("protocol.effector", f"must be 'left_hand' (paper Fig. 7), got {p.effector!r}")
         if p.load_at not in ("hand", "wrist"):
             bad("protocol.load_at", f"must be 'hand' or 'wrist', got {p.load_at!r}")
         if len(p.direction) != 3 or not np.linalg.norm(p.direction) > 0:

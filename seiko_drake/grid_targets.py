@@ -19,7 +19,8 @@ __all__ = ["EdgeReach", "edge_reach", "protocol_edge_reach", "trial_target",
 @dataclasses.dataclass(frozen=True)
 class EdgeReach:
     """Where the Retargeting alone (its unloaded model and its own constraints) stops a
-    hand driven along a direction: the edge of feasibility of seiko-reference §11.5."""
+    hand driven along a direction: the edge of feasibility of the robustness grid (paper
+    Fig. 7, docs/decisions.md#grid-edge-of-feasibility)."""
     reach_m: float           # the hand's largest progress along the direction
     stalled: bool            # it had stopped (< 10 % of the probe speed over the last 0.5 s)
     max_torque_ratio: float  # max |tau_d| / URDF effort at the end (the Retargeting's

@@ -126,7 +126,7 @@ def trial_scenario(trial: Trial):
     scenario = replace_fields(load_scenario(trial.base_scenario), {
         "name": (f"grid_{trial.variant}_v{trial.velocity_cm_s:g}_m{trial.mass_kg:g}"
                  f"_t{trial.trial}"),
-        "description": "robustness grid trial (seiko-reference 11.5)",
+        "description": "robustness grid trial (paper Fig. 7)",
         "duration_s": trial.duration_s,
         "station.model_errors.hand_loads": loads,
         "pipeline.enabled": True,

@@ -1,4 +1,6 @@
-"""The experiments' metrics (seiko-reference §11), computed from a run's logs.
+"""The experiments' metrics (paper Figs. 3-7), computed from a run's logs.
+
+See docs/results.md#paper-figures.
 
 Each function takes the scenario and the logs of :func:`seiko_drake.run.run_scenario`
 (one row per log sample, every ``scenario.log_period_s``) and returns plain JSON-able
@@ -54,7 +56,7 @@ def _slope(t: np.ndarray, y: np.ndarray, window_s: float) -> np.ndarray:
 
 # -- Fig. 3: pushing mode -----------------------------------------------------------------
 def push_metrics(scenario, logs: dict, *, plateau_tolerance_n: float = 0.5) -> dict:
-    """Hand normal-force tracking in pushing mode (seiko-reference §11.1).
+    """Hand normal-force tracking in pushing mode (paper Fig. 3).
 
     For the first pushed effector: ``push_force_target_n`` (the largest ``!PushTo``
     target, or the largest lambda_d reached under ``!Push``), ``push_force_rms_error_n``
@@ -103,7 +105,7 @@ def push_metrics(scenario, logs: dict, *, plateau_tolerance_n: float = 0.5) -> d
 def contact_switch_metrics(scenario, logs: dict, *, slope_window_s: float = 0.5,
                            settle_rate_n_per_s: float = 1.0,
                            lift_threshold_n: float = 5.0) -> dict:
-    """Vertical force rates while a foot's load is transferred (seiko-reference §11.2).
+    """Vertical force rates while a foot's load is transferred (paper Fig. 4).
 
     Transfer windows: for each foot ``!Contact`` event, from its time until the
     Retargeting finished the transfer: for a disable, the sample at which the foot left
@@ -190,7 +192,7 @@ def contact_switch_metrics(scenario, logs: dict, *, slope_window_s: float = 0.5,
 # -- Fig. 5: damping ----------------------------------------------------------------------
 def damping_metrics(scenario, logs: dict) -> dict:
     """Logarithmic decrement of the sagittal (world y) IMU angular velocity after each
-    external push (seiko-reference §11.3): delta = 2 mean ln(|w_i| / |w_i+1|) over
+    external push (paper Fig. 5): delta = 2 mean ln(|w_i| / |w_i+1|) over
     successive extrema (half periods), the first four above 10 % of the first one.
     ``log_decrement`` is the median over the pushes (``kd``: the Controller's Kd)."""
     pushes = sorted([e for e in scenario.timeline if isinstance(e, ExternalPush)],
@@ -266,7 +268,7 @@ def log_decrement(w: np.ndarray):
 # -- Fig. 6: reach --------------------------------------------------------------------------
 def reach_metrics(scenario, logs: dict, *, upright_tilt_deg: float = 30.0,
                   fell_at_s: float | None = None, fall_onset_s: float = 1.0) -> dict:
-    """How far each velocity-driven free effector went (seiko-reference §11.4).
+    """How far each velocity-driven free effector went (paper Fig. 6).
 
     For each effector with ``!Velocity`` events and never in contact: the largest
     displacement of its measured position from the start of its first motion, along

@@ -58,11 +58,11 @@ __all__ = ["RetargetingConfig", "RetargetingCommand", "RetargetingState", "TickI
 
 @dataclasses.dataclass
 class RetargetingConfig:
-    """Weights, limits and thresholds; defaults from seiko-reference §1 (Talos)."""
-    dt: float = 0.002                      # §1 pipeline period (500 Hz)
+    """Weights, limits and thresholds; Talos defaults (docs/algorithm.md#retargetingconfig)."""
+    dt: float = 0.002                      # pipeline period (500 Hz)
     solver: str = "daqp"                   # or "clarabel" (reference), "osqp", ...
     derivative: str = "closed_form"        # or "autodiff" (the slow reference path)
-    # Costs (§1 "Retargeting joints/effectors", §3.2).
+    # Costs, paper (9b)-(9e) (docs/algorithm.md#retargeting-costs).
     momentum_weight: float = 1e-6
     joint_rate_weight: float = 1000.0
     posture_weight: float = 10.0
@@ -83,7 +83,7 @@ class RetargetingConfig:
     hand_enabled_scale: float = 0.005
     disabling_scale: float = 1e4
     push_scale: float = 1e4
-    # Limits (§1, §3.4).
+    # Limits, paper (9i)-(9m) (docs/algorithm.md#retargeting-constraints).
     velocity_ratio: float = 0.2            # of the URDF joint velocity
     torque_ratio: float = 0.65             # of the URDF effort
     mu: float = 0.6
@@ -96,19 +96,21 @@ class RetargetingConfig:
     foot_force_rate: float = 60.0          # N/s per axis
     foot_torque_rate: float = 2.4          # N m/s per axis (0.04 * 60)
     hand_force_rate: float = 10.0          # N/s per axis
-    # Addition to §4 (0 turns it off): while a contact is switched its normal-force rate
-    # changes by at most this much per second: a disabling contact accelerates to the
-    # rate limit and brakes (|w_n| <= sqrt(2 a lambda_n)) so that it reaches zero with
-    # zero rate; a contact loading up after an enable accelerates likewise (until its
-    # minimum force reaches the nominal one). Without it the linear ramp of §4 starts and
-    # stops within one tick, and the posture (the CoM) that goes with it too: on the
-    # simulated contact switch the measured foot force then dipped by 22 N within 0.1 s
-    # at the end of the removal and overshot when loading (§11.2: up to 85-90 N/s
-    # measured against lambda_d's 60 N/s). 120 N/s^2 = 0.5 s to reach 60 N/s; the hands'
-    # 100 N/s^2 is the push filter's acceleration limit (§4).
+    # Addition to the paper's contact switching (0 turns it off): while a contact is
+    # switched its normal-force rate changes by at most this much per second: a disabling
+    # contact accelerates to the rate limit and brakes (|w_n| <= sqrt(2 a lambda_n)) so
+    # that it reaches zero with zero rate; a contact loading up after an enable
+    # accelerates likewise (until its minimum force reaches the nominal one). Without it
+    # the paper's linear ramp starts and stops within one tick, and the posture (the CoM)
+    # that goes with it too: on the simulated contact switch the measured foot force then
+    # dipped by 22 N within 0.1 s at the end of the removal and overshot when loading
+    # (Fig. 4 scenario: up to 85-90 N/s measured against lambda_d's 60 N/s).
+    # 120 N/s^2 = 0.5 s to reach 60 N/s; the hands' 100 N/s^2 is the push filter's
+    # acceleration limit (docs/algorithm.md#pushing-mode). See
+    # docs/decisions.md#smooth-contact-switch-ramp.
     foot_force_accel: float = 120.0        # N/s^2
     hand_force_accel: float = 100.0        # N/s^2
-    # Timing (§1).
+    # Timing (docs/algorithm.md#start-up).
     startup_ramp_s: float = 2.0
     lookahead_s: float = 0.006
     # Contact-removal diagnostics: a disabling contact whose normal force falls slower

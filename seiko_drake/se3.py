@@ -1,6 +1,6 @@
 """SO(3)/SE(3) helpers and configuration integration on Drake's coordinates.
 
-Conventions (seiko-reference §2):
+Conventions (docs/algorithm.md#conventions):
 
 - Rotation vectors come from the trace formula: the angle is that of
   ``cos(angle) = (tr(R) - 1) / 2`` and the axis comes from the skew part
@@ -14,7 +14,7 @@ Conventions (seiko-reference §2):
 - Pose errors are world-frame and split (no SE(3) log):
   ``e = [log(R_target R^T); p_target - p]`` (rows [rotation; translation]),
   so that to first order ``e(q ⊕ u dt) ≈ e - J_W u dt`` with ``J_W`` the
-  world-frame frame Jacobian, rows [w_W; v_W] (seiko-reference §2).
+  world-frame frame Jacobian, rows [w_W; v_W] (docs/algorithm.md#pose-errors).
 - Configurations use Drake's ``QuaternionFloatingJoint`` layout:
   ``q = [qw, qx, qy, qz, x, y, z, theta...]`` and
   ``v = [w_W (3), v_W (3), theta_dot...]``, both base velocities in world.
@@ -62,7 +62,7 @@ import numpy as np
 
 from seiko_drake.errors import ConfigError
 
-#: Below this angle (rad) the reference's rotation log returns zero (§2).
+#: Below this angle (rad) the reference's rotation log returns zero (docs/algorithm.md#pose-errors).
 LOG_ZERO_BELOW = 1e-6
 #: Below this angle (rad) :func:`so3_exp` uses the series of its coefficients.
 EXP_SERIES_BELOW = 1e-6
@@ -149,7 +149,7 @@ def so3_exp_unchecked(w) -> np.ndarray:
 
 
 def so3_log(R, zero_below: float = LOG_ZERO_BELOW) -> np.ndarray:
-    """Rotation vector w with exp([w]_x) = R (trace formula, seiko-reference §2).
+    """Rotation vector w with exp([w]_x) = R (trace formula, docs/algorithm.md#pose-errors).
 
     Returns the zero vector when the angle is below ``zero_below`` rad (the
     reference uses 1e-6; pass 0 for the exact log). Angles are in [0, pi].
@@ -192,7 +192,7 @@ def so3_log_unchecked(R: np.ndarray, zero_below: float = LOG_ZERO_BELOW) -> np.n
 
 
 def clamp_norm(x, max_norm: float) -> np.ndarray:
-    """x scaled down so that |x| <= max_norm (direction kept); clampN of §3.2."""
+    """x scaled down so that |x| <= max_norm (direction kept); clampN of paper (9b)."""
     x = _vector(x, "x")
     max_norm = _finite_scalar(max_norm, "max_norm")
     if max_norm < 0.0:
@@ -288,7 +288,7 @@ def quat_log(Q) -> np.ndarray:
     return (th / vn) * Q[1:]
 
 
-# ---- pose errors (world frame, §2) -------------------------------------------------
+# ---- pose errors (world frame, docs/algorithm.md#pose-errors) -------------------
 def _as_Rp(X, name: str) -> tuple[np.ndarray, np.ndarray]:
     """(R, p) from a RigidTransform, a (R, p) pair, or a 4x4 / 3x4 matrix."""
     if hasattr(X, "rotation") and hasattr(X, "translation"):
@@ -309,14 +309,14 @@ def _as_Rp(X, name: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 def rotation_error(R_target, R, zero_below: float = LOG_ZERO_BELOW) -> np.ndarray:
-    """e_R = log(R_target R^T), world frame (seiko-reference §2)."""
+    """e_R = log(R_target R^T), world frame (docs/algorithm.md#pose-errors)."""
     R_target = _array(R_target, (3, 3), "R_target")
     R = _array(R, (3, 3), "R")
     return so3_log_unchecked(R_target @ R.T, zero_below)
 
 
 def pose_error(X_target, X, zero_below: float = LOG_ZERO_BELOW) -> np.ndarray:
-    """e = [log(R_target R^T); p_target - p] (6,), world frame, seiko-reference §2.
+    """e = [log(R_target R^T); p_target - p] (6,), world frame, docs/algorithm.md#pose-errors.
 
     ``X_target`` and ``X`` are world poses (RigidTransform, (R, p) or 4x4).
     """
@@ -340,9 +340,10 @@ def pose_error_unchecked(R_t: np.ndarray, p_t: np.ndarray, R: np.ndarray, p: np.
 
 def clamped_pose_error(X_target, X, max_rotation: float = math.radians(10.0),
                        max_translation: float = 0.04) -> np.ndarray:
-    """[clampN(e_R, max_rotation); clampN(e_p, max_translation)] (§3.2 term 4).
+    """[clampN(e_R, max_rotation); clampN(e_p, max_translation)] (paper (9b), term 4).
 
-    Defaults: 10 deg and 0.04 m, the Retargeting's pose-error clamps (§1).
+    Defaults: 10 deg and 0.04 m, the Retargeting's pose-error clamps
+    (docs/algorithm.md#retargeting-costs).
     """
     e = pose_error(X_target, X)
     return np.concatenate([clamp_norm(e[:3], max_rotation),

@@ -56,7 +56,7 @@ def test_feedback_law_and_its_sign(model):
     inp.lambda_read_rate = np.full(18, 100.0)
     inp.lambda_d_rate = np.full(18, 1.0)
     eff = core.effort_rate(inp)
-    # (10) in rate form with the implementation's + sign on Kd (seiko-reference §6.8).
+    # (10) in rate form with the implementation's + sign on Kd (docs/decisions.md#damping-sign).
     np.testing.assert_allclose(eff, 1.0 + 0.5 * 10.0 + 0.02 * 100.0)
     core_paper = SeikoControllerCore(model, ControllerConfig(Kp=0.5, Kd=0.02,
                                                              damping_sign=-1.0))
@@ -73,7 +73,7 @@ def test_torque_law_tightens_and_recovers(model):
     inp.tau_read[j] = 0.7 * model.effort[j]   # over the 0.6 trigger
     s.tau_read_filtered[j] = 0.7 * model.effort[j]
     s2, _ = core.step(s, inp)
-    assert s2.tau_max[j] == pytest.approx(abs(s.tau_f[j]) + 1.0)   # eps1 = 1 N m (§6.10)
+    assert s2.tau_max[j] == pytest.approx(abs(s.tau_f[j]) + 1.0)   # eps1 = 1 N m (law (12))
     other = [i for i in range(model.n) if i != j]
     np.testing.assert_array_equal(s2.tau_max[other], model.effort[other])
     inp.tau_read[j] = 0.0
@@ -153,7 +153,8 @@ def test_prediction_matches_the_plant_static_equilibrium(model):
 def _closed_loop(enabled, duration, sample_dt=0.1):
     from seiko_drake.pipeline import add_seiko_pipeline
     from seiko_drake.station import ModelErrors, StationConfig, TalosStation
-    # 6.3 kg unmodelled (paper §11), 0.1 m left of the torso: it loads the left foot.
+    # 6.3 kg unmodelled (the paper's real-robot mass error), 0.1 m left of the torso: it
+    # loads the left foot.
     cfg = StationConfig(model_errors=ModelErrors(torso_extra_mass_kg=6.3,
                                                  torso_mass_offset_m=[0.0, 0.1, 0.1]))
     station = TalosStation(cfg)
@@ -184,7 +185,7 @@ def _closed_loop(enabled, duration, sample_dt=0.1):
             times.append(t)
     commands = np.array(commands)
     assert np.all(np.isfinite(commands))
-    # No command jump a servo cannot follow: seiko-reference §1 low-level check,
+    # No command jump a servo cannot follow: docs/algorithm.md#command-jump-bound,
     # |d cmd| per tick <= dt * range / 0.75 s.
     jump = np.max(np.abs(np.diff(commands, axis=0)), axis=0)
     assert np.all(jump <= 0.002 * (hi - lo) / 0.75), jump
@@ -208,7 +209,7 @@ def test_closed_loop_tracks_the_load_distribution_with_unmodelled_mass():
 
 def _reach_with_load(torque_limits, duration):
     """Right ball hand driven forward at 5 cm/s with an unmodelled 9 kg load (the far-reach
-    set-up of seiko-reference §11.4), trigger ratio 0.6; measured torque ratios every 0.1 s."""
+    set-up of paper Fig. 6), trigger ratio 0.6; measured torque ratios every 0.1 s."""
     from pydrake.systems.primitives import TrajectorySource
     from pydrake.trajectories import PiecewisePolynomial
 
@@ -227,7 +228,7 @@ def _reach_with_load(torque_limits, duration):
     sim = Simulator(builder.Build())
     ratios, previous, worst_jump = [], None, 0.0
     robot = station.robot
-    jump_limit = 0.002 * (robot.upper - robot.lower) / 0.75   # seiko-reference §1 check
+    jump_limit = 0.002 * (robot.upper - robot.lower) / 0.75   # the command-jump bound
     for k in range(1, int(round(duration / 0.002)) + 1):
         sim.AdvanceTo(0.002 * k)
         cmd = p.controller.GetOutputPort("desired_state").Eval(

@@ -1,4 +1,4 @@
-"""Pure-numpy filters (seiko_drake.filters) against closed forms from seiko-reference §4–§6.9."""
+"""Pure-numpy filters (seiko_drake.filters) against closed forms of docs/algorithm.md."""
 import math
 
 import numpy as np
@@ -32,7 +32,7 @@ def test_rotvec_exp_log_roundtrip_including_near_pi():
         assert np.allclose(F.rotvec_exp(F.rotvec_log(F.rotvec_exp(w))), F.rotvec_exp(w), atol=1e-8)
 
 
-# ---------------------------------------------------------------- low-pass (§5 step 4)
+# ---------------------------------------------------------------- low-pass (command step 3)
 @pytest.mark.parametrize("fc, expected, places", [(2.0, 0.97518, 5), (0.2, 0.997490, 6),
                                                   (10.0, 0.88177, 5)])
 def test_lowpass_alpha_matches_reference_table(fc, expected, places):
@@ -61,7 +61,7 @@ def test_lowpass_rotation_is_slerp_with_fraction_one_minus_alpha():
         assert np.allclose(F.rotvec_log(R), 0.8 * (1 - a ** k) * axis, atol=1e-10)
 
 
-# ---------------------------------------------------------------- bang-bang (§5 step 5)
+# ---------------------------------------------------------------- bang-bang (command step 4)
 def run_bangbang(p0, v0, target, vmax, amax, n, check=True):
     p, v = np.atleast_1d(np.asarray(p0, float)), np.atleast_1d(np.asarray(v0, float))
     traj = [(p.copy(), v.copy())]
@@ -157,7 +157,7 @@ def test_bangbang_rotation_limits_and_time():
     assert reached is not None and abs(reached * DT - T) <= 1.01 * DT
 
 
-# ---------------------------------------------------------------- anchor (§5 step 2)
+# ---------------------------------------------------------------- anchor (command step 2)
 def test_anchor_position_never_leaves_ball():
     rng = np.random.default_rng(3)
     c = np.array([0.3, -0.1, 0.8])
@@ -261,7 +261,7 @@ def test_command_processor_chain_respects_ball_and_limits():
     assert np.allclose(s2, s3)
 
 
-# ---------------------------------------------------------------- push force (§4)
+# ---------------------------------------------------------------- push force (pushing mode)
 def test_push_force_filter_clamp_and_limits():
     pf = F.PushForceFilter()
     s = pf.reset(40.0)
@@ -309,10 +309,10 @@ def test_complementary_pass_through_when_inactive():
     assert out[0] == 5.0 and out[1] == pytest.approx(a * (1.0 + 0.2) + (1 - a) * 5.0)
 
 
-# ---------------------------------------------------------------- derivative (§6.9)
+# ---------------------------------------------------------------- wrench derivative
 def test_wrench_derivative_ramp_converges_to_slope():
     d = F.WrenchDerivative(2)
-    # The default low-pass is 2 Hz (changed from §1's 10 Hz, see WrenchFilterConfig).
+    # The default low-pass is 2 Hz (changed from the reference's 10 Hz, see WrenchFilterConfig).
     assert d.lag == 25 and d.alpha == pytest.approx(0.97518, abs=5e-6)
     s = d.initial_state()
     slope = np.array([30.0, -4.0])

@@ -36,7 +36,7 @@ def test_shipped_configs_load():
     assert cfg.masses_kg == [0, 3, 6, 9, 12]
     assert cfg.variants == list(grid.VARIANTS) and cfg.trials_per_cell == 10
     assert cfg.protocol.reach == "edge"
-    # grid_base.yaml: the reference's default trigger ratio (not §11.4's 0.6).
+    # grid_base.yaml: the reference's default trigger ratio (not the far-reach experiment's 0.6).
     assert load_scenario(base).pipeline.controller.torque_ratio == 0.75
     # (The count without the 10 edge probes, ~35 s: test_edge_reach_* probe one.)
     uniform = dataclasses.replace(cfg, protocol=dataclasses.replace(cfg.protocol,

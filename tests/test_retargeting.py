@@ -14,7 +14,7 @@ def core():
 
 
 def check_limits(core, s, info, tol=1e-6):
-    """Every hard constraint of §3.4 on the integrated state, checked every tick."""
+    """Every hard constraint, paper (9i)-(9m), on the integrated state, checked every tick."""
     m, c = core.model, core.config
     theta = s.q[m.q_index]
     assert np.all(theta >= core.theta_min - 1e-12) and np.all(theta <= core.theta_max + 1e-12)
@@ -115,12 +115,12 @@ def test_disabling_a_foot_transfers_its_load_at_the_rate_limit():
     assert removed_at is not None, "the right foot was never removed"
     dt, a = core.config.dt, core.config.foot_force_accel
     rates = -np.diff(normal) / dt
-    # §1 feet force-rate limit; the tolerance covers the post-solve base-equilibrium
+    # The feet's force-rate limit; the tolerance covers the post-solve base-equilibrium
     # projection (changes of ~1e-7 N per tick, i.e. < 1e-4 N/s).
     assert np.max(np.abs(rates)) <= 60.0 + 1e-3
     # The ramp is smooth: its rate changes by at most foot_force_accel per second, it
     # reaches the limit, and it brakes so that the force arrives at zero with ~zero rate
-    # (the last tick removes the < 0.12 N left, §4; the discrete braking curve
+    # (the last tick removes the < 0.12 N left; the discrete braking curve
     # decelerates ~2 % harder than a near its end).
     assert np.max(np.abs(np.diff(rates[:-1]))) <= 1.05 * a * dt
     assert np.max(rates) >= 60.0 - 1e-3
@@ -179,7 +179,7 @@ def test_pushing_mode_reaches_the_commanded_normal_force():
     fn = []
 
     def push_cmd(i):
-        # The operator ramps the target at 10 N/s until 75 N (§11.1), then holds it.
+        # The operator ramps the target at 10 N/s until 75 N (paper Fig. 3), then holds it.
         cmd.push_rate[LH] = 10.0 if i * core.config.dt < target / 10.0 else 0.0
         return cmd
 
@@ -192,13 +192,13 @@ def test_pushing_mode_reaches_the_commanded_normal_force():
     assert abs(fn[-1] - target) <= 1.0
     assert np.max(np.abs(np.diff(fn))) / core.config.dt <= 10.0 + 1e-3
     # The wall pushes the hand back (-x); the feet's sagittal tangential forces balance
-    # it (§11.1; the soles are flat, so sole x = world x).
+    # it (paper Fig. 3; the soles are flat, so sole x = world x).
     assert s.lam[3] + s.lam[9] == pytest.approx(target, rel=0.02)
 
 
 # Clarabel as the reference needs tighter-than-default gaps here: while a contact is being
-# disabled its wrench term (weight 1e4, target -lambda/dt, seiko-reference §4) makes the
-# objective ~1e9, and a 1e-12 relative gap still leaves ~2e-5 relative error in x.
+# disabled its wrench term (weight 1e4, target -lambda/dt, docs/algorithm.md#contact-switching)
+# makes the objective ~1e9, and a 1e-12 relative gap still leaves ~2e-5 relative error in x.
 CLARABEL_TIGHT = {"tol_gap_abs": 1e-14, "tol_gap_rel": 1e-14, "tol_feas": 1e-13,
                   "tol_ktratio": 1e-12}
 
@@ -241,7 +241,7 @@ def test_failed_solve_holds_the_state_and_is_counted():
 
 
 def test_pushing_a_hand_keeps_its_tangential_force():
-    """§4: the push target is the current wrench; only the normal part is commanded."""
+    """Pushing mode: the push target is the current wrench; only the normal part is commanded."""
     core = SeikoRetargetingCore()
     s = core.initial_state(contacts=("left_foot", "right_foot", "right_hand"))
     s.ramp[0] = 1.0

@@ -1,4 +1,4 @@
-# seiko-reference §11.5 (paper Fig. 7): robustness grid, `seiko-drake grid diagrams/grids/grid.yaml`.
+# Paper Fig. 7: robustness grid, `seiko-drake grid diagrams/grids/grid.yaml`.
 # Double support; each trial drives the LEFT hand by a !Velocity at v toward a target at
 # the edge of feasibility (direction drawn per trial from `seed`; trial i has the same
 # target in every cell), holds it hold_s, and drives it back at v for the same time (to

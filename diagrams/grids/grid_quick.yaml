@@ -1,4 +1,4 @@
-# The CI-size robustness grid (seiko-reference §11.5): 1 speed x 2 masses x 3 variants x
+# The CI-size robustness grid (paper Fig. 7): 1 speed x 2 masses x 3 variants x
 # 1 trial, a 10 cm reach out and back at 10 cm/s (5.5 s of simulation per trial).
 # The protocol is that of grid.yaml; `seiko-drake grid diagrams/grids/grid.yaml --quick` runs
 # the same grid.

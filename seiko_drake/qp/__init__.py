@@ -1,6 +1,6 @@
 """The dense QP layer shared by the SEIKO Retargeting and Controller systems.
 
-Both SEIKO QPs (seiko-reference.md §2 "QP form") have the same shape: a dense weighted
+Both SEIKO QPs (docs/algorithm.md#qp-form-and-solvers) have the same shape: a dense weighted
 least-squares cost, a few equality rows and a few hundred one-sided inequality rows, solved
 every tick at 500 Hz. This module holds one such QP with *fixed sizes*,
 

@@ -36,8 +36,8 @@ class DenseQp(QpData):
 
     with ``x ∈ R^num_vars``, ``max_eq`` equality rows and ``max_in`` inequality rows.
     H must be symmetric positive semidefinite; positive definite (every variable carries a
-    weight, as in SEIKO §7) is the fast case for daqp, which otherwise switches to
-    proximal-point iterations. daqp reads the upper triangle of H only.
+    weight, as in SEIKO, docs/algorithm.md#qp-form-and-solvers) is the fast case for daqp, which
+    otherwise switches to proximal-point iterations. daqp reads the upper triangle of H only.
 
     The numeric data live in preallocated numpy arrays exposed as attributes (``H``,
     ``g``, ``A_eq``, ``b_eq``, ``A_in``, ``lb``, ``ub``, ``x_lb``, ``x_ub``; write into

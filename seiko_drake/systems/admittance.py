@@ -1,4 +1,4 @@
-"""Effector admittance (paper eq. (14), seiko-reference §5 end) as a LeafSystem."""
+"""Effector admittance (paper eq. (14), docs/algorithm.md#admittance) as a LeafSystem."""
 from __future__ import annotations
 
 import numpy as np
@@ -25,7 +25,7 @@ class EffectorAdmittance(LeafSystem):
         - admittance_velocity
 
     Inputs: measured wrenches applied by the environment on the robot, **already
-    rotated to world** (seiko-reference §5: "rotated to world with the read model"):
+    rotated to world** with the read model (docs/algorithm.md#read-model):
     feet 6 = [R_WS τ_S; R_WS f_S] (about the sole origin), hands 3 = C f_C. Doing the
     rotation upstream keeps this system free of frame bookkeeping (the read model
     owns R_WS and C). ``enabled`` (ne, > 0.5 = in contact); when unconnected all
@@ -36,11 +36,11 @@ class EffectorAdmittance(LeafSystem):
     channel (eq. (14)):
     g·(‖x‖ − d)·x̂ above the deadband d, else 0, norm clamped (hands: force only,
     10 N, 0.003 m/(N·s), 0.1 m/s; feet: force 50 N, 0.0005, 0.01 m/s and torque
-    3 N·m, 0.05, 0.1 rad/s, §1). Zero for enabled effectors.
+    3 N·m, 0.05, 0.1 rad/s, docs/algorithm.md#admittanceconfig). Zero for enabled effectors.
 
     Stateless and direct-feedthrough: the reference computes it in the same tick as
-    the command processing that consumes it (§0 step 2). Put a ZeroOrderHold(0.002)
-    after it if a sampled signal is wanted.
+    the command processing that consumes it (docs/algorithm.md#timing-and-pipeline-wiring).
+    Put a ZeroOrderHold(0.002) after it if a sampled signal is wanted.
     """
 
     def __init__(self, *, config: AdmittanceConfig | None = None,
@@ -84,6 +84,6 @@ class EffectorAdmittance(LeafSystem):
             enabled = np.ones(self._layout.count, dtype=bool)
         out = np.zeros(6 * self._layout.count)
         for i, port in enumerate(self._wrench_ports):
-            if not enabled[i]:  # free effector only (§5); enabled ports are not read
+            if not enabled[i]:  # free effector only (eq. (14)); enabled ports are not read
                 out[6 * i:6 * i + 6] = admittance_velocity(port.Eval(context), self._config)
         output.SetFromVector(out)

@@ -1,4 +1,4 @@
-"""SEIKO Retargeting as a Drake LeafSystem (paper QP (9); seiko-reference §3-§5)."""
+"""SEIKO Retargeting as a Drake LeafSystem (paper QP (9); docs/algorithm.md#retargeting)."""
 from __future__ import annotations
 
 import math

@@ -42,11 +42,12 @@ class ComplementaryWrenchFilter(LeafSystem):
     ``enabled`` (ne, > 0.5 = contact enabled; all enabled when unconnected);
     ``controller_integrating`` (1, > 0.5 = true; true when unconnected).
 
-    Every Δt = 0.002 s (periodic discrete update, seiko-reference §1):
+    Every Δt = 0.002 s (periodic discrete update,
+    docs/algorithm.md#timing-and-pipeline-wiring):
 
     * λ̃ ← α(λ̃ + Δt·w_prev) + (1 − α) λ_read, α = 0.997490 (0.2 Hz), for enabled
-      contacts while the controller integrates; otherwise λ̃ = λ_read (eq. (13),
-      §6.9). w is read as an input, so under Drake's discrete semantics it is the
+      contacts while the controller integrates; otherwise λ̃ = λ_read (eq. (13)).
+      w is read as an input, so under Drake's discrete semantics it is the
       Controller's solution of the previous tick (w_prev) when the Controller is
       itself a 500 Hz discrete system.
     * λ̇_read = low-pass (``derivative_cutoff_hz``) of (λ(t) − λ(t−τ))/τ on the raw
@@ -151,7 +152,7 @@ class ComplementaryWrenchFilter(LeafSystem):
                 context.get_discrete_state(self._lambda_index).value(), lam_read, w_prev,
                 self._active_mask(context), self._alpha, self._config.dt)
         else:
-            lam_tilde = lam_read  # initialised to λ_read (§6.9)
+            lam_tilde = lam_read  # initialised to λ_read (eq. (13))
         deriv, _ = self._derivative.step(
             context.get_discrete_state(self._derivative_index).value(), lam_read)
         discrete_state.set_value(self._lambda_index, lam_tilde)

@@ -6,7 +6,7 @@
 trials:
 - key: [open_loop, '10.0', '0.0', '0']
   name: grid_open_loop_v10_m0_t0
-  description: robustness grid trial (seiko-reference 11.5)
+  description: robustness grid trial (paper Fig. 7)
   duration_s: 5.5
   hand_loads: []
   pipeline_enabled: true
@@ -24,7 +24,7 @@ trials:
     twist: [0.0, 0.0, 0.0, -0.09744680700000001, 0.0157978298, 0.0159545726]
 - key: [open_loop, '10.0', '12.0', '0']
   name: grid_open_loop_v10_m12_t0
-  description: robustness grid trial (seiko-reference 11.5)
+  description: robustness grid trial (paper Fig. 7)
   duration_s: 5.5
   hand_loads:
   - effector: left_hand
@@ -46,7 +46,7 @@ trials:
     twist: [0.0, 0.0, 0.0, -0.09744680700000001, 0.0157978298, 0.0159545726]
 - key: [no_torque_limits, '10.0', '0.0', '0']
   name: grid_no_torque_limits_v10_m0_t0
-  description: robustness grid trial (seiko-reference 11.5)
+  description: robustness grid trial (paper Fig. 7)
   duration_s: 5.5
   hand_loads: []
   pipeline_enabled: true
@@ -64,7 +64,7 @@ trials:
     twist: [0.0, 0.0, 0.0, -0.09744680700000001, 0.0157978298, 0.0159545726]
 - key: [no_torque_limits, '10.0', '12.0', '0']
   name: grid_no_torque_limits_v10_m12_t0
-  description: robustness grid trial (seiko-reference 11.5)
+  description: robustness grid trial (paper Fig. 7)
   duration_s: 5.5
   hand_loads:
   - effector: left_hand
@@ -86,7 +86,7 @@ trials:
     twist: [0.0, 0.0, 0.0, -0.09744680700000001, 0.0157978298, 0.0159545726]
 - key: [full, '10.0', '0.0', '0']
   name: grid_full_v10_m0_t0
-  description: robustness grid trial (seiko-reference 11.5)
+  description: robustness grid trial (paper Fig. 7)
   duration_s: 5.5
   hand_loads: []
   pipeline_enabled: true
@@ -104,7 +104,7 @@ trials:
     twist: [0.0, 0.0, 0.0, -0.09744680700000001, 0.0157978298, 0.0159545726]
 - key: [full, '10.0', '12.0', '0']
   name: grid_full_v10_m12_t0
-  description: robustness grid trial (seiko-reference 11.5)
+  description: robustness grid trial (paper Fig. 7)
   duration_s: 5.5
   hand_loads:
   - effector: left_hand
@@ -126,7 +126,7 @@ trials:
     twist: [0.0, 0.0, 0.0, -0.09744680700000001, 0.0157978298, 0.0159545726]
 - key: [open_loop, '2.0', '0.0', '0']
   name: grid_open_loop_v2_m0_t0
-  description: robustness grid trial (seiko-reference 11.5)
+  description: robustness grid trial (paper Fig. 7)
   duration_s: 77.80999999999999
   hand_loads: []
   pipeline_enabled: true
@@ -144,7 +144,7 @@ trials:
     twist: [0.0, 0.0, 0.0, -0.019489361400000002, 0.0031595659599999997, 0.00319091452]
 - key: [no_torque_limits, '10.0', '6.0', '0']
   name: grid_no_torque_limits_v10_m6_t0
-  description: robustness grid trial (seiko-reference 11.5)
+  description: robustness grid trial (paper Fig. 7)
   duration_s: 21.162
   hand_loads:
   - effector: left_hand
@@ -166,7 +166,7 @@ trials:
     twist: [0.0, 0.0, 0.0, -0.09744680700000001, 0.0157978298, 0.0159545726]
 - key: [open_loop, '2.0', '3.0', '2']
   name: grid_open_loop_v2_m3_t2
-  description: robustness grid trial (seiko-reference 11.5)
+  description: robustness grid trial (paper Fig. 7)
   duration_s: 75.4
   hand_loads:
   - effector: left_hand
@@ -188,7 +188,7 @@ trials:
     twist: [0.0, 0.0, 0.0, -0.019941155880000002, 0.0013603216800000002, -0.00070698474]
 - key: [open_loop, '2.0', '6.0', '4']
   name: grid_open_loop_v2_m6_t4
-  description: robustness grid trial (seiko-reference 11.5)
+  description: robustness grid trial (paper Fig. 7)
   duration_s: 78.55
   hand_loads:
   - effector: left_hand
@@ -210,7 +210,7 @@ trials:
     twist: [0.0, 0.0, 0.0, -0.01963250008, 0.0037650942999999997, 0.0006237033000000001]
 - key: [no_torque_limits, '10.0', '9.0', '6']
   name: grid_no_torque_limits_v10_m9_t6
-  description: robustness grid trial (seiko-reference 11.5)
+  description: robustness grid trial (paper Fig. 7)
   duration_s: 21.35
   hand_loads:
   - effector: left_hand
@@ -232,7 +232,7 @@ trials:
     twist: [0.0, 0.0, 0.0, -0.097691237, 0.0198190388, -0.007976710100000001]
 - key: [full, '40.0', '12.0', '9']
   name: grid_full_v40_m12_t9
-  description: robustness grid trial (seiko-reference 11.5)
+  description: robustness grid trial (paper Fig. 7)
   duration_s: 10.097
   hand_loads:
   - effector: left_hand
