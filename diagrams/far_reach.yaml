@@ -26,6 +26,6 @@ pipeline:
   enabled: true
   initial_contacts: [left_foot, right_foot]
   controller:
-    torque_ratio: 0.6
+    torque_trigger_ratio: 0.6
 timeline:
   - !Velocity {effector: right_hand, start_s: 2.0, end_s: 13.0, twist: [0, 0, 0, 0.04, 0, 0]}

@@ -61,7 +61,7 @@ def record(seconds: float):
     start = ControllerConfig().start_time_s
     sim.AdvanceTo(start + 0.01)   # past the Controller's reset
     ticks = []
-    dt = rt.core.config.dt
+    dt = rt.core.dt
     t = sim.get_context().get_time()
     wall0 = time.perf_counter()
     n = int(round(seconds / dt))

@@ -39,6 +39,7 @@ from seiko_drake.qp import (
 )
 from seiko_drake.state import Field, StateCodec
 from seiko_drake.terms import QpAssembly, assemble
+from seiko_drake.timing import LOOKAHEAD_S, PERIOD_S
 
 __all__ = ["ControllerConfig", "ControllerInput", "ControllerState", "ControllerTick",
            "SeikoControllerCore", "STARTUP_TICKS"]
@@ -72,28 +73,16 @@ STARTUP_TICKS = 2
 @dataclasses.dataclass
 class ControllerConfig:
     """Weights, gains and limits; defaults from docs/algorithm.md#controllerconfig unless said."""
-    dt: float = 0.002
     solver: str = "daqp"
     derivative: str = "closed_form"    # or "autodiff" (the slow reference path)
     enabled: bool = True               # False: theta_cmd = theta_d (Retargeting only)
     torque_limits: bool = True         # False: drop (11i) and law (12) (robustness grid)
-    # Feedback law (10), rate form (docs/algorithm.md#feedback-law): Kp in 1/s, Kd dimensionless.
-    # Reference: 0.2 1/s (RhIO default, a 5 s time constant). Changed to 1.0: on the
-    # simulated Talos with a 6.3 kg unmodelled torso mass 0.1 m to the left, the foot
-    # load-distribution error (30 N open loop) fell only to 6.8 N after 8 s with 0.2,
-    # to 1.1 N after 3 s (0.5 N steady) with 1.0, and oscillated by +-8 N with 2.0.
-    # See docs/decisions.md#feedback-gain-kp.
-    Kp: float = 1.0
+    # Feedback law (10), rate form (docs/algorithm.md#feedback-law): Kp in 1/s, Kd
+    # dimensionless.
+    Kp: float = 1.0                    # reference 0.2; docs/decisions.md#feedback-gain-kp
     Kd: float = 0.02                   # paper's value (RhIO 0.005), docs/decisions.md#kd-value
     # +1 = the authors' implementation (+Kd lambda_dot_read), -1 = the paper's printed
-    # sign (docs/decisions.md#damping-sign). Decided by the damping experiment (paper
-    # Fig. 5; here 40 N x 0.1 s sagittal torso pushes, pelvis-IMU pitch rate, log
-    # decrement delta over the first peaks; servo damping 0.005 K): Kp 0.2, Kd 0 -> delta
-    # 0.712 (period 0.78 s); Kd 0.05 with +: delta 0.668, period 0.93 s (softer, stable);
-    # with -: a 3.2 Hz yaw limit cycle appears (unstable); Kd 0.01 with -: 0.686, period
-    # 0.74 s. With Kp 1.0: Kd 0 -> 0.47, Kd 0.05 (+) -> 0.31 (stable), (-) -> unstable.
-    # Neither sign adds damping to this plant, whose sway is already damped (0.755 open
-    # loop); + is the only stable one, so + is kept. See docs/decisions.md#damping-sign.
+    # sign; - is unstable here (docs/decisions.md#damping-sign).
     damping_sign: float = 1.0
     # Costs, paper (11b)-(11e) (docs/algorithm.md#controller-costs).
     base_weight: float = 1e-6
@@ -108,7 +97,7 @@ class ControllerConfig:
     # Limits, paper (11f)-(11i) (docs/algorithm.md#controller-constraints).
     offset_max: float = 0.5            # rad
     # Torque law (12) (docs/algorithm.md#torque-limit-law).
-    torque_ratio: float = 0.75         # trigger r (0.6 in the far-reach experiment)
+    torque_trigger_ratio: float = 0.75  # law (12)'s trigger r (0.6 in the far-reach run)
     torque_eps1: float = 1.0           # N m
     torque_eps2_rate: float = 10.0     # N m/s (0.02 N m per tick)
     torque_eps3_ratio: float = 0.1     # x tau_URDF (ratio band)
@@ -118,12 +107,9 @@ class ControllerConfig:
     run_init_iterations: int = 3
     run_init_elastic_weight: float = 1.0  # x k_i
     crossfade_s: float = 2.0
-    lookahead_s: float = 0.006
-    # The Controller resets (and its feedback starts) at this time; before it the robot
-    # is posture-controlled by theta_d_ahead. The reference starts SEIKO on a robot that
-    # already stands (docs/algorithm.md#start-up); our simulation starts at touchdown, and a
-    # complementary filter (0.2 Hz) seeded during the ~0.1 s touchdown transient would
-    # carry a ~200 N bias for seconds. See docs/decisions.md#controller-start-time.
+    # The Controller resets (and its feedback starts) at this time, after the touchdown
+    # transient; before it theta_d_ahead holds the posture
+    # (docs/decisions.md#controller-start-time).
     start_time_s: float = 0.5
 
     def validate(self) -> None:
@@ -134,11 +120,11 @@ class ControllerConfig:
         if not self.start_time_s >= 0:
             raise ConfigError(f"ControllerConfig.start_time_s must be >= 0, got "
                               f"{self.start_time_s!r}")
-        for name in ("dt", "crossfade_s", "offset_max", "torque_filter_hz"):
+        for name in ("crossfade_s", "offset_max", "torque_filter_hz"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"ControllerConfig.{name} must be > 0, got "
                                   f"{getattr(self, name)!r}")
-        for name in ("Kp", "Kd", "torque_ratio"):
+        for name in ("Kp", "Kd", "torque_trigger_ratio"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"ControllerConfig.{name} must be >= 0, got "
                                   f"{getattr(self, name)!r}")
@@ -228,10 +214,16 @@ class SeikoControllerCore:
     """QP (11) and its state (docs/algorithm.md#controller)."""
 
     def __init__(self, model: WholeBodyModel | None = None,
-                 config: ControllerConfig | None = None):
+                 config: ControllerConfig | None = None, *, dt: float = PERIOD_S,
+                 lookahead_s: float = LOOKAHEAD_S):
+        """``dt`` and ``lookahead_s``: the pipeline's period and look-ahead
+        (PipelineConfig.period_s / lookahead_s)."""
         self.model = model if model is not None else WholeBodyModel()
         self.config = config if config is not None else ControllerConfig()
         self.config.validate()
+        if not (math.isfinite(dt) and dt > 0):
+            raise ConfigError(f"SeikoControllerCore: dt must be > 0, got {dt!r}")
+        self.dt, self.lookahead_s = float(dt), float(lookahead_s)
         m, c = self.model, self.config
         self.layout = lay = EffectorLayout.from_robot(m.robot)
         self.n, self.nq, self.nv = m.n, m.nq, m.nv
@@ -247,7 +239,7 @@ class SeikoControllerCore:
             np.full(slot.size, c.foot_effort_weight if slot.is_plane else c.hand_effort_weight)
             for slot in lay])
         # The contacts' fixed rows only (the Controller has no contact-stability rows).
-        self.contacts = make_contacts(lay, lambda slot: ContactConeParams(), self.nv, c.dt)
+        self.contacts = make_contacts(lay, lambda slot: ContactConeParams(), self.nv, self.dt)
         # QP: base 6 + contact equalities; command rows n + torque rows n.
         self.qp = DenseQp(self.nx, 6 + self.m, 2 * self.n, solver=c.solver)
         self._asm = QpAssembly(self.qp, 2 * self.n + 6 * lay.count)
@@ -258,9 +250,9 @@ class SeikoControllerCore:
         sel_uJ[np.arange(self.n), self.vJ] = 1.0
         self._K_sel_uJ = self.K[:, None] * sel_uJ       # K S^T on x = [u; w]
         self.terms = self._make_terms()
-        self._alpha_tau = _lowpass_alpha(c.torque_filter_hz, c.dt)
+        self._alpha_tau = _lowpass_alpha(c.torque_filter_hz, self.dt)
         self._ctx = ControllerQpContext()
-        self._ctx.contacts, self._ctx.dt, self._ctx.u_cols = self.contacts, c.dt, \
+        self._ctx.contacts, self._ctx.dt, self._ctx.u_cols = self.contacts, self.dt, \
             slice(0, self.nv)
 
     def _make_terms(self) -> list:
@@ -381,7 +373,7 @@ class SeikoControllerCore:
                   theta_d_rate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(theta_cmd, its rate) sent to the servos: theta_d_ahead + crossfaded offset."""
         c = self.config
-        ahead = theta_d + c.lookahead_s * theta_d_rate
+        ahead = theta_d + self.lookahead_s * theta_d_rate
         if not c.enabled:
             return ahead, np.array(theta_d_rate, dtype=float)
         r = float(s.crossfade[0])
@@ -406,7 +398,7 @@ class SeikoControllerCore:
         else:
             self.diagnostics.Reset()
         theta_d = inp.q_d[m.q_index]
-        s.crossfade[0] = min(1.0, s.crossfade[0] + c.dt / c.crossfade_s)
+        s.crossfade[0] = min(1.0, s.crossfade[0] + self.dt / c.crossfade_s)
         switched = self._sync_contacts(s, inp, theta_d)
         self._torque_law(s, inp)
         axes = self.layout.axes(s.enabled)
@@ -468,11 +460,12 @@ class SeikoControllerCore:
         if not c.torque_limits:
             return
         rho = s.tau_read_filtered / self.tau_urdf
-        tighten = (rho > c.torque_ratio) & (np.abs(s.tau_f) + c.torque_eps1 < s.tau_max)
-        relax = (~tighten & (rho < c.torque_ratio - c.torque_eps3_ratio)
+        r = c.torque_trigger_ratio
+        tighten = (rho > r) & (np.abs(s.tau_f) + c.torque_eps1 < s.tau_max)
+        relax = (~tighten & (rho < r - c.torque_eps3_ratio)
                  & (s.tau_max < self.tau_urdf))
         s.tau_max = np.where(tighten, np.abs(s.tau_f) + c.torque_eps1, s.tau_max)
-        s.tau_max = np.where(relax, s.tau_max + c.torque_eps2_rate * c.dt, s.tau_max)
+        s.tau_max = np.where(relax, s.tau_max + c.torque_eps2_rate * self.dt, s.tau_max)
 
     def _effort(self, s: ControllerState, inp: ControllerInput, axes) -> np.ndarray:
         """The effort rates lambda_dot_eff of law (10), on the enabled contacts' axes."""
@@ -505,7 +498,7 @@ class SeikoControllerCore:
     def _integrate(self, s: ControllerState, x, A_T, t, theta_d, axes) -> None:
         """q_flex, lambda_flex and the offset o (o_dot from eq. (7)), clamped to the
         offset and command limits."""
-        m, c, dt = self.model, self.config, self.config.dt
+        m, c, dt = self.model, self.config, self.dt
         u, w = x[:self.nv], x[self.nv:]
         o_dot = self.K_inv * (A_T[self.vJ] @ x + t[self.vJ] / dt)
         s.q = se3.integrate_unchecked(s.q, u, dt)
@@ -521,7 +514,7 @@ class SeikoControllerCore:
 
     def _build_qp(self, s: ControllerState, inp: ControllerInput, theta_cmd, effort, axes):
         """Fills QP (11) on the flex model; returns (T, t) of eq. (5)."""
-        m, dt, vJ = self.model, self.config.dt, self.vJ
+        m, dt, vJ = self.model, self.dt, self.vJ
         t0 = time.perf_counter()
         m.set_configuration(s.q)
         T_, t = self._flexible_equilibrium(theta_cmd, s.lam * axes)

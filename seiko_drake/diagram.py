@@ -113,7 +113,8 @@ def _add_pipeline(builder, scenario: Scenario, station: TalosStation, st, timeli
         wrench_filter=copy.deepcopy(cfg.wrench_filter),
         admittance=copy.deepcopy(cfg.admittance),
         use_admittance=cfg.use_admittance,
-        initial_contacts=tuple(cfg.initial_contacts))
+        initial_contacts=tuple(cfg.initial_contacts),
+        period_s=cfg.period_s, lookahead_s=cfg.lookahead_s)
     rt, ctrl = pipeline.retargeting, pipeline.controller
     timers = {"retargeting": StepTimer(rt.core), "controller": StepTimer(ctrl.core)}
     log = loggers.log

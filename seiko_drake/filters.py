@@ -38,8 +38,10 @@ import numpy as np
 
 from seiko_drake import compiled, se3
 from seiko_drake.errors import ConfigError
+from seiko_drake.timing import PERIOD_S
 
-DT: float = 0.002  # pipeline period Δt, 500 Hz (docs/algorithm.md#timing-and-pipeline-wiring)
+#: The pipeline period Δt, the default of the functions below (seiko_drake.timing).
+DT: float = PERIOD_S
 
 
 # --------------------------------------------------------------------------- helpers
@@ -284,9 +286,8 @@ def anchor_step_rotation(R_anchor, R_center, delta, radius: float) -> np.ndarray
 @dataclasses.dataclass
 class CommandFilterConfig:
     """Limits of the free-effector command filters of paper eq. (8)
-    (docs/algorithm.md#commandfilterconfig)."""
+    (docs/algorithm.md#commandfilterconfig). :meth:`validate` checks it for a period."""
 
-    dt: float = DT
     max_linear_velocity: float = 0.2        # m/s, bang-bang (docs/algorithm.md#commandfilterconfig)
     max_linear_acceleration: float = 2.0    # m/s²
     max_angular_velocity: float = 1.0       # rad/s
@@ -295,15 +296,16 @@ class CommandFilterConfig:
     anchor_radius_position: float = 0.03    # m, ball about the current desired pose X^d
     anchor_radius_rotation: float = 0.2     # rad
 
-    def __post_init__(self):
-        _positive(self, "dt", "max_linear_velocity", "max_linear_acceleration",
+    def validate(self, dt: float = PERIOD_S) -> None:
+        """Raises ConfigError naming the first bad field (for the pipeline period dt)."""
+        _positive(self, "max_linear_velocity", "max_linear_acceleration",
                   "max_angular_velocity", "max_angular_acceleration",
                   "lowpass_cutoff_hz", "anchor_radius_position", "anchor_radius_rotation")
         _require(self.anchor_radius_rotation < math.pi,
                  "CommandFilterConfig.anchor_radius_rotation", "must be < π",
                  self.anchor_radius_rotation)
-        _require(math.pi * self.lowpass_cutoff_hz * self.dt < 1.0,
-                 "CommandFilterConfig.lowpass_cutoff_hz", "must be < 1/(π dt)",
+        _require(math.pi * self.lowpass_cutoff_hz * dt < 1.0,
+                 "CommandFilterConfig.lowpass_cutoff_hz", f"must be < 1/(π dt), dt = {dt}",
                  self.lowpass_cutoff_hz)
 
 
@@ -338,15 +340,18 @@ class CommandProcessor:
 
     state_size = 42
 
-    def __init__(self, *, config: CommandFilterConfig | None = None):
+    def __init__(self, *, config: CommandFilterConfig | None = None, dt: float = PERIOD_S):
         config = CommandFilterConfig() if config is None else config
         if not isinstance(config, CommandFilterConfig):
             raise ConfigError(f"config must be a CommandFilterConfig (got {type(config).__name__})")
+        _require(math.isfinite(dt) and dt > 0, "CommandProcessor dt", "must be > 0", dt)
+        config.validate(dt)
         self.config = config
-        self.alpha = lowpass_alpha(config.lowpass_cutoff_hz, config.dt)
+        self.dt = float(dt)
+        self.alpha = lowpass_alpha(config.lowpass_cutoff_hz, dt)
         # Python floats (an int field would make numba compile another version).
         self._kernel_params = tuple(float(v) for v in (
-            config.dt, self.alpha, config.anchor_radius_position,
+            dt, self.alpha, config.anchor_radius_position,
             config.anchor_radius_rotation, config.max_linear_velocity,
             config.max_linear_acceleration, config.max_angular_velocity,
             config.max_angular_acceleration))
@@ -450,17 +455,17 @@ class CommandProcessor:
         # numpy functions named in the comments, without numpy's per-call overhead).
         # step 2: anchor (anchor_step_position, anchor_step_rotation)
         a_p = _anchor_step_position_lists(s.anchor_p.tolist(), p_d.tolist(),
-                                          (c.dt * nu[3:]).tolist(), c.anchor_radius_position)
-        a_R = anchor_step_rotation(s.anchor_R, R_d, c.dt * nu[:3], c.anchor_radius_rotation)
+                                          (self.dt * nu[3:]).tolist(), c.anchor_radius_position)
+        a_R = anchor_step_rotation(s.anchor_R, R_d, self.dt * nu[:3], c.anchor_radius_rotation)
         # step 4: low-pass (lowpass_step, lowpass_rotation_step)
         l_p = [alpha * y + (1.0 - alpha) * x for y, x in zip(s.lowpass_p.tolist(), a_p)]
         l_R = lowpass_rotation_step(s.lowpass_R, a_R, alpha)
         # step 5: bang-bang (bangbang_step, bangbang_rotation_step)
         b_p, b_v = _bangbang_lists(s.bangbang_p.tolist(), s.bangbang_v.tolist(), l_p,
-                                   c.max_linear_velocity, c.max_linear_acceleration, c.dt)
+                                   c.max_linear_velocity, c.max_linear_acceleration, self.dt)
         b_R, b_w = bangbang_rotation_step(s.bangbang_R, s.bangbang_w, l_R,
                                           c.max_angular_velocity,
-                                          c.max_angular_acceleration, c.dt)
+                                          c.max_angular_acceleration, self.dt)
         new = self.pack(CommandState(a_p, a_R, l_p, l_R, b_p, b_v, b_R, b_w))
         return new, pose(b_R, b_p)
 
@@ -470,16 +475,16 @@ class CommandProcessor:
 class PushForceConfig:
     """Push-mode normal-force command filter — docs/algorithm.md#pushforceconfig."""
 
-    dt: float = DT
     clamp: float = 5.0           # N, about the current normal force
     cutoff_hz: float = 2.0       # low-pass
     max_rate: float = 10.0       # N/s, bang-bang velocity limit
     max_rate_change: float = 100.0  # N/s², bang-bang acceleration limit
 
-    def __post_init__(self):
-        _positive(self, "dt", "clamp", "cutoff_hz", "max_rate", "max_rate_change")
-        _require(math.pi * self.cutoff_hz * self.dt < 1.0, "PushForceConfig.cutoff_hz",
-                 "must be < 1/(π dt)", self.cutoff_hz)
+    def validate(self, dt: float = PERIOD_S) -> None:
+        """Raises ConfigError naming the first bad field (for the pipeline period dt)."""
+        _positive(self, "clamp", "cutoff_hz", "max_rate", "max_rate_change")
+        _require(math.pi * self.cutoff_hz * dt < 1.0, "PushForceConfig.cutoff_hz",
+                 f"must be < 1/(π dt), dt = {dt}", self.cutoff_hz)
 
 
 class PushForceFilter:
@@ -492,12 +497,14 @@ class PushForceFilter:
 
     state_size = 4
 
-    def __init__(self, *, config: PushForceConfig | None = None):
+    def __init__(self, *, config: PushForceConfig | None = None, dt: float = PERIOD_S):
         config = PushForceConfig() if config is None else config
         if not isinstance(config, PushForceConfig):
             raise ConfigError(f"config must be a PushForceConfig (got {type(config).__name__})")
+        config.validate(dt)
         self.config = config
-        self.alpha = lowpass_alpha(config.cutoff_hz, config.dt)
+        self.dt = float(dt)
+        self.alpha = lowpass_alpha(config.cutoff_hz, dt)
 
     def reset(self, normal_force: float) -> np.ndarray:
         """State at push activation: everything at the current normal force, rate 0."""
@@ -508,9 +515,10 @@ class PushForceFilter:
         """One tick; returns (new state, filtered normal-force target)."""
         c = self.config
         cmd, lp, bp, bv = (float(v) for v in state)
-        cmd = min(max(cmd + c.dt * float(rate_op), normal_force - c.clamp), normal_force + c.clamp)
+        cmd = min(max(cmd + self.dt * float(rate_op), normal_force - c.clamp),
+                  normal_force + c.clamp)
         lp = self.alpha * lp + (1.0 - self.alpha) * cmd
-        bp, bv = bangbang_step(bp, bv, lp, c.max_rate, c.max_rate_change, c.dt)
+        bp, bv = bangbang_step(bp, bv, lp, c.max_rate, c.max_rate_change, self.dt)
         new = np.array([cmd, lp, float(bp), float(bv)])
         return new, new[2]
 
@@ -520,30 +528,24 @@ class PushForceFilter:
 class WrenchFilterConfig:
     """Measured-wrench estimation — docs/algorithm.md#wrenchfilterconfig."""
 
-    dt: float = DT
     complementary_cutoff_hz: float = 0.2   # eq. (13): α = 0.997490 at 500 Hz
     derivative_window: float = 0.05        # s, finite-difference horizon τ
     derivative_buffer_size: int = 100      # ring-buffer samples
-    # Low-pass of lambda_dot_read (docs/decisions.md#wrench-derivative-low-pass), changed
-    # from the reference's 10 Hz (α = 0.88177) to 2 Hz (α = 0.97518). The Kd term of (10)
-    # damps only through this lag: in rate form it integrates to an offset proportional to
-    # the measured wrench (a softening), and only its component in quadrature with the
-    # sway removes energy. At the simulated Talos's ~1 Hz sway the 10 Hz filter + 0.05 s
-    # differencing lag ~15 deg: log decrement 0.51 / 0.38 for Kd 0 / 0.05 (it fell); at
-    # 2 Hz, ~36 deg: 0.51 / 0.53 / 0.61 for Kd 0 / 0.01 / 0.05 (damping scenario, 3 pushes
-    # each).
+    # Low-pass of lambda_dot_read: 2 Hz (α = 0.97518), the reference's 10 Hz gave the Kd
+    # term too little lag to damp (docs/decisions.md#wrench-derivative-low-pass).
     derivative_cutoff_hz: float = 2.0
 
-    def __post_init__(self):
-        _positive(self, "dt", "complementary_cutoff_hz", "derivative_window",
+    def validate(self, dt: float = PERIOD_S) -> None:
+        """Raises ConfigError naming the first bad field (for the pipeline period dt)."""
+        _positive(self, "complementary_cutoff_hz", "derivative_window",
                   "derivative_cutoff_hz")
         for f in ("complementary_cutoff_hz", "derivative_cutoff_hz"):
-            _require(math.pi * getattr(self, f) * self.dt < 1.0, f"WrenchFilterConfig.{f}",
-                     "must be < 1/(π dt)", getattr(self, f))
+            _require(math.pi * getattr(self, f) * dt < 1.0, f"WrenchFilterConfig.{f}",
+                     f"must be < 1/(π dt), dt = {dt}", getattr(self, f))
         n = self.derivative_buffer_size
         _require(isinstance(n, int) and not isinstance(n, bool),
                  "WrenchFilterConfig.derivative_buffer_size", "must be an int", n)
-        lag = derivative_lag(self.derivative_window, self.dt)
+        lag = derivative_lag(self.derivative_window, dt)
         _require(n > lag, "WrenchFilterConfig.derivative_buffer_size",
                  f"must exceed derivative_window/dt = {lag} samples", n)
 
@@ -578,15 +580,18 @@ class WrenchDerivative:
     head, count, ring buffer (buffer_size × size)]; all zeros = freshly reset.
     """
 
-    def __init__(self, size: int, *, config: WrenchFilterConfig | None = None):
+    def __init__(self, size: int, *, config: WrenchFilterConfig | None = None,
+                 dt: float = PERIOD_S):
         config = WrenchFilterConfig() if config is None else config
         if not isinstance(config, WrenchFilterConfig):
             raise ConfigError(f"config must be a WrenchFilterConfig (got {type(config).__name__})")
+        config.validate(dt)
         self.size = int(size)
         self.config = config
+        self.dt = float(dt)
         self.buffer_size = config.derivative_buffer_size
-        self.lag = derivative_lag(config.derivative_window, config.dt)
-        self.alpha = lowpass_alpha(config.derivative_cutoff_hz, config.dt)
+        self.lag = derivative_lag(config.derivative_window, dt)
+        self.alpha = lowpass_alpha(config.derivative_cutoff_hz, dt)
         self.state_size = self.size * (1 + self.buffer_size) + 2
 
     def initial_state(self) -> np.ndarray:
@@ -610,7 +615,7 @@ class WrenchDerivative:
     def raw_rate(self, state) -> np.ndarray:
         """Finite difference before the low-pass, for the samples held in ``state``."""
         _, head, count, buf = self._split(state)
-        return self._raw(head, count, buf, self.lag, self.config.dt)
+        return self._raw(head, count, buf, self.lag, self.dt)
 
     def rate(self, state) -> np.ndarray:
         """Filtered derivative λ̇_read held in ``state``."""
@@ -623,7 +628,7 @@ class WrenchDerivative:
         head = (head + 1) % self.buffer_size if count > 0 else 0
         buf[head] = np.asarray(lam_read, dtype=float)
         count = min(count + 1, self.buffer_size)
-        raw = self._raw(head, count, buf, self.lag, self.config.dt)
+        raw = self._raw(head, count, buf, self.lag, self.dt)
         rate = self.alpha * rate + (1.0 - self.alpha) * raw
         new = np.concatenate([rate, [float(head), float(count)], buf.ravel()])
         return new, rate.copy()
@@ -638,7 +643,8 @@ class AdmittanceChannel:
     gain: float = 0.0
     max_norm: float = 1.0
 
-    def __post_init__(self):
+    def validate(self) -> None:
+        """Raises ConfigError naming the first bad field."""
         _nonnegative(self, "deadband", "gain")
         _positive(self, "max_norm")
 
@@ -654,11 +660,16 @@ class AdmittanceConfig:
     foot_torque: AdmittanceChannel = dataclasses.field(      # N·m, rad/(N·m·s), rad/s
         default_factory=lambda: AdmittanceChannel(3.0, 0.05, 0.1))
 
-    def __post_init__(self):
+    def validate(self) -> None:
+        """Raises ConfigError naming the first bad field."""
         for f in ("hand_force", "foot_force", "foot_torque"):
             v = getattr(self, f)
             _require(isinstance(v, AdmittanceChannel), f"AdmittanceConfig.{f}",
                      "must be an AdmittanceChannel", v)
+            try:
+                v.validate()
+            except ConfigError as e:
+                raise ConfigError(f"AdmittanceConfig.{f}: {e}") from e
 
 
 def deadband_gain_clamp(x, channel: AdmittanceChannel) -> np.ndarray:

@@ -24,7 +24,7 @@ class EdgeReach:
     reach_m: float           # the hand's largest progress along the direction
     stalled: bool            # it had stopped (< 10 % of the probe speed over the last 0.5 s)
     max_torque_ratio: float  # max |tau_d| / URDF effort at the end (the Retargeting's
-    max_torque_joint: str    # own bound is retargeting.torque_ratio, 0.65)
+    max_torque_joint: str    # own bound is retargeting.torque_limit_ratio, 0.65)
     qp_failures: int
 
 
@@ -59,7 +59,7 @@ def edge_reach(base_scenario: str, direction: tuple, *, effector: str = "left_ha
         raise ConfigError(f"edge_reach: unknown effector {effector!r}; known: "
                           f"{list(core.layout.names)}")
     s = core.initial_state(contacts=sc.pipeline.initial_contacts)
-    k, dt = core.layout.index(effector), core.config.dt
+    k, dt = core.layout.index(effector), core.dt
     cmd = core.zero_command()
     failures = 0
     for _ in range(round(start_s / dt)):

@@ -24,6 +24,7 @@ from seiko_drake.systems.controller import SeikoController
 from seiko_drake.systems.read_model import ReadModel
 from seiko_drake.systems.retargeting import SeikoRetargeting
 from seiko_drake.systems.wrench_filter import ComplementaryWrenchFilter
+from seiko_drake.timing import LOOKAHEAD_S, PERIOD_S
 
 
 @dataclasses.dataclass
@@ -42,19 +43,24 @@ def add_seiko_pipeline(builder, station_system, *, robot=None,
                        wrench_filter: WrenchFilterConfig | None = None,
                        admittance: AdmittanceConfig | None = None,
                        use_admittance: bool = True,
-                       initial_contacts=None) -> SeikoPipeline:
+                       initial_contacts=None, period_s: float = PERIOD_S,
+                       lookahead_s: float = LOOKAHEAD_S) -> SeikoPipeline:
     """Adds and connects the SEIKO systems; ``station_system`` is the TalosStation diagram
     added to ``builder``. Command inputs of the Retargeting are left for the caller;
-    ``initial_contacts`` defaults to the robot's plane contacts (its soles)."""
+    ``initial_contacts`` defaults to the robot's plane contacts (its soles);
+    ``period_s`` and ``lookahead_s`` are handed to every system (seiko_drake.timing)."""
     rt = builder.AddSystem(SeikoRetargeting(model=WholeBodyModel(robot), config=retargeting,
-                                            initial_contacts=initial_contacts))
+                                            initial_contacts=initial_contacts, dt=period_s,
+                                            lookahead_s=lookahead_s))
     rt.set_name("seiko_retargeting")
-    ctrl = builder.AddSystem(SeikoController(model=WholeBodyModel(robot), config=controller))
+    ctrl = builder.AddSystem(SeikoController(model=WholeBodyModel(robot), config=controller,
+                                             dt=period_s, lookahead_s=lookahead_s))
     ctrl.set_name("seiko_controller")
     read = builder.AddSystem(ReadModel(model=WholeBodyModel(robot)))
     read.set_name("read_model")
     layout = rt.layout
-    filt = builder.AddSystem(ComplementaryWrenchFilter(config=wrench_filter, layout=layout))
+    filt = builder.AddSystem(ComplementaryWrenchFilter(config=wrench_filter, layout=layout,
+                                                       dt=period_s))
     filt.set_name("wrench_filter")
 
     st = station_system
@@ -83,7 +89,7 @@ def add_seiko_pipeline(builder, station_system, *, robot=None,
             builder.Connect(read.GetOutputPort(f"wrench_{e}_W"), adm.GetInputPort(f"wrench_{e}_W"))
         builder.Connect(ctrl.GetOutputPort("enabled"), adm.GetInputPort("enabled"))
         # Sampled like the rest of the 500 Hz pipeline.
-        zoh = builder.AddSystem(ZeroOrderHold(rt.core.config.dt, 6 * layout.count))
+        zoh = builder.AddSystem(ZeroOrderHold(period_s, 6 * layout.count))
         zoh.set_name("admittance_hold")
         builder.Connect(adm.GetOutputPort("admittance_velocity"), zoh.get_input_port())
         builder.Connect(zoh.get_output_port(), rt.GetInputPort("admittance_velocity"))

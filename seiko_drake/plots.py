@@ -158,8 +158,8 @@ def _torque_axes(ax, station, logs, pipeline_cfg):
     for j in top:
         ax.plot(t, ratio[:, j], lw=0.8, label=station.robot.joint_names[j])
     if pipeline_cfg is not None and pipeline_cfg.controller.enabled:
-        ax.axhline(pipeline_cfg.controller.torque_ratio, color="r", ls="--", lw=0.8,
-                   label=f"trigger r = {pipeline_cfg.controller.torque_ratio}")
+        ax.axhline(pipeline_cfg.controller.torque_trigger_ratio, color="r", ls="--", lw=0.8,
+                   label=f"trigger r = {pipeline_cfg.controller.torque_trigger_ratio}")
     ax.set_ylabel("torque ratio")
     ax.set_xlabel("time [s]")
     ax.legend(loc="best", fontsize=7)

@@ -50,6 +50,7 @@ from seiko_drake.qp import (
 from seiko_drake.state import Field, StateCodec
 from seiko_drake.static_solve import solve_static_equilibrium
 from seiko_drake.terms import QpAssembly, assemble
+from seiko_drake.timing import LOOKAHEAD_S, PERIOD_S
 
 __all__ = ["RetargetingConfig", "RetargetingCommand", "RetargetingState", "TickInfo",
            "SeikoRetargetingCore"]
@@ -59,7 +60,6 @@ __all__ = ["RetargetingConfig", "RetargetingCommand", "RetargetingState", "TickI
 @dataclasses.dataclass
 class RetargetingConfig:
     """Weights, limits and thresholds; Talos defaults (docs/algorithm.md#retargetingconfig)."""
-    dt: float = 0.002                      # pipeline period (500 Hz)
     solver: str = "daqp"                   # or "clarabel" (reference), "osqp", ...
     derivative: str = "closed_form"        # or "autodiff" (the slow reference path)
     # Costs, paper (9b)-(9e) (docs/algorithm.md#retargeting-costs).
@@ -85,7 +85,7 @@ class RetargetingConfig:
     push_scale: float = 1e4
     # Limits, paper (9i)-(9m) (docs/algorithm.md#retargeting-constraints).
     velocity_ratio: float = 0.2            # of the URDF joint velocity
-    torque_ratio: float = 0.65             # of the URDF effort
+    torque_limit_ratio: float = 0.65       # hard |tau| bound (9j), of the URDF effort
     mu: float = 0.6
     cop_x: float = 0.04
     cop_y: float = 0.03
@@ -96,23 +96,13 @@ class RetargetingConfig:
     foot_force_rate: float = 60.0          # N/s per axis
     foot_torque_rate: float = 2.4          # N m/s per axis (0.04 * 60)
     hand_force_rate: float = 10.0          # N/s per axis
-    # Addition to the paper's contact switching (0 turns it off): while a contact is
-    # switched its normal-force rate changes by at most this much per second: a disabling
-    # contact accelerates to the rate limit and brakes (|w_n| <= sqrt(2 a lambda_n)) so
-    # that it reaches zero with zero rate; a contact loading up after an enable
-    # accelerates likewise (until its minimum force reaches the nominal one). Without it
-    # the paper's linear ramp starts and stops within one tick, and the posture (the CoM)
-    # that goes with it too: on the simulated contact switch the measured foot force then
-    # dipped by 22 N within 0.1 s at the end of the removal and overshot when loading
-    # (Fig. 4 scenario: up to 85-90 N/s measured against lambda_d's 60 N/s).
-    # 120 N/s^2 = 0.5 s to reach 60 N/s; the hands' 100 N/s^2 is the push filter's
-    # acceleration limit (docs/algorithm.md#pushing-mode). See
-    # docs/decisions.md#smooth-contact-switch-ramp.
-    foot_force_accel: float = 120.0        # N/s^2
-    hand_force_accel: float = 100.0        # N/s^2
+    # Addition to the paper: a switched contact's normal-force rate changes by at most
+    # this much per second (0 turns it off; terms.SwitchingRateBounds,
+    # docs/decisions.md#smooth-contact-switch-ramp).
+    foot_force_accel: float = 120.0        # N/s^2 (0.5 s to reach 60 N/s)
+    hand_force_accel: float = 100.0        # N/s^2 (the push filter's acceleration limit)
     # Timing (docs/algorithm.md#start-up).
     startup_ramp_s: float = 2.0
-    lookahead_s: float = 0.006
     # Contact-removal diagnostics: a disabling contact whose normal force falls slower
     # than this fraction of its rate limit for longer than stall_time_s is "stalled".
     stall_rate_fraction: float = 0.25
@@ -120,20 +110,22 @@ class RetargetingConfig:
     command: CommandFilterConfig = dataclasses.field(default_factory=CommandFilterConfig)
     push: PushForceConfig = dataclasses.field(default_factory=PushForceConfig)
 
-    def validate(self) -> None:
+    def validate(self, dt: float = PERIOD_S) -> None:
+        """Raises ConfigError naming the first bad field (its nested command and push
+        filter configs checked for the pipeline period dt)."""
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
             if isinstance(v, float) and not (math.isfinite(v) and v >= 0):
                 raise ConfigError(f"RetargetingConfig.{f.name} must be a finite number >= 0, "
                                   f"got {v!r}")
-        if not self.dt > 0:
-            raise ConfigError(f"RetargetingConfig.dt must be > 0, got {self.dt!r}")
+        for name in ("command", "push"):
+            try:
+                getattr(self, name).validate(dt)
+            except ConfigError as e:
+                raise ConfigError(f"RetargetingConfig.{name}: {e}") from e
         if self.derivative not in ("closed_form", "autodiff"):
             raise ConfigError(f"RetargetingConfig.derivative must be 'closed_form' or "
                               f"'autodiff', got {self.derivative!r}")
-        if self.command.dt != self.dt or self.push.dt != self.dt:
-            raise ConfigError(f"RetargetingConfig: command.dt ({self.command.dt}) and push.dt "
-                              f"({self.push.dt}) must equal dt ({self.dt})")
         if len(self.plane_wrench_weights) != 6 or len(self.point_wrench_weights) != 3:
             raise ConfigError("RetargetingConfig: plane_wrench_weights needs 6 entries and "
                               "point_wrench_weights 3")
@@ -252,10 +244,14 @@ class SeikoRetargetingCore:
     """The Retargeting QP (9) and its state machine (docs/algorithm.md#retargeting)."""
 
     def __init__(self, model: WholeBodyModel | None = None,
-                 config: RetargetingConfig | None = None):
+                 config: RetargetingConfig | None = None, *, dt: float = PERIOD_S,
+                 lookahead_s: float = LOOKAHEAD_S):
+        """``dt`` and ``lookahead_s``: the pipeline's period and look-ahead
+        (PipelineConfig.period_s / lookahead_s)."""
         self.model = model if model is not None else WholeBodyModel()
         self.config = config if config is not None else RetargetingConfig()
-        self.config.validate()
+        self.config.validate(dt)
+        self.dt, self.lookahead_s = float(dt), float(lookahead_s)
         m, c = self.model, self.config
         self.layout = lay = EffectorLayout.from_robot(m.robot)
         self.nv, self.nq, self.n = m.nv, m.nq, m.n
@@ -269,13 +265,13 @@ class SeikoRetargetingCore:
         self.theta_min = m.reduced_lower
         self.theta_max = m.reduced_upper
         self.u_max = c.velocity_ratio * m.velocity_limit
-        self.tau_max = c.torque_ratio * m.effort
+        self.tau_max = c.torque_limit_ratio * m.effort
         self.w_tau = np.array([c.arm_torque_weight if j.startswith("arm_")
                                else c.other_torque_weight for j in m.robot.joint_names])
         self._init_effector_constants()
-        self.contacts = make_contacts(lay, self._cone, self.nv, c.dt)
-        self.commands = CommandProcessor(config=c.command)
-        self.push_filter = PushForceFilter(config=c.push)
+        self.contacts = make_contacts(lay, self._cone, self.nv, self.dt)
+        self.commands = CommandProcessor(config=c.command, dt=self.dt)
+        self.push_filter = PushForceFilter(config=c.push, dt=self.dt)
         self.qp = DenseQp(self.nx, 6 + self.m,
                           self.n + sum(ct.cone_size for ct in self.contacts), solver=c.solver)
         self._asm = QpAssembly(self.qp, 6 + 6 * lay.count + self.n)
@@ -285,7 +281,7 @@ class SeikoRetargetingCore:
         #: equilibrium derivative), assembly, solve, integration. For benchmarks.
         self.timing = {"model": 0.0, "assembly": 0.0, "solve": 0.0, "integration": 0.0}
         self._ctx = RetargetingQpContext()
-        self._ctx.model, self._ctx.contacts, self._ctx.dt = m, self.contacts, c.dt
+        self._ctx.model, self._ctx.contacts, self._ctx.dt = m, self.contacts, self.dt
         self._ctx.vJ, self._ctx.u_cols = self.vJ, self.u_cols
 
     def _init_effector_constants(self) -> None:
@@ -298,7 +294,8 @@ class SeikoRetargetingCore:
         self.nominal_f_min = np.where(plane, c.foot_normal_min, c.hand_normal_min)
         self.f_max = np.where(plane, c.foot_normal_max, c.hand_normal_max)
         # A removal completes when lambda_n is below one tick of its rate limit.
-        self.removal_threshold = c.dt * np.where(plane, c.foot_force_rate, c.hand_force_rate)
+        self.removal_threshold = self.dt * np.where(plane, c.foot_force_rate,
+                                                    c.hand_force_rate)
         self.force_accel = np.where(plane, c.foot_force_accel, c.hand_force_accel)
         self.base_weights = tuple(np.array(c.plane_wrench_weights if s.is_plane
                                            else c.point_wrench_weights, dtype=float)
@@ -351,7 +348,7 @@ class SeikoRetargetingCore:
         weights = np.concatenate([self.enabled_scale[k] * self.base_weights[k] for k in ids])
         sol = solve_static_equilibrium(m, q, list(contacts), cone_params=cone,
                                        torque_weights=self.w_tau, wrench_weights=weights,
-                                       torque_limit_ratio=c.torque_ratio)
+                                       torque_limit_ratio=c.torque_limit_ratio)
         lam = np.zeros(self.m)
         for e, k in zip(contacts, ids):
             lam[lay.slot(k).wrench] = sol.wrench(m, e)
@@ -392,7 +389,7 @@ class SeikoRetargetingCore:
 
     def lookahead_command(self, s: RetargetingState) -> np.ndarray:
         """theta_d_ahead = theta_d + lookahead_s u_J, the open-loop joint command."""
-        return self.theta(s) + self.config.lookahead_s * s.u[self.vJ]
+        return self.theta(s) + self.lookahead_s * s.u[self.vJ]
 
     # ---- one tick ---------------------------------------------------------------------
     def step(self, s: RetargetingState, cmd: RetargetingCommand
@@ -501,7 +498,7 @@ class SeikoRetargetingCore:
                 # never jumped to (docs/algorithm.md#command-processing).
                 X_anchor = CommandProcessor.unpack(s.command[k])
                 nu_op = nu_op + se3.pose_error(cmd.pose[k], _anchor_pose(X_anchor)) \
-                    / self.config.dt
+                    / self.dt
             state, X_target = self.commands.step(s.command[k], X_d, nu_op, cmd.admittance[k])
             s.command[k] = state
             targets[k] = X_target
@@ -563,7 +560,7 @@ class SeikoRetargetingCore:
                    b: np.ndarray):
         """After the solve: clamp, start-up ramp, integrate, project the base
         equilibrium, detect stalled removals. Returns (x applied, base residual)."""
-        m, c, dt = self.model, self.config, self.config.dt
+        m, c, dt = self.model, self.config, self.dt
         x = x_qp.copy()
         u, w = x[self.u_cols], x[self.w_cols]
         u[self.vJ] = np.minimum(np.maximum(u[self.vJ], -self.u_max), self.u_max)
@@ -595,7 +592,7 @@ class SeikoRetargetingCore:
                 unloading = -s.w[slot.normal]
                 if unloading < c.stall_rate_fraction * self.rate_limit[slot.normal] \
                         and ramp >= 1.0:
-                    s.stall_time[k] += c.dt
+                    s.stall_time[k] += self.dt
                 else:
                     s.stall_time[k] = 0.0
 

@@ -29,6 +29,7 @@ from seiko_drake.retargeting import RetargetingConfig
 from seiko_drake.layout import EffectorLayout
 from seiko_drake.robot import load_robot_description
 from seiko_drake.station import StationConfig
+from seiko_drake.timing import LOOKAHEAD_S, PERIOD_S
 from seiko_drake.timeline import PIPELINE_EVENT_TYPES, TimelineEvent, validate_timeline
 
 
@@ -41,8 +42,13 @@ class FallCriteria:
 
 @dataclasses.dataclass
 class PipelineConfig:
-    """The SEIKO pipeline between the sensors and the servos (seiko_drake.pipeline)."""
+    """The SEIKO pipeline between the sensors and the servos (seiko_drake.pipeline).
+
+    ``period_s`` and ``lookahead_s`` are set here once and handed to every system
+    (docs/algorithm.md#timing-and-pipeline-wiring)."""
     enabled: bool = False        # False: the servos hold the default posture (no SEIKO)
+    period_s: float = PERIOD_S   # the 500 Hz tick of every SEIKO system
+    lookahead_s: float = LOOKAHEAD_S  # theta_d_ahead = theta_d + lookahead_s theta_d_rate
     retargeting: RetargetingConfig = dataclasses.field(default_factory=RetargetingConfig)
     controller: ControllerConfig = dataclasses.field(default_factory=ControllerConfig)
     wrench_filter: WrenchFilterConfig = dataclasses.field(default_factory=WrenchFilterConfig)
@@ -60,33 +66,22 @@ class PipelineConfig:
                                   f"{list(layout.names)}")
         if len(set(self.initial_contacts)) != len(self.initial_contacts):
             raise ConfigError(f"pipeline.initial_contacts has duplicates: {self.initial_contacts}")
-        periods = {"retargeting": self.retargeting.dt, "controller": self.controller.dt,
-                   "wrench_filter": self.wrench_filter.dt}
-        if len(set(periods.values())) != 1:
-            raise ConfigError(f"pipeline: the systems' dt must be equal (one 500 Hz loop), got "
-                              f"{periods}")
-        # yaml_load_typed sets fields after construction, so the filters' __post_init__
-        # checks ran on the defaults only: run them (and the configs' validate) again.
-        for prefix, cfg in (("pipeline.retargeting", self.retargeting),
-                            ("pipeline.controller", self.controller),
-                            ("pipeline.wrench_filter", self.wrench_filter),
-                            ("pipeline.admittance", self.admittance)):
+        for name in ("period_s", "lookahead_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0 and (v > 0 or name == "lookahead_s")):
+                raise ConfigError(f"pipeline.{name} must be a finite time "
+                                  f"{'>' if name == 'period_s' else '>='} 0, got {v!r}")
+        # One idiom: every config checks itself in validate() (yaml_load_typed sets the
+        # fields after construction, so nothing is checked at construction).
+        for prefix, check in (
+                ("pipeline.retargeting", lambda: self.retargeting.validate(self.period_s)),
+                ("pipeline.controller", self.controller.validate),
+                ("pipeline.wrench_filter", lambda: self.wrench_filter.validate(self.period_s)),
+                ("pipeline.admittance", self.admittance.validate)):
             try:
-                _revalidate(cfg)
+                check()
             except ConfigError as e:
                 raise ConfigError(f"{prefix}: {e}") from e
-
-
-def _revalidate(obj) -> None:
-    """Re-runs __post_init__ / validate() of a config dataclass and its nested ones."""
-    for f in dataclasses.fields(obj):
-        v = getattr(obj, f.name)
-        if dataclasses.is_dataclass(v):
-            _revalidate(v)
-    if hasattr(obj, "__post_init__"):
-        obj.__post_init__()
-    if hasattr(obj, "validate"):
-        obj.validate()
 
 
 @dataclasses.dataclass
@@ -261,9 +256,26 @@ def _check_value(value, schema, path: str) -> None:
     # anything else: left to yaml_load_typed
 
 
+#: Keys of earlier versions: the key path (list indices as "[]") -> what replaced it.
+RENAMED_KEYS = {
+    "pipeline.retargeting.dt": "pipeline.period_s (the period is set once)",
+    "pipeline.retargeting.command.dt": "pipeline.period_s (the period is set once)",
+    "pipeline.retargeting.push.dt": "pipeline.period_s (the period is set once)",
+    "pipeline.controller.dt": "pipeline.period_s (the period is set once)",
+    "pipeline.wrench_filter.dt": "pipeline.period_s (the period is set once)",
+    "pipeline.retargeting.lookahead_s": "pipeline.lookahead_s (set once)",
+    "pipeline.controller.lookahead_s": "pipeline.lookahead_s (set once)",
+    "pipeline.retargeting.torque_ratio": "pipeline.retargeting.torque_limit_ratio",
+    "pipeline.controller.torque_ratio": "pipeline.controller.torque_trigger_ratio",
+}
+
+
 def _check_mapping(value: dict, schema, path: str) -> None:
     fields = _field_types(schema)
     for key in value:
+        renamed = RENAMED_KEYS.get(_join(path, str(key)))
+        if key not in fields and renamed is not None:
+            _fail(_join(path, str(key)), f"this key was replaced: use {renamed}")
         if key not in fields:
             close = difflib.get_close_matches(str(key), list(fields), n=1)
             hint = f" (did you mean {close[0]!r}?)" if close else ""

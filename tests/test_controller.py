@@ -64,7 +64,7 @@ def test_feedback_law_and_its_sign(model):
 
 
 def test_torque_law_tightens_and_recovers(model):
-    cfg = ControllerConfig(torque_ratio=0.6)
+    cfg = ControllerConfig(torque_trigger_ratio=0.6)
     core = SeikoControllerCore(model, cfg)
     inp = standing_input(model)
     s = core.initial_state(inp)
@@ -220,7 +220,7 @@ def _reach_with_load(torque_limits, duration):
     builder = DiagramBuilder()
     st = builder.AddSystem(station.diagram)
     p = add_seiko_pipeline(builder, st, controller=ControllerConfig(
-        torque_limits=torque_limits, torque_ratio=0.6))
+        torque_limits=torque_limits, torque_trigger_ratio=0.6))
     v = np.zeros((24, 3))
     v[18 + 3, 1] = 0.05
     src = builder.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold([0, 2.5, 99], v)))

@@ -213,11 +213,18 @@ def test_command_config_defaults_and_errors():
     c = F.CommandFilterConfig()
     assert (c.max_linear_velocity, c.max_linear_acceleration, c.max_angular_velocity,
             c.max_angular_acceleration, c.lowpass_cutoff_hz, c.anchor_radius_position,
-            c.anchor_radius_rotation, c.dt) == (0.2, 2.0, 1.0, 3.0, 2.0, 0.03, 0.2, 0.002)
+            c.anchor_radius_rotation) == (0.2, 2.0, 1.0, 3.0, 2.0, 0.03, 0.2)
+    assert F.CommandProcessor().dt == 0.002        # the pipeline's period, not the config's
+    # One idiom: a config checks itself in validate(), which its processor calls.
+    bad = F.CommandFilterConfig(max_linear_velocity=-1.0)
     with pytest.raises(ConfigError, match="max_linear_velocity"):
-        F.CommandFilterConfig(max_linear_velocity=-1.0)
+        bad.validate()
+    with pytest.raises(ConfigError, match="max_linear_velocity"):
+        F.CommandProcessor(config=bad)
     with pytest.raises(ConfigError, match="anchor_radius_rotation"):
-        F.CommandFilterConfig(anchor_radius_rotation=4.0)
+        F.CommandFilterConfig(anchor_radius_rotation=4.0).validate()
+    with pytest.raises(ConfigError, match="lowpass_cutoff_hz"):   # 2 Hz at a 0.2 s period
+        F.CommandProcessor(dt=0.2)
     with pytest.raises(ConfigError, match="config"):
         F.CommandProcessor(config={"dt": 0.002})
 
@@ -274,7 +281,7 @@ def test_push_force_filter_clamp_and_limits():
         prev_out, prev_rate = out, rate
     assert out == pytest.approx(45.0, abs=1e-6)
     with pytest.raises(ConfigError, match="max_rate"):
-        F.PushForceConfig(max_rate=0.0)
+        F.PushForceConfig(max_rate=0.0).validate()
 
 
 # ---------------------------------------------------------------- complementary (eq. 13)
@@ -355,11 +362,11 @@ def test_wrench_derivative_ring_buffer_wraps():
 
 def test_wrench_filter_config_errors():
     with pytest.raises(ConfigError, match="derivative_buffer_size"):
-        F.WrenchFilterConfig(derivative_buffer_size=10)
+        F.WrenchFilterConfig(derivative_buffer_size=10).validate()
     with pytest.raises(ConfigError, match="complementary_cutoff_hz"):
-        F.WrenchFilterConfig(complementary_cutoff_hz=-0.2)
-    with pytest.raises(ConfigError, match="dt"):
-        F.WrenchFilterConfig(dt=0.0)
+        F.WrenchFilterConfig(complementary_cutoff_hz=-0.2).validate()
+    with pytest.raises(ConfigError, match="derivative_buffer_size"):   # 100 samples < 0.05 s
+        F.WrenchDerivative(3, dt=0.0001)
 
 
 # ---------------------------------------------------------------- admittance (eq. 14)
@@ -389,9 +396,9 @@ def test_admittance_velocity_feet_and_hands():
     with pytest.raises(ValueError):
         F.admittance_velocity(np.zeros(4))
     with pytest.raises(ConfigError, match="deadband"):
-        F.AdmittanceChannel(deadband=-1.0, gain=0.1, max_norm=1.0)
+        F.AdmittanceChannel(deadband=-1.0, gain=0.1, max_norm=1.0).validate()
     with pytest.raises(ConfigError, match="hand_force"):
-        F.AdmittanceConfig(hand_force=(10.0, 0.003, 0.1))
+        F.AdmittanceConfig(hand_force=(10.0, 0.003, 0.1)).validate()
 
 
 def test_command_processor_rest_shortcut_matches_the_full_chain(monkeypatch):

@@ -37,7 +37,7 @@ def test_shipped_configs_load():
     assert cfg.variants == list(grid.VARIANTS) and cfg.trials_per_cell == 10
     assert cfg.protocol.reach == "edge"
     # grid_base.yaml: the reference's default trigger ratio (not the far-reach experiment's 0.6).
-    assert load_scenario(base).pipeline.controller.torque_ratio == 0.75
+    assert load_scenario(base).pipeline.controller.torque_trigger_ratio == 0.75
     # (The count without the 10 edge probes, ~35 s: test_edge_reach_* probe one.)
     uniform = dataclasses.replace(cfg, protocol=dataclasses.replace(cfg.protocol,
                                                                     reach="uniform"))
@@ -275,7 +275,7 @@ def test_edge_reach_is_where_the_retargeting_stops_the_hand(tmp_path):
     assert e.qp_failures == 0 and e.stalled
     assert 0.55 < e.reach_m < 0.8          # well past the old uniform [0.35, 0.45] m
     assert d == pytest.approx(e.reach_m - cfg.protocol.edge_margin_m, abs=1e-4)
-    # The Retargeting's torque bound (retargeting.torque_ratio) binds at the edge.
+    # The Retargeting's torque bound (retargeting.torque_limit_ratio) binds at the edge.
     assert e.max_torque_ratio == pytest.approx(0.65, abs=0.01)
     assert e.max_torque_joint in ("leg_left_3_joint", "leg_right_3_joint")
     # The same direction as in the uniform mode (the same random draws).

@@ -113,7 +113,7 @@ def test_disabling_a_foot_transfers_its_load_at_the_rate_limit():
             removed_at = i
             break
     assert removed_at is not None, "the right foot was never removed"
-    dt, a = core.config.dt, core.config.foot_force_accel
+    dt, a = core.dt, core.config.foot_force_accel
     rates = -np.diff(normal) / dt
     # The feet's force-rate limit; the tolerance covers the post-solve base-equilibrium
     # projection (changes of ~1e-7 N per tick, i.e. < 1e-4 N/s).
@@ -180,7 +180,7 @@ def test_pushing_mode_reaches_the_commanded_normal_force():
 
     def push_cmd(i):
         # The operator ramps the target at 10 N/s until 75 N (paper Fig. 3), then holds it.
-        cmd.push_rate[LH] = 10.0 if i * core.config.dt < target / 10.0 else 0.0
+        cmd.push_rate[LH] = 10.0 if i * core.dt < target / 10.0 else 0.0
         return cmd
 
     for i in range(5000):
@@ -190,7 +190,7 @@ def test_pushing_mode_reaches_the_commanded_normal_force():
         fn.append(s.lam[17 - 3])
     fn = np.array(fn)
     assert abs(fn[-1] - target) <= 1.0
-    assert np.max(np.abs(np.diff(fn))) / core.config.dt <= 10.0 + 1e-3
+    assert np.max(np.abs(np.diff(fn))) / core.dt <= 10.0 + 1e-3
     # The wall pushes the hand back (-x); the feet's sagittal tangential forces balance
     # it (paper Fig. 3; the soles are flat, so sole x = world x).
     assert s.lam[3] + s.lam[9] == pytest.approx(target, rel=0.02)

@@ -54,7 +54,7 @@ def test_experiment_settings():
     switch = load_scenario(ROOT / "diagrams" / "contact_switch.yaml")
     assert switch.pipeline.initial_contacts == ["left_foot", "right_foot", "right_hand"]
     far = load_scenario(ROOT / "diagrams" / "far_reach.yaml")
-    assert far.pipeline.controller.torque_ratio == 0.6
+    assert far.pipeline.controller.torque_trigger_ratio == 0.6
     assert far.station.model_errors.hand_loads[0].mass_kg == 9.0
     damping = load_scenario(ROOT / "diagrams" / "damping.yaml")
     assert sum(type(e).__name__ == "ExternalPush" for e in damping.timeline) >= 10
@@ -106,7 +106,7 @@ def test_no_controller_flag_reaches_the_controller_config():
     assert _load(build_parser().parse_args(["run", path])).pipeline.controller.enabled
     s = _load(build_parser().parse_args(["run", path, "--no-controller"]))
     assert s.pipeline.controller.enabled is False
-    assert s.pipeline.controller.torque_ratio == 0.75   # the rest unchanged
+    assert s.pipeline.controller.torque_trigger_ratio == 0.75   # the rest unchanged
     built = build_scenario(s)
     assert built.pipeline.controller.core.config.enabled is False
 
@@ -321,3 +321,35 @@ def test_record_meshcat_is_loopback_and_ephemeral(tmp_path, monkeypatch):
     assert params.host == "localhost" and params.port == 0
     assert not 7000 <= port <= 7999
     assert (tmp_path / "replay.html").stat().st_size > 100_000
+
+
+@pytest.mark.parametrize("old, new", [
+    ("pipeline: {retargeting: {dt: 0.004}}", "pipeline.period_s"),
+    ("pipeline: {controller: {dt: 0.004}}", "pipeline.period_s"),
+    ("pipeline: {wrench_filter: {dt: 0.004}}", "pipeline.period_s"),
+    ("pipeline: {retargeting: {command: {dt: 0.004}}}", "pipeline.period_s"),
+    ("pipeline: {retargeting: {lookahead_s: 0.01}}", "pipeline.lookahead_s"),
+    ("pipeline: {controller: {lookahead_s: 0.01}}", "pipeline.lookahead_s"),
+    ("pipeline: {retargeting: {torque_ratio: 0.6}}", "pipeline.retargeting.torque_limit_ratio"),
+    ("pipeline: {controller: {torque_ratio: 0.6}}", "pipeline.controller.torque_trigger_ratio"),
+])
+def test_old_keys_are_refused_naming_the_new_one(old, new):
+    with pytest.raises(ConfigError, match=f"was replaced: use {new}"):
+        load_scenario(overrides=old)
+
+
+def test_the_period_and_lookahead_are_set_once_for_every_system():
+    sc = load_scenario(ROOT / "diagrams" / "wall_push.yaml",
+                       overrides="pipeline: {period_s: 0.004, lookahead_s: 0.01}")
+    built = build_scenario(sc)
+    p = built.pipeline
+    for system in (p.retargeting, p.controller, p.wrench_filter):
+        assert system.GetUniquePeriodicDiscreteUpdateAttribute().period_sec() == 0.004
+    assert p.retargeting.core.dt == p.controller.core.dt == 0.004
+    assert p.retargeting.core.lookahead_s == p.controller.core.lookahead_s == 0.01
+    assert p.retargeting.core.commands.dt == p.retargeting.core.push_filter.dt == 0.004
+    with pytest.raises(ConfigError, match="pipeline.period_s"):
+        load_scenario(overrides="pipeline: {period_s: 0.0}")
+    # the filters' cut-offs are checked against the period
+    with pytest.raises(ConfigError, match="lowpass_cutoff_hz"):
+        load_scenario(overrides="pipeline: {period_s: 0.2}")

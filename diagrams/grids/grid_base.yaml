@@ -18,7 +18,7 @@ pipeline:
       # (below 0.2 m/s the ball is not reached, so the slower cells are unchanged).
       max_linear_velocity: 0.5       # m/s (reference 0.2)
       anchor_radius_position: 0.1    # m (reference 0.03)
-  # controller.torque_ratio: the reference default 0.75 (RhIO;
+  # controller.torque_trigger_ratio: the reference default 0.75 (RhIO;
   # docs/decisions.md#grid-trigger-ratio). Fig. 7 does not set it; the 0.6 of the
   # far-reach experiment (Fig. 6) would trigger law (12) on the unloaded model's own hip
   # torques at the edge of feasibility (0.6-0.65 of URDF effort, the Retargeting's limit

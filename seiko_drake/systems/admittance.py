@@ -51,6 +51,7 @@ class EffectorAdmittance(LeafSystem):
         if not isinstance(config, AdmittanceConfig):
             raise ConfigError(
                 f"config must be an AdmittanceConfig (got {type(config).__name__})")
+        config.validate()
         self._config = config
         self._wrench_ports = [
             self.DeclareVectorInputPort(f"wrench_{slot.name}_W", slot.size) for slot in layout]

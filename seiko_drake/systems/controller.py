@@ -9,6 +9,7 @@ from seiko_drake.controller import (
 )
 from seiko_drake.model import WholeBodyModel
 from seiko_drake.qp import kDiagnosticsNames, kDiagnosticsSize
+from seiko_drake.timing import LOOKAHEAD_S, PERIOD_S
 
 DIAGNOSTICS_NAMES = tuple(f"qp_{name}" for name in kDiagnosticsNames) + (
     "crossfade", "max_abs_offset", "min_torque_limit_ratio")
@@ -61,9 +62,10 @@ class SeikoController(LeafSystem):
     """
 
     def __init__(self, *, model: WholeBodyModel | None = None,
-                 config: ControllerConfig | None = None):
+                 config: ControllerConfig | None = None, dt: float = PERIOD_S,
+                 lookahead_s: float = LOOKAHEAD_S):
         super().__init__()
-        self._core = SeikoControllerCore(model, config)
+        self._core = SeikoControllerCore(model, config, dt=dt, lookahead_s=lookahead_s)
         core = self._core
         m = core.model
         n, nq = m.n, m.nq
@@ -72,7 +74,7 @@ class SeikoController(LeafSystem):
         self._codec = core.codec
         x0 = np.zeros(self._codec.size)   # "initialized" = 0: reset on the first tick
         self._state_index = self.DeclareDiscreteState(BasicVector(x0))
-        self.DeclarePeriodicDiscreteUpdateEvent(core.config.dt, 0.0, self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(core.dt, 0.0, self._update)
         self._ports = {name: self.DeclareVectorInputPort(name, size) for name, size in (
             ("q_d", nq), ("theta_d_rate", n), ("lambda_d", nw), ("lambda_d_rate", nw),
             ("contact_state", 3 * ne), ("lambda_filtered", nw), ("lambda_read_rate", nw),

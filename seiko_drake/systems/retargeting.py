@@ -11,6 +11,7 @@ from seiko_drake.model import WholeBodyModel
 from seiko_drake.qp import kDiagnosticsNames, kDiagnosticsSize
 from seiko_drake.errors import InputError
 from seiko_drake.layout import EffectorLayout
+from seiko_drake.timing import LOOKAHEAD_S, PERIOD_S
 from seiko_drake.retargeting import (
     RetargetingCommand, RetargetingConfig, SeikoRetargetingCore,
 )
@@ -79,9 +80,10 @@ class SeikoRetargeting(LeafSystem):
 
     def __init__(self, *, model: WholeBodyModel | None = None,
                  config: RetargetingConfig | None = None,
-                 initial_contacts=None, initial_theta=None):
+                 initial_contacts=None, initial_theta=None, dt: float = PERIOD_S,
+                 lookahead_s: float = LOOKAHEAD_S):
         super().__init__()
-        self._core = SeikoRetargetingCore(model, config)
+        self._core = SeikoRetargetingCore(model, config, dt=dt, lookahead_s=lookahead_s)
         core = self._core
         m = core.model
         self.layout = lay = core.layout
@@ -96,8 +98,7 @@ class SeikoRetargeting(LeafSystem):
         s0 = core.initial_state(initial_theta, initial_contacts)
         self._codec = core.codec
         self._state_index = self.DeclareDiscreteState(BasicVector(self._codec.pack(s0)))
-        dt = core.config.dt
-        self.DeclarePeriodicDiscreteUpdateEvent(dt, 0.0, self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(core.dt, 0.0, self._update)
 
         self._in = {
             "velocity_command": self.DeclareVectorInputPort("velocity_command", 6 * ne),
@@ -111,7 +112,7 @@ class SeikoRetargeting(LeafSystem):
         state_only = {self.xd_ticket()}
         sl = self._codec.slices
         q_index, vJ = m.q_index, core.vJ
-        look = core.config.lookahead_s
+        look = core.lookahead_s
 
         def out(name, size, fn):
             self.DeclareVectorOutputPort(

@@ -15,6 +15,7 @@ from seiko_drake.filters import (
     lowpass_alpha,
 )
 from seiko_drake.layout import EffectorLayout, default_layout
+from seiko_drake.timing import PERIOD_S
 
 
 class ComplementaryWrenchFilter(LeafSystem):
@@ -63,7 +64,7 @@ class ComplementaryWrenchFilter(LeafSystem):
     """
 
     def __init__(self, *, config: WrenchFilterConfig | None = None,
-                 layout: EffectorLayout | None = None):
+                 layout: EffectorLayout | None = None, dt: float = PERIOD_S):
         super().__init__()
         self._layout = layout = default_layout() if layout is None else layout
         config = WrenchFilterConfig() if config is None else config
@@ -71,9 +72,11 @@ class ComplementaryWrenchFilter(LeafSystem):
             raise ConfigError(
                 f"config must be a WrenchFilterConfig (got {type(config).__name__})")
         self._config = config
-        self._alpha = lowpass_alpha(config.complementary_cutoff_hz, config.dt)
+        config.validate(dt)
+        self._dt = float(dt)
+        self._alpha = lowpass_alpha(config.complementary_cutoff_hz, dt)
         n = layout.wrench_size
-        self._derivative = WrenchDerivative(n, config=config)
+        self._derivative = WrenchDerivative(n, config=config, dt=dt)
 
         self._wrench_ports = [
             self.DeclareVectorInputPort(f"wrench_{slot.name}", slot.size) for slot in layout]
@@ -90,7 +93,7 @@ class ComplementaryWrenchFilter(LeafSystem):
             "lambda_read_rate", BasicVector(n), self._calc_rate,
             prerequisites_of_calc={self.discrete_state_ticket(self._derivative_index)})
 
-        self.DeclarePeriodicDiscreteUpdateEvent(config.dt, 0.0, self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(dt, 0.0, self._update)
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
 
     # ------------------------------------------------------------------ accessors
@@ -150,7 +153,7 @@ class ComplementaryWrenchFilter(LeafSystem):
         if seeded:
             lam_tilde = complementary_step(
                 context.get_discrete_state(self._lambda_index).value(), lam_read, w_prev,
-                self._active_mask(context), self._alpha, self._config.dt)
+                self._active_mask(context), self._alpha, self._dt)
         else:
             lam_tilde = lam_read  # initialised to λ_read (eq. (13))
         deriv, _ = self._derivative.step(
