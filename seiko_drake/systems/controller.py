@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, OutputPort
 
 from seiko_drake.controller import (
     STARTUP_TICKS, ControllerConfig, ControllerInput, SeikoControllerCore,
@@ -79,13 +79,14 @@ class SeikoController(LeafSystem):
             ("joint_torque", n))}
         sl = self._codec.slices
         state_only = {self.xd_ticket()}
-        self.DeclareVectorOutputPort(
+        self._out: dict[str, OutputPort] = {}
+        self._out["desired_state"] = self.DeclareVectorOutputPort(
             "desired_state", 2 * n, self._calc_desired_state,
             prerequisites_of_calc={self.xd_ticket(), self._ports["q_d"].ticket(),
                                    self._ports["theta_d_rate"].ticket()})
 
         def out(name, size, fn):
-            self.DeclareVectorOutputPort(
+            self._out[name] = self.DeclareVectorOutputPort(
                 name, size, lambda ctx, o: o.SetFromVector(fn(self._x(ctx))),
                 prerequisites_of_calc=state_only)
 
@@ -102,8 +103,51 @@ class SeikoController(LeafSystem):
     def core(self) -> SeikoControllerCore:
         return self._core
 
+    # Typed port getters (the rule: seiko_drake.systems).
+    def get_input_port_q_d(self):
+        return self._ports["q_d"]
+
+    def get_input_port_theta_d_rate(self):
+        return self._ports["theta_d_rate"]
+
+    def get_input_port_lambda_d(self):
+        return self._ports["lambda_d"]
+
+    def get_input_port_lambda_d_rate(self):
+        return self._ports["lambda_d_rate"]
+
+    def get_input_port_contact_state(self):
+        return self._ports["contact_state"]
+
+    def get_input_port_lambda_filtered(self):
+        return self._ports["lambda_filtered"]
+
+    def get_input_port_lambda_read_rate(self):
+        return self._ports["lambda_read_rate"]
+
+    def get_input_port_joint_torque(self):
+        return self._ports["joint_torque"]
+
     def get_output_port_desired_state(self):
-        return self.GetOutputPort("desired_state")
+        return self._out["desired_state"]
+
+    def get_output_port_lambda_flex(self):
+        return self._out["lambda_flex"]
+
+    def get_output_port_tau_flex(self):
+        return self._out["tau_flex"]
+
+    def get_output_port_wrench_rate(self):
+        return self._out["wrench_rate"]
+
+    def get_output_port_enabled(self):
+        return self._out["enabled"]
+
+    def get_output_port_integrating(self):
+        return self._out["integrating"]
+
+    def get_output_port_diagnostics(self):
+        return self._out["diagnostics"]
 
     def state_of(self, context):
         return self._codec.unpack(self._x(context))

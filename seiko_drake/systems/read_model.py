@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, LeafSystem, OutputPort, ValueProducer
 
 from seiko_drake import se3
 from seiko_drake.errors import ConfigError
@@ -82,16 +82,41 @@ class ReadModel(LeafSystem):
                 calc=self._calc_all),
             prerequisites_of_calc={p.ticket() for p in
                                    [self._q_port, self._qd_port, self._cs_port, *self._raw]})
+        self._out: list[OutputPort] = []      # wrench_<e>, per effector in layout order
+        self._out_W: list[OutputPort] = []    # wrench_<e>_W, same order
         for k, e in enumerate(lay.names):
             for world, suffix in ((False, ""), (True, "_W")):
                 sl = self._slices[k]
                 if world:
                     sl = slice(sl.start + self._half, sl.stop + self._half)
-                self.DeclareVectorOutputPort(
+                ports = self._out_W if world else self._out
+                ports.append(self.DeclareVectorOutputPort(
                     f"wrench_{e}{suffix}", sizes[k],
                     lambda ctx, out, sl=sl: out.SetFromVector(
                         self._cache.Eval(ctx).get_value()[sl]),
-                    prerequisites_of_calc={self._cache.ticket()})
+                    prerequisites_of_calc={self._cache.ticket()}))
+
+    # Typed port getters (the rule: seiko_drake.systems).
+    def get_input_port_joint_position(self):
+        return self._q_port
+
+    def get_input_port_q_d(self):
+        return self._qd_port
+
+    def get_input_port_contact_state(self):
+        return self._cs_port
+
+    def get_input_port_wrench(self, effector: str):
+        """The raw F/T reading input of ``effector``."""
+        return self._raw[self.layout.index(effector)]
+
+    def get_output_port_wrench(self, effector: str):
+        """The wrench of ``effector`` in its contact frame (planes: the sole frame)."""
+        return self._out[self.layout.index(effector)]
+
+    def get_output_port_wrench_W(self, effector: str):
+        """The wrench of ``effector`` in world orientation."""
+        return self._out_W[self.layout.index(effector)]
 
     def support(self, enabled) -> str:
         """The support sole: the first enabled plane contact (the first plane contact

@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, OutputPort
 
 from seiko_drake import se3
 from seiko_drake.model import WholeBodyModel
@@ -113,8 +113,10 @@ class SeikoRetargeting(LeafSystem):
         q_index, vJ = m.q_index, core.vJ
         look = core.config.lookahead_s
 
+        self._out: dict[str, OutputPort] = {}
+
         def out(name, size, fn):
-            self.DeclareVectorOutputPort(
+            self._out[name] = self.DeclareVectorOutputPort(
                 name, size, lambda ctx, o: o.SetFromVector(fn(self._x(ctx))),
                 prerequisites_of_calc=state_only)
 
@@ -140,8 +142,18 @@ class SeikoRetargeting(LeafSystem):
         """Names of the ``diagnostics`` output port's entries."""
         return self._diagnostics_names
 
+    # Typed port getters (the rule: seiko_drake.systems).
     def get_input_port_velocity_command(self):
         return self._in["velocity_command"]
+
+    def get_input_port_admittance_velocity(self):
+        return self._in["admittance_velocity"]
+
+    def get_input_port_pose_command(self):
+        return self._in["pose_command"]
+
+    def get_input_port_pose_command_active(self):
+        return self._in["pose_command_active"]
 
     def get_input_port_contact_desired(self):
         return self._in["contact_desired"]
@@ -152,11 +164,32 @@ class SeikoRetargeting(LeafSystem):
     def get_input_port_push_force_rate(self):
         return self._in["push_force_rate"]
 
-    def get_input_port_admittance_velocity(self):
-        return self._in["admittance_velocity"]
+    def get_output_port_q_d(self):
+        return self._out["q_d"]
+
+    def get_output_port_theta_d(self):
+        return self._out["theta_d"]
+
+    def get_output_port_theta_d_rate(self):
+        return self._out["theta_d_rate"]
+
+    def get_output_port_lambda_d(self):
+        return self._out["lambda_d"]
+
+    def get_output_port_lambda_d_rate(self):
+        return self._out["lambda_d_rate"]
+
+    def get_output_port_tau_d(self):
+        return self._out["tau_d"]
+
+    def get_output_port_contact_state(self):
+        return self._out["contact_state"]
 
     def get_output_port_desired_state(self):
-        return self.GetOutputPort("desired_state")
+        return self._out["desired_state"]
+
+    def get_output_port_diagnostics(self):
+        return self._out["diagnostics"]
 
     def state_of(self, context):
         """The RetargetingState stored in a context of this system."""
