@@ -138,17 +138,62 @@ class TalosSensors(LeafSystem):
                 calc=self._calc_raw),
             prerequisites_of_calc={self._reaction_port.ticket(), self._poses_port.ticket(),
                                    self._velocities_port.ticket()})
-        for k, (name, *_rest) in enumerate(self._ft):
-            self.DeclareVectorOutputPort(
+        self._wrench_ports = {
+            name: self.DeclareVectorOutputPort(
                 f"wrench_{name}", 6, lambda ctx, out, k=k: self._calc_wrench(ctx, out, k),
                 prerequisites_of_calc={self._raw.ticket()})
-        self.DeclareVectorOutputPort("joint_position", n, self._calc_joint_position)
-        self.DeclareVectorOutputPort("joint_velocity", n, self._calc_joint_velocity)
-        self.DeclareVectorOutputPort("joint_torque", n, self._calc_joint_torque)
-        self.DeclareVectorOutputPort("imu_angular_velocity", 3, self._calc_gyro,
-                                     prerequisites_of_calc={self._raw.ticket()})
-        self.DeclareVectorOutputPort("imu_orientation", 4, self._calc_imu_orientation,
-                                     prerequisites_of_calc={self._raw.ticket()})
+            for k, (name, *_rest) in enumerate(self._ft)}
+        self._joint_position_port = self.DeclareVectorOutputPort(
+            "joint_position", n, self._calc_joint_position)
+        self._joint_velocity_port = self.DeclareVectorOutputPort(
+            "joint_velocity", n, self._calc_joint_velocity)
+        self._joint_torque_port = self.DeclareVectorOutputPort(
+            "joint_torque", n, self._calc_joint_torque)
+        self._gyro_port = self.DeclareVectorOutputPort(
+            "imu_angular_velocity", 3, self._calc_gyro,
+            prerequisites_of_calc={self._raw.ticket()})
+        self._imu_orientation_port = self.DeclareVectorOutputPort(
+            "imu_orientation", 4, self._calc_imu_orientation,
+            prerequisites_of_calc={self._raw.ticket()})
+
+    # -- typed port getters (the rule: seiko_drake.systems) ------------------------------
+    def get_input_port_plant_state(self):
+        return self._state_port
+
+    def get_input_port_reaction_forces(self):
+        return self._reaction_port
+
+    def get_input_port_net_actuation(self):
+        return self._actuation_port
+
+    def get_input_port_body_poses(self):
+        return self._poses_port
+
+    def get_input_port_body_spatial_velocities(self):
+        return self._velocities_port
+
+    def get_output_port_wrench(self, effector: str):
+        """The F/T reading of ``effector`` (6 = [torque; force] in the effector frame)."""
+        try:
+            return self._wrench_ports[effector]
+        except (KeyError, TypeError):
+            raise ConfigError(f"unknown effector {effector!r}; known: "
+                              f"{list(self._wrench_ports)}") from None
+
+    def get_output_port_joint_position(self):
+        return self._joint_position_port
+
+    def get_output_port_joint_velocity(self):
+        return self._joint_velocity_port
+
+    def get_output_port_joint_torque(self):
+        return self._joint_torque_port
+
+    def get_output_port_imu_angular_velocity(self):
+        return self._gyro_port
+
+    def get_output_port_imu_orientation(self):
+        return self._imu_orientation_port
 
     # ------------------------------------------------------------------------------
     def _noisy(self, ctx, value: np.ndarray, noise: NoiseConfig, port_tag: str) -> np.ndarray:

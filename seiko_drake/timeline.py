@@ -228,19 +228,38 @@ class CommandTimeline(LeafSystem):
 
         self._lambda_port = self.DeclareVectorInputPort("lambda_d", lay.wrench_size)
         time_only = {self.time_ticket()}
-        self.DeclareVectorOutputPort("velocity_command", 6 * ne, self._calc_velocity,
-                                     prerequisites_of_calc=time_only)
-        self.DeclareVectorOutputPort("contact_desired", ne, self._calc_contact,
-                                     prerequisites_of_calc=time_only)
-        self.DeclareVectorOutputPort("push_mode", ne, self._calc_push_mode,
-                                     prerequisites_of_calc=time_only)
-        self.DeclareVectorOutputPort(
+        self._velocity_port = self.DeclareVectorOutputPort(
+            "velocity_command", 6 * ne, self._calc_velocity, prerequisites_of_calc=time_only)
+        self._contact_port = self.DeclareVectorOutputPort(
+            "contact_desired", ne, self._calc_contact, prerequisites_of_calc=time_only)
+        self._push_mode_port = self.DeclareVectorOutputPort(
+            "push_mode", ne, self._calc_push_mode, prerequisites_of_calc=time_only)
+        self._push_rate_port = self.DeclareVectorOutputPort(
             "push_force_rate", ne, self._calc_push_rate,
             prerequisites_of_calc={self.time_ticket(), self._lambda_port.ticket()})
-        self.DeclareAbstractOutputPort(
+        self._force_port = self.DeclareAbstractOutputPort(
             "applied_spatial_force",
             lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
             self._calc_applied_force, prerequisites_of_calc=time_only)
+
+    # -- typed port getters (the rule: seiko_drake.systems) ------------------------------
+    def get_input_port_lambda_d(self):
+        return self._lambda_port
+
+    def get_output_port_velocity_command(self):
+        return self._velocity_port
+
+    def get_output_port_contact_desired(self):
+        return self._contact_port
+
+    def get_output_port_push_mode(self):
+        return self._push_mode_port
+
+    def get_output_port_push_force_rate(self):
+        return self._push_rate_port
+
+    def get_output_port_applied_spatial_force(self):
+        return self._force_port
 
     # -- plain functions of time (also used by tests and plots) --------------------------
     @property
