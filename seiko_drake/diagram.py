@@ -96,7 +96,7 @@ def _add_timeline(builder, scenario: Scenario, station: TalosStation, st):
         layout=EffectorLayout.from_robot(station.robot)))
     timeline.set_name("timeline")
     if timeline.has_external_pushes:
-        builder.Connect(timeline.GetOutputPort("applied_spatial_force"),
+        builder.Connect(timeline.get_output_port_applied_spatial_force(),
                         st.GetInputPort("applied_spatial_force"))
     return timeline
 
@@ -121,7 +121,7 @@ def _add_pipeline(builder, scenario: Scenario, station: TalosStation, st, timeli
         for name in _TIMELINE_COMMANDS:
             builder.Connect(timeline.GetOutputPort(name), rt.GetInputPort(name))
             log(name, timeline.GetOutputPort(name))
-        builder.Connect(rt.GetOutputPort("lambda_d"), timeline.GetInputPort("lambda_d"))
+        builder.Connect(rt.get_output_port_lambda_d(), timeline.get_input_port_lambda_d())
     for name in ("q_d", "lambda_d", "tau_d", "contact_state"):
         log(name, rt.GetOutputPort(name))
     log("retargeting_diagnostics", rt.GetOutputPort("diagnostics"))

@@ -58,33 +58,39 @@ def add_seiko_pipeline(builder, station_system, *, robot=None,
     filt.set_name("wrench_filter")
 
     st = station_system
-    builder.Connect(st.GetOutputPort("joint_position"), read.GetInputPort("joint_position"))
-    builder.Connect(rt.GetOutputPort("q_d"), read.GetInputPort("q_d"))
-    builder.Connect(rt.GetOutputPort("contact_state"), read.GetInputPort("contact_state"))
+    builder.Connect(st.GetOutputPort("joint_position"), read.get_input_port_joint_position())
+    builder.Connect(rt.get_output_port_q_d(), read.get_input_port_q_d())
+    builder.Connect(rt.get_output_port_contact_state(), read.get_input_port_contact_state())
     for e in layout.names:
-        builder.Connect(st.GetOutputPort(f"wrench_{e}"), read.GetInputPort(f"wrench_{e}"))
-        builder.Connect(read.GetOutputPort(f"wrench_{e}"), filt.GetInputPort(f"wrench_{e}"))
-    builder.Connect(ctrl.GetOutputPort("wrench_rate"), filt.GetInputPort("controller_wrench_rate"))
-    builder.Connect(ctrl.GetOutputPort("enabled"), filt.GetInputPort("enabled"))
-    builder.Connect(ctrl.GetOutputPort("integrating"), filt.GetInputPort("controller_integrating"))
+        builder.Connect(st.GetOutputPort(f"wrench_{e}"), read.get_input_port_wrench(e))
+        builder.Connect(read.get_output_port_wrench(e), filt.get_input_port_wrench(e))
+    builder.Connect(ctrl.get_output_port_wrench_rate(),
+                    filt.get_input_port_controller_wrench_rate())
+    builder.Connect(ctrl.get_output_port_enabled(), filt.get_input_port_enabled())
+    builder.Connect(ctrl.get_output_port_integrating(),
+                    filt.get_input_port_controller_integrating())
 
-    for name in ("q_d", "theta_d_rate", "lambda_d", "lambda_d_rate", "contact_state"):
-        builder.Connect(rt.GetOutputPort(name), ctrl.GetInputPort(name))
-    builder.Connect(filt.GetOutputPort("lambda_filtered"), ctrl.GetInputPort("lambda_filtered"))
-    builder.Connect(filt.GetOutputPort("lambda_read_rate"), ctrl.GetInputPort("lambda_read_rate"))
-    builder.Connect(st.GetOutputPort("joint_torque"), ctrl.GetInputPort("joint_torque"))
-    builder.Connect(ctrl.GetOutputPort("desired_state"), st.GetInputPort("desired_state"))
+    builder.Connect(rt.get_output_port_q_d(), ctrl.get_input_port_q_d())
+    builder.Connect(rt.get_output_port_theta_d_rate(), ctrl.get_input_port_theta_d_rate())
+    builder.Connect(rt.get_output_port_lambda_d(), ctrl.get_input_port_lambda_d())
+    builder.Connect(rt.get_output_port_lambda_d_rate(), ctrl.get_input_port_lambda_d_rate())
+    builder.Connect(rt.get_output_port_contact_state(), ctrl.get_input_port_contact_state())
+    builder.Connect(filt.get_output_port_lambda_filtered(), ctrl.get_input_port_lambda_filtered())
+    builder.Connect(filt.get_output_port_lambda_read_rate(),
+                    ctrl.get_input_port_lambda_read_rate())
+    builder.Connect(st.GetOutputPort("joint_torque"), ctrl.get_input_port_joint_torque())
+    builder.Connect(ctrl.get_output_port_desired_state(), st.GetInputPort("desired_state"))
 
     adm = None
     if use_admittance:
         adm = builder.AddSystem(EffectorAdmittance(config=admittance, layout=layout))
         adm.set_name("admittance")
         for e in layout.names:
-            builder.Connect(read.GetOutputPort(f"wrench_{e}_W"), adm.GetInputPort(f"wrench_{e}_W"))
-        builder.Connect(ctrl.GetOutputPort("enabled"), adm.GetInputPort("enabled"))
+            builder.Connect(read.get_output_port_wrench_W(e), adm.get_input_port_wrench_W(e))
+        builder.Connect(ctrl.get_output_port_enabled(), adm.get_input_port_enabled())
         # Sampled like the rest of the 500 Hz pipeline.
         zoh = builder.AddSystem(ZeroOrderHold(rt.core.config.dt, 6 * layout.count))
         zoh.set_name("admittance_hold")
-        builder.Connect(adm.GetOutputPort("admittance_velocity"), zoh.get_input_port())
-        builder.Connect(zoh.get_output_port(), rt.GetInputPort("admittance_velocity"))
+        builder.Connect(adm.get_output_port_admittance_velocity(), zoh.get_input_port())
+        builder.Connect(zoh.get_output_port(), rt.get_input_port_admittance_velocity())
     return SeikoPipeline(rt, ctrl, read, filt, adm)
