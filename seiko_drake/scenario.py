@@ -321,17 +321,20 @@ def load_scenario(path: str | Path | None = None, *,
     scenario = Scenario()
     if path is not None and not Path(path).is_file():
         raise ConfigError(f"scenario file not found: {str(path)!r}")
-    where = str(path)
-    try:
-        if path is not None:
-            scenario = _load_one(scenario, filename=str(path))
-        for text in ([overrides] if isinstance(overrides, str) else overrides or []):
-            if text:
-                where = f"{overrides_source} {text!r}"
-                scenario = _load_one(scenario, data=text)
-    except Exception as e:  # ours, or yaml_load_typed's RuntimeError/ValueError
-        raise ConfigError(f"{where}: {e}") from e
-    scenario.validate()
+    steps = [] if path is None else [(str(path), {"filename": str(path)})]
+    steps += [(f"{overrides_source} {text!r}", {"data": text})
+              for text in ([overrides] if isinstance(overrides, str) else overrides or [])
+              if text]
+    if not steps:
+        scenario.validate()
+    for where, source in steps:
+        # Each step is loaded and range-checked on its own, so an error names the file
+        # or the override that brought the bad value.
+        try:
+            scenario = _load_one(scenario, **source)
+            scenario.validate()
+        except Exception as e:  # ours, or yaml_load_typed's RuntimeError/ValueError
+            raise ConfigError(f"{where}: {e}") from e
     return scenario
 
 

@@ -353,3 +353,17 @@ def test_the_period_and_lookahead_are_set_once_for_every_system():
     # the filters' cut-offs are checked against the period
     with pytest.raises(ConfigError, match="lowpass_cutoff_hz"):
         load_scenario(overrides="pipeline: {period_s: 0.2}")
+
+
+def test_a_bad_range_names_the_override_that_brought_it():
+    with pytest.raises(ConfigError, match="^--set 'duration_s: 0': .*duration_s must be > 0"):
+        load_scenario(ROOT / "diagrams" / "wall_push.yaml", overrides=["duration_s: 0"],
+                      overrides_source="--set")
+    with pytest.raises(ConfigError, match="wall_push.yaml: .*duration_s must be > 0"):
+        bad = ROOT / "diagrams" / "wall_push.yaml"
+        text = bad.read_text().replace("duration_s: 30.0", "duration_s: -1.0")
+        import tempfile
+        with tempfile.TemporaryDirectory() as d:
+            p = Path(d) / "wall_push.yaml"
+            p.write_text(text)
+            load_scenario(p)
