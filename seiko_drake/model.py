@@ -272,8 +272,23 @@ class WholeBodyModel:
         the revolute joint at velocity index r + 5. Welded bodies are merged into the
         composite of their nearest mobilized ancestor.
         """
+        self._build_mobilized_bodies()
+        self._build_ancestry()
+        self._build_composite_inertias()
+        self._build_joint_axes()
+        nv, nb = self.nv, self._nb
+        self._Y_r = np.stack([self._axis_C, self._p_CM, self._c_r, np.zeros((nb, 3))],
+                             axis=2)  # (nb, 3, 4)
+        self._A_buf = np.zeros((nv, 3))
+        self._A_buf[0:3] = _I3
+        self._B_buf = np.zeros((nv, 3))
+        self._B_buf[3:6] = _I3
+        self._neg_anc_f = -self._anc.astype(float)
+        self._neg_strict_f = -self._strict.astype(float)
+
+    def _build_mobilized_bodies(self):
+        """Mobilized bodies (base, one per revolute DOF); _root_of: body -> its composite."""
         plant, nv = self.plant, self.nv
-        ctx = plant.CreateDefaultContext()
         inboard = {}
         for i in range(plant.num_joints()):
             j = plant.get_joint(JointIndex(i))
@@ -285,7 +300,7 @@ class WholeBodyModel:
         for dof in range(6, nv):
             mob.append(self._revolute_by_dof[dof].child_body())
         self._mob_bodies = mob
-        nb = len(mob)
+        self._nb = len(mob)
         mob_id = {int(b.index()): r for r, b in enumerate(mob)}
 
         def root_of(body):
@@ -298,10 +313,14 @@ class WholeBodyModel:
             return mob_id[int(b.index())]
 
         self._root_of = root_of
+
+    def _build_ancestry(self):
+        """Parent composites, DOF subtrees (_mem) and the DOF ancestry masks of the derivative."""
+        nv, nb = self.nv, self._nb
         # Parent composite of each mobilized body (-1 for the base).
         parent = np.full(nb, -1, dtype=int)
         for r in range(1, nb):
-            parent[r] = root_of(self._revolute_by_dof[r + 5].parent_body())
+            parent[r] = self._root_of(self._revolute_by_dof[r + 5].parent_body())
         anc_b = np.zeros((nb, nb), dtype=bool)  # anc_b[a, b]: a is ancestor-or-self of b
         for r in range(nb):
             a = r
@@ -323,14 +342,17 @@ class WholeBodyModel:
         self._anc = anc
         self._strict = anc.T & ~anc   # j strictly above k (moves the axis of k)
 
-        # Composite inertias in their mobilized body frame.
+    def _build_composite_inertias(self):
+        """Mass, CoM and CoM inertia of each composite, constant in its mobilized body frame."""
+        plant, nb, mob = self.plant, self._nb, self._mob_bodies
+        ctx = plant.CreateDefaultContext()
         m_r = np.zeros(nb)
         mc_r = np.zeros((nb, 3))
         Ic_list = [[] for _ in range(nb)]
         X_WR = [plant.EvalBodyPoseInWorld(ctx, b) for b in mob]
         for bi in plant.GetBodyIndices(self._instance):
             body = plant.get_body(bi)
-            r = root_of(body)
+            r = self._root_of(body)
             X_RB = X_WR[r].inverse().multiply(plant.EvalBodyPoseInWorld(ctx, body))
             M = body.default_spatial_inertia()
             m = M.get_mass()
@@ -355,7 +377,10 @@ class WholeBodyModel:
         self._m_r = m_r
         self._c_r = c_r
         self._I_r = I_r
-        # Joint axes in the child body frame.
+
+    def _build_joint_axes(self):
+        """Axis and origin of each revolute joint in its child frame (constant joint screws)."""
+        nb = self._nb
         axis_C = np.zeros((nb, 3))
         p_CM = np.zeros((nb, 3))
         for r in range(1, nb):
@@ -365,14 +390,6 @@ class WholeBodyModel:
             p_CM[r] = X_CM.translation()
         self._axis_C = axis_C
         self._p_CM = p_CM
-        self._nb = nb
-        self._Y_r = np.stack([axis_C, p_CM, c_r, np.zeros((nb, 3))], axis=2)  # (nb, 3, 4)
-        self._A_buf = np.zeros((nv, 3))
-        self._A_buf[0:3] = _I3
-        self._B_buf = np.zeros((nv, 3))
-        self._B_buf[3:6] = _I3
-        self._neg_anc_f = -self._anc.astype(float)
-        self._neg_strict_f = -self._strict.astype(float)
 
     def _build_effectors(self):
         plant, robot = self.plant, self.robot
