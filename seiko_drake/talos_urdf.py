@@ -96,11 +96,22 @@ def adapted_urdf(robot: RobotDescription, *, with_visuals: bool = True) -> str:
     links = {l.get("name"): l for l in root.findall("link")}
     joints = {j.get("name"): j for j in root.findall("joint")}
 
-    # Removed subtrees.
+    _remove_subtrees(root, links, joints, robot.removed_links, urdf_file.name)
+    _lock_joints(joints, robot.locked_joints, urdf_file.name)
+    _strip_joint_tags(joints)
+    _set_joint_limits(joints, robot, urdf_file.name)
+    _adapt_visuals(links, share, with_visuals)
+    _add_effector_links(root, links, robot, with_visuals)
+    return ET.tostring(root, encoding="unicode")
+
+
+def _remove_subtrees(root: ET.Element, links: dict, joints: dict, removed_links,
+                     urdf_name: str) -> None:
+    """Drops each removed link with its whole subtree (links and joints, also from the maps)."""
     removed: set[str] = set()
-    for name in robot.removed_links:
+    for name in removed_links:
         if name not in links:
-            raise ModelError(f"removed_links: no link {name!r} in {urdf_file.name}")
+            raise ModelError(f"removed_links: no link {name!r} in {urdf_name}")
         removed |= _subtree_links(root, name)
     for name in removed:
         root.remove(links.pop(name))
@@ -109,10 +120,12 @@ def adapted_urdf(robot: RobotDescription, *, with_visuals: bool = True) -> str:
             root.remove(j)
             del joints[jname]
 
-    # Locked joints -> fixed at their angle (the rotation is baked into the origin).
-    for jname, angle in robot.locked_joints.items():
+
+def _lock_joints(joints: dict, locked_joints, urdf_name: str) -> None:
+    """Locked joints -> fixed, their angle baked into the origin rotation (the locked pose)."""
+    for jname, angle in locked_joints.items():
         if jname not in joints:
-            raise ModelError(f"locked_joints: no joint {jname!r} in {urdf_file.name}")
+            raise ModelError(f"locked_joints: no joint {jname!r} in {urdf_name}")
         j = joints[jname]
         if j.get("type") != "fixed" and angle != 0.0:
             origin = _child(j, "origin")
@@ -123,6 +136,9 @@ def adapted_urdf(robot: RobotDescription, *, with_visuals: bool = True) -> str:
             origin.set("rpy", _fmt(RollPitchYaw(R).vector()))
         j.set("type", "fixed")
 
+
+def _strip_joint_tags(joints: dict) -> None:
+    """Drops <mimic> and <dynamics> everywhere, and the motion tags of the fixed joints."""
     for j in joints.values():
         # <dynamics> (URDF joint friction/damping) is dropped: the PD servo of the station
         # is the only joint damping, so the controller's spring model stays exact.
@@ -134,10 +150,12 @@ def adapted_urdf(robot: RobotDescription, *, with_visuals: bool = True) -> str:
                 for el in j.findall(tag):
                     j.remove(el)
 
-    # Controlled joints: limits of the robot description.
+
+def _set_joint_limits(joints: dict, robot: RobotDescription, urdf_name: str) -> None:
+    """Controlled joints become revolute with the limits of the robot description."""
     for spec in robot.joints:
         if spec.name not in joints:
-            raise ModelError(f"joints: no joint {spec.name!r} in {urdf_file.name}")
+            raise ModelError(f"joints: no joint {spec.name!r} in {urdf_name}")
         j = joints[spec.name]
         if j.get("type") not in ("revolute", "continuous"):
             raise ModelError(f"joint {spec.name!r} is {j.get('type')!r}, not revolute")
@@ -147,7 +165,9 @@ def adapted_urdf(robot: RobotDescription, *, with_visuals: bool = True) -> str:
         ET.SubElement(j, "limit", lower=repr(spec.lower), upper=repr(spec.upper),
                       effort=repr(spec.effort), velocity=repr(spec.velocity))
 
-    # Collision geometry is the project's own; visuals converted or dropped.
+
+def _adapt_visuals(links: dict, share: Path, with_visuals: bool) -> None:
+    """Drops the collisions (ours are in code); STL visuals -> cached OBJ for Meshcat, or none."""
     for link in links.values():
         for c in link.findall("collision"):
             link.remove(c)
@@ -165,7 +185,10 @@ def adapted_urdf(robot: RobotDescription, *, with_visuals: bool = True) -> str:
                 if "scale" in mesh.attrib:
                     del mesh.attrib["scale"]
 
-    # The project's effector links.
+
+def _add_effector_links(root: ET.Element, links: dict, robot: RobotDescription,
+                        with_visuals: bool) -> None:
+    """Adds the project's effector links (hand frames, ball hand), each on a fixed joint."""
     for add in robot.added_links:
         if add.parent not in links:
             raise ModelError(f"added_links: parent link {add.parent!r} does not exist")
@@ -186,9 +209,7 @@ def adapted_urdf(robot: RobotDescription, *, with_visuals: bool = True) -> str:
         ET.SubElement(joint, "parent", link=add.parent)
         ET.SubElement(joint, "child", link=add.name)
         ET.SubElement(joint, "origin", xyz=_fmt(add.xyz), rpy="0 0 0")
-        links[add.name] = link
-
-    return ET.tostring(root, encoding="unicode")
+        links[add.name] = link  # a later added link may hang from this one
 
 
 def add_robot_to_plant(plant, robot: RobotDescription, *, with_visuals: bool = True,
