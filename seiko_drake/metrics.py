@@ -137,34 +137,60 @@ def contact_switch_metrics(scenario, logs: dict, *, slope_window_s: float = 0.5,
         if i0 >= len(t):
             continue
         if not e.enable:
-            off = np.flatnonzero(~enabled[i0:, k])
-            i1 = i0 + int(off[0]) if len(off) else len(t) - 1
+            i1 = _disable_window_end(t, enabled[:, k], i0)
         else:
-            rate_d = np.abs(np.gradient(lam_d[:, lay.slot(k).normal], t))
-            moving = np.flatnonzero(rate_d[i0:] > settle_rate_n_per_s)
-            i1 = min(len(t) - 1, i0 + int(moving[-1]) + 1) if len(moving) else i0
-            # Only the first settling: stop at the first quiet half second.
-            quiet = int(round(0.5 / np.median(np.diff(t))))
-            for i in range(i0, i1):
-                if np.all(rate_d[i:i + quiet] <= settle_rate_n_per_s):
-                    i1 = max(i, i0 + 1)
-                    break
+            i1 = _enable_window_end(t, lam_d[:, lay.slot(k).normal], i0, settle_rate_n_per_s)
         windows.append({"effector": e.effector, "enable": bool(e.enable),
                         "start_s": float(t[i0]), "end_s": float(t[i1]), "i": (i0, i1)})
     rates, rates_d = {}, {}
     for foot in feet:
         j = lay.slot(foot).normal
-        r = np.abs(_slope(t, lam[:, j], slope_window_s))
-        r_d = np.abs(_slope(t, lam_d[:, j], slope_window_s))
-        best, best_d = 0.0, 0.0
-        for w in windows:
-            i0, i1 = w["i"]
-            seg, seg_d = r[i0:i1 + 1], r_d[i0:i1 + 1]
-            if np.isfinite(seg).any():
-                best = max(best, float(np.nanmax(seg)))
-            if np.isfinite(seg_d).any():
-                best_d = max(best_d, float(np.nanmax(seg_d)))
-        rates[foot], rates_d[foot] = best, best_d
+        rates[foot] = _max_rate_in_windows(t, lam[:, j], windows, slope_window_s)
+        rates_d[foot] = _max_rate_in_windows(t, lam_d[:, j], windows, slope_window_s)
+    return {
+        "transfer_windows": [{k: v for k, v in w.items() if k != "i"} for w in windows],
+        "max_vertical_force_rate_n_per_s": rates,
+        "max_vertical_force_rate_n_per_s_desired": rates_d,
+        "touchdown_peak_force_n": _touchdown_peaks(events, lay, t, lam, lift_threshold_n),
+    }
+
+
+def _disable_window_end(t: np.ndarray, enabled: np.ndarray, i0: int) -> int:
+    """End of a disable's transfer: the first sample from i0 with the foot out of contact."""
+    off = np.flatnonzero(~enabled[i0:])
+    return i0 + int(off[0]) if len(off) else len(t) - 1
+
+
+def _enable_window_end(t: np.ndarray, lam_d_n: np.ndarray, i0: int,
+                       settle_rate_n_per_s: float) -> int:
+    """End of an enable's transfer: where lambda_d's normal force first settles after i0."""
+    rate_d = np.abs(np.gradient(lam_d_n, t))
+    moving = np.flatnonzero(rate_d[i0:] > settle_rate_n_per_s)
+    i1 = min(len(t) - 1, i0 + int(moving[-1]) + 1) if len(moving) else i0
+    # Only the first settling: stop at the first quiet half second.
+    quiet = int(round(0.5 / np.median(np.diff(t))))
+    for i in range(i0, i1):
+        if np.all(rate_d[i:i + quiet] <= settle_rate_n_per_s):
+            return max(i, i0 + 1)
+    return i1
+
+
+def _max_rate_in_windows(t: np.ndarray, f: np.ndarray, windows: list[dict],
+                         slope_window_s: float) -> float:
+    """Largest |slope| of the force f within the transfer windows (0 where none is finite)."""
+    r = np.abs(_slope(t, f, slope_window_s))
+    best = 0.0
+    for w in windows:
+        i0, i1 = w["i"]
+        seg = r[i0:i1 + 1]
+        if np.isfinite(seg).any():
+            best = max(best, float(np.nanmax(seg)))
+    return best
+
+
+def _touchdown_peaks(events: list, lay, t: np.ndarray, lam: np.ndarray,
+                     lift_threshold_n: float) -> dict:
+    """Per re-enabled foot: the peak normal force from its lift-off to its re-enable."""
     touchdown = {}
     for e in events:
         if not e.enable:
@@ -181,12 +207,7 @@ def contact_switch_metrics(scenario, logs: dict, *, slope_window_s: float = 0.5,
             continue
         i_lift = i_off + int(lifted[0])
         touchdown[e.effector] = float(np.max(lam[i_lift:i_on + 1, j]))
-    return {
-        "transfer_windows": [{k: v for k, v in w.items() if k != "i"} for w in windows],
-        "max_vertical_force_rate_n_per_s": rates,
-        "max_vertical_force_rate_n_per_s_desired": rates_d,
-        "touchdown_peak_force_n": touchdown,
-    }
+    return touchdown
 
 
 # -- Fig. 5: damping ----------------------------------------------------------------------
