@@ -115,9 +115,42 @@ def solve_static_equilibrium(
     """
     model.set_configuration(q)
     lay = model.contact_layout(contacts)
-    m = lay.size
-    if m == 0:
+    if lay.size == 0:
         raise ConfigError("contacts: at least one contact is needed for a static solve")
+    w_tau, W, lam_t = _static_weights(model, lay, torque_weights, wrench_weights,
+                                      lambda_target)
+    rows = _static_cone_rows(model, lay.names, cone_params)
+
+    g = model.gravity_vector()
+    J = model.stacked_contact_jacobian(lay.names)              # (m, nv)
+    J_B = J[:, :6]
+    J_J = J[:, model.v_index]                                  # (m, n), description order
+    g_B = g[:6]
+    g_J = g[model.v_index]
+    tau_max = None if torque_limit_ratio is None else float(torque_limit_ratio) * model.effort
+
+    lam, status = _solve_static_qp(J_B, J_J, g_B, g_J, w_tau, W, lam_t, rows, tau_max,
+                                   lay.names)
+    # Minimum-norm projection onto J_B^T lam = g_B (round-off-level base residual).
+    r_B = J_B.T @ lam - g_B
+    lam = lam - J_B @ np.linalg.solve(J_B.T @ J_B, r_B)
+    tau = g_J - J_J.T @ lam
+    base_residual = g_B - J_B.T @ lam
+    viol = -min(0.0, float(np.min(rows.margins(lam))))
+    if tau_max is not None:
+        viol = max(viol, float(np.max(np.abs(tau) - tau_max)))
+    if viol > feasibility_tol:
+        raise QpFailure(f"static force distribution: inequality violated by {viol:.3g} after "
+                        "the equality projection", status)
+    cost = float(np.sum(w_tau * tau**2) + np.sum(W * (lam - lam_t) ** 2))
+    return StaticSolution(q=model.q, contacts=lay.names, lambda_=lam, tau=tau,
+                          base_residual=base_residual, cost=cost, solver_status=status)
+
+
+def _static_weights(model: WholeBodyModel, lay, torque_weights, wrench_weights,
+                    lambda_target) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """w_tau, W and lambda_target of the cost: the given ones checked, or the defaults."""
+    m = lay.size
     w_tau = (default_torque_weights(model) if torque_weights is None
              else model._vec(torque_weights, model.n, "torque_weights"))
     W = (default_wrench_weights(model, lay.names) if wrench_weights is None
@@ -126,21 +159,25 @@ def solve_static_equilibrium(
                                                                   "lambda_target")
     if np.any(w_tau < 0) or np.any(W < 0):
         raise ConfigError("torque_weights/wrench_weights: must be >= 0")
+    return w_tau, W, lam_t
+
+
+def _static_cone_rows(model: WholeBodyModel, names: Sequence[str],
+                      cone_params: Mapping[str, ContactConeParams] | None) -> ConeRows:
+    """Contact stability rows of the enabled contacts (given cone parameters or defaults)."""
     cone_params = dict(cone_params or {})
-    unknown = set(cone_params) - set(lay.names)
+    unknown = set(cone_params) - set(names)
     if unknown:
         raise ConfigError(f"cone_params: entries for contacts not enabled: {sorted(unknown)}")
-    types = ["plane" if model.wrench_size(n) == 6 else "point" for n in lay.names]
-    rows: ConeRows = stacked_contact_rows(
-        types, [cone_params.get(n) or default_cone_params(t) for n, t in zip(lay.names, types)])
+    types = ["plane" if model.wrench_size(n) == 6 else "point" for n in names]
+    return stacked_contact_rows(
+        types, [cone_params.get(n) or default_cone_params(t) for n, t in zip(names, types)])
 
-    g = model.gravity_vector()
-    J = model.stacked_contact_jacobian(lay.names)              # (m, nv)
-    J_B = J[:, :6]
-    J_J = J[:, model.v_index]                                  # (m, n), description order
-    g_B = g[:6]
-    g_J = g[model.v_index]
 
+def _solve_static_qp(J_B, J_J, g_B, g_J, w_tau, W, lam_t, rows: ConeRows, tau_max,
+                     names: Sequence[str]) -> tuple[np.ndarray, str]:
+    """The QP of the module docstring over lambda with Clarabel: (lambda, solver status)."""
+    m = len(lam_t)
     # Cost 1/2 x^T Q x + b^T x:  (g_J - J_J^T x)^T diag(w_tau) (g_J - J_J^T x)
     #                            + (x - lam_t)^T diag(W) (x - lam_t).
     Q = 2.0 * ((J_J * w_tau) @ J_J.T + np.diag(W))
@@ -152,8 +189,7 @@ def solve_static_equilibrium(
     prog.AddLinearEqualityConstraint(J_B.T, g_B, x)
     A_c, lb_c, ub_c = rows.bounds()
     prog.AddLinearConstraint(A_c, lb_c, ub_c, x)
-    if torque_limit_ratio is not None:
-        tau_max = float(torque_limit_ratio) * model.effort
+    if tau_max is not None:
         # tau = g_J - J_J^T x in [-tau_max, tau_max]  <=>  J_J^T x in [g_J - tau_max, g_J + tau_max]
         prog.AddLinearConstraint(J_J.T, g_J - tau_max, g_J + tau_max, x)
     solver = ClarabelSolver()
@@ -165,20 +201,6 @@ def solve_static_equilibrium(
     result = solver.Solve(prog, None, options)
     status = str(result.get_solution_result())
     if not result.is_success():
-        raise QpFailure(f"static force distribution failed for contacts {list(lay.names)}: "
+        raise QpFailure(f"static force distribution failed for contacts {list(names)}: "
                         f"{status}", status)
-    lam = np.asarray(result.GetSolution(x), dtype=float)
-    # Minimum-norm projection onto J_B^T lam = g_B (round-off-level base residual).
-    r_B = J_B.T @ lam - g_B
-    lam = lam - J_B @ np.linalg.solve(J_B.T @ J_B, r_B)
-    tau = g_J - J_J.T @ lam
-    base_residual = g_B - J_B.T @ lam
-    viol = -min(0.0, float(np.min(rows.margins(lam))))
-    if torque_limit_ratio is not None:
-        viol = max(viol, float(np.max(np.abs(tau) - tau_max)))
-    if viol > feasibility_tol:
-        raise QpFailure(f"static force distribution: inequality violated by {viol:.3g} after "
-                        "the equality projection", status)
-    cost = float(np.sum(w_tau * tau**2) + np.sum(W * (lam - lam_t) ** 2))
-    return StaticSolution(q=model.q, contacts=lay.names, lambda_=lam, tau=tau,
-                          base_residual=base_residual, cost=cost, solver_status=status)
+    return np.asarray(result.GetSolution(x), dtype=float), status
