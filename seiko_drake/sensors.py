@@ -96,9 +96,18 @@ class TalosSensors(LeafSystem):
         act_of_joint = {plant.get_joint_actuator(a).joint().name(): int(a)
                         for a in plant.GetJointActuatorIndices()}
         self._u_idx = np.array([act_of_joint[j] for j in robot.joint_names])
+        self._ft = self._ft_sensors(plant, robot)
+        self._imu_index = int(plant.GetBodyByName(robot.imu_body).index())
+        self._declare_inputs(plant)
+        self._declare_outputs(n)
+
+    @staticmethod
+    def _ft_sensors(plant, robot: RobotDescription) -> list:
+        """Per effector: (name, sensor joint index, child body index, its mass, its CoM in
+        the effector frame, gravity); the weld must carry exactly the effector frame."""
         gravity = plant.gravity_field().gravity_vector()
         tmp_ctx = plant.CreateDefaultContext()
-        self._ft = []
+        ft = []
         for eff in robot.effectors:
             joint = plant.GetJointByName(eff.sensor_joint)
             child = joint.child_body()
@@ -111,10 +120,11 @@ class TalosSensors(LeafSystem):
                                  "the effector frame")
             mass = child.default_mass()
             p_EEcm = child.CalcCenterOfMassInBodyFrame(tmp_ctx) if mass > 0 else np.zeros(3)
-            self._ft.append((eff.name, int(joint.index()), int(child.index()), mass,
-                             np.asarray(p_EEcm), gravity))
-        self._imu_index = int(plant.GetBodyByName(robot.imu_body).index())
+            ft.append((eff.name, int(joint.index()), int(child.index()), mass,
+                       np.asarray(p_EEcm), gravity))
+        return ft
 
+    def _declare_inputs(self, plant) -> None:
         self._state_port = self.DeclareVectorInputPort(
             "plant_state", plant.num_positions() + plant.num_velocities())
         self._reaction_port = self.DeclareAbstractInputPort(
@@ -126,6 +136,7 @@ class TalosSensors(LeafSystem):
         self._velocities_port = self.DeclareAbstractInputPort(
             "body_spatial_velocities", Value([SpatialVelocity()]))
 
+    def _declare_outputs(self, n: int) -> None:
         # Every F/T wrench and the IMU from ONE evaluation of the plant's reaction forces,
         # body poses and velocities (each input Eval converts a list of ~60 Drake values
         # to Python, ~20 us): [wrench k (6) for k in effectors; w_I (3); quaternion (4)].
