@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from seiko_drake.errors import ConfigError, QpFailure
+from seiko_drake.errors import ConfigError, InputError, QpFailure
 from seiko_drake.qp import (
     AccumulateLeastSquares,
     DenseQp,
@@ -183,7 +183,7 @@ def test_non_finite_input_is_rejected_naming_the_array(sequence, solver, name, s
     assert not r.success and r.x is None and r.status == "invalid_input"
     assert name in r.message, r.message
     assert not np.isnan([r.objective, r.max_violation, r.solve_time]).any()
-    with pytest.raises(ConfigError, match=name):
+    with pytest.raises(InputError, match=name):
         qp.CheckInputs()
     # The next good tick solves again.
     qp.Update(**_data(p))

@@ -15,7 +15,7 @@ from typing import Mapping
 
 import numpy as np
 
-from seiko_drake.errors import ConfigError
+from seiko_drake.errors import ConfigError, InputError
 from seiko_drake.qp import checks
 from seiko_drake.qp.diagnostics import QpResult
 from seiko_drake.qp.problem import QpData
@@ -148,12 +148,12 @@ class DenseQp(QpData):
         return checks.ConstraintViolation(self, x)
 
     def CheckInputs(self) -> None:
-        """Raises :class:`ConfigError` naming the array if the data are not solvable as
+        """Raises :class:`InputError` naming the array if the data are not solvable as
         given (non-finite entries, NaN or wrong-signed infinite bounds, lb > ub)."""
         np.copyto(self._b_eq_lower, self._b_eq)
         bad = checks.FindBadInput(self)
         if bad is not None:
-            raise ConfigError(f"DenseQp: {bad[1]}")
+            raise InputError(f"DenseQp: {bad[1]}")
 
     # ------------------------------------------------------------------ solving
     def solver_name(self) -> str:
