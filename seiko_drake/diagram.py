@@ -78,14 +78,16 @@ class BuiltScenario:
 
 class _Loggers:
     """Adds log sinks to ``builder`` at the scenario's log period; ``sinks``: name ->
-    VectorLogSink, in the order they were added."""
+    VectorLogSink (system name ``log_<name>``), in the order they were added."""
 
     def __init__(self, builder, period: float):
         self.sinks: dict = {}
         self._builder, self._period = builder, period
 
     def log(self, name: str, port) -> None:
-        self.sinks[name] = LogVectorOutput(port, self._builder, publish_period=self._period)
+        sink = LogVectorOutput(port, self._builder, publish_period=self._period)
+        sink.set_name(f"log_{name}")
+        self.sinks[name] = sink
 
 
 def _add_timeline(builder, scenario: Scenario, station: TalosStation, st):
