@@ -146,7 +146,8 @@ def _add_posture_hold(builder, station: TalosStation, st) -> None:
 
 def build_scenario(scenario: Scenario, *, meshcat=None) -> BuiltScenario:
     """The full Diagram of a scenario: station + (SEIKO pipeline or posture hold) +
-    timeline + loggers (publish period ``scenario.log_period_s``)."""
+    timeline + loggers (publish period ``scenario.log_period_s``); with a ``meshcat``,
+    the views of :mod:`seiko_drake.views` (forces, CoM, support polygon, sim time)."""
     builder = DiagramBuilder()
     station = TalosStation(scenario.station, meshcat=meshcat)
     st = builder.AddSystem(station.diagram)
@@ -160,6 +161,11 @@ def build_scenario(scenario: Scenario, *, meshcat=None) -> BuiltScenario:
     for name in SENSOR_LOGS + tuple(f"wrench_{e}" for e in station.robot.effector_names):
         loggers.log(name, st.GetOutputPort(name))
     loggers.log("plant_state", st.GetOutputPort("plant_state"))
+    if meshcat is not None:
+        from seiko_drake.views import add_views, camera_target, default_camera
+        add_views(builder, st, station, meshcat, period=scenario.publish_period_s,
+                  pipeline=pipeline,
+                  camera=default_camera(scenario.station.props, camera_target(station)))
     diagram = builder.Build()
     diagram.set_name(f"seiko_drake_{scenario.name}")
     return BuiltScenario(scenario, station, diagram, st, loggers.sinks, pipeline, timeline,

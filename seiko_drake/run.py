@@ -30,6 +30,7 @@ from seiko_drake.logs import LOG_DESCRIPTIONS, SENSOR_LOGS, collect_logs
 from seiko_drake.plots import write_plots
 from seiko_drake.run_metrics import run_metrics
 from seiko_drake.scenario import Scenario, dump_scenario
+from seiko_drake.views import set_default_camera, set_page_title
 
 __all__ = [
     "run_scenario", "LoopOutcome", "build_scenario", "graphviz", "BuiltScenario",
@@ -108,7 +109,8 @@ def _write_outputs(out: Path, built: BuiltScenario, metrics: dict, logs: dict,
     if meshcat is not None:
         meshcat.StopRecording()
         meshcat.PublishRecording()
-        (out / "replay.html").write_text(meshcat.StaticHtml())
+        (out / "replay.html").write_text(set_page_title(meshcat.StaticHtml(),
+                                                        built.scenario.name))
 
 
 def run_scenario(scenario: Scenario, *, meshcat=None, record_dir: str | Path | None = None,
@@ -130,8 +132,8 @@ def run_scenario(scenario: Scenario, *, meshcat=None, record_dir: str | Path | N
             drake_log.setLevel(level)
     built = build_scenario(scenario, meshcat=meshcat)
     if meshcat is not None:
-        # A three-quarter front view of the robot and the props in front of it.
-        meshcat.SetCameraPose(np.array([1.7, 1.2, 1.3]), np.array([0.1, 0.0, 0.7]))
+        # Looking at the pelvis from the open side of the props (seiko_drake.views).
+        set_default_camera(meshcat, built)
     duration = float(duration_s if duration_s is not None else scenario.duration_s)
 
     simulator = Simulator(built.diagram)

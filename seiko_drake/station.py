@@ -23,7 +23,6 @@ from pydrake.geometry import (
     ProximityProperties, Role, Sphere,
 )
 from pydrake.math import RigidTransform
-from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 from pydrake.multibody.plant import (
     AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig,
 )
@@ -200,10 +199,6 @@ class TalosStation:
             MeshcatVisualizer.AddToBuilder(
                 builder, scene_graph, meshcat,
                 MeshcatVisualizerParams(role=Role.kIllustration, prefix="visual"))
-            ContactVisualizer.AddToBuilder(
-                builder, plant, meshcat,
-                ContactVisualizerParams(newtons_per_meter=400.0, newton_meters_per_meter=20.0,
-                                        prefix="contact_forces"))
         self.diagram = builder.Build()
         self.diagram.set_name("talos_station")
 
