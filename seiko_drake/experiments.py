@@ -232,12 +232,14 @@ def conditions_with_noise(conditions: typing.Sequence[Condition], noise: bool) -
 def plot_trials(ax, results: typing.Sequence[TrialResult], signal: typing.Callable,
                 *, label: str, color=None, desired: typing.Callable | None = None,
                 desired_label: str = "desired") -> None:
-    """One line per trial of ``signal(logs)`` against time (trial 0 labelled), and the
-    desired ``desired(logs)`` of trial 0 (the same in every trial) in black."""
+    """One line per trial of ``signal(logs)`` against time (trial 0 labelled, with the
+    number of trials when there are several), and the desired ``desired(logs)`` of trial
+    0 (the same in every trial) in black."""
+    legend = f"{label} ({len(results)} trials)" if len(results) > 1 else label
     for i, r in enumerate(results):
         t = r.logs["time"]
         ax.plot(t, signal(r.logs), color=color, lw=0.9, alpha=0.75,
-                label=f"{label} ({len(results)} trials)" if i == 0 else None)
+                label=legend if i == 0 else None)
     if desired is not None and results:
         ax.plot(results[0].logs["time"], desired(results[0].logs), "k", lw=1.2,
                 label=desired_label)

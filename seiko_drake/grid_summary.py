@@ -194,8 +194,10 @@ def write_heatmap(summary: dict, path: str | Path) -> None:
         im = ax.imshow(grid, origin="lower", cmap="RdYlGn", vmin=0.0, vmax=1.0,
                        aspect="auto")
         for (v, m), (s, n) in cells.items():
+            # Black on the light middle of the colour map, white on its dark ends.
+            color = _text_color(im.cmap(im.norm(s / n))) if n else "black"
             ax.text(vs.index(v), ms.index(m), f"{s}/{n}" if n else "-", ha="center",
-                    va="center", fontsize=8)
+                    va="center", fontsize=8, color=color)
         s, n = overall(cells)
         ax.set_title(f"{variant}: {100.0 * s / n:.0f}% success" if n else variant)
         ax.set_xticks(range(len(vs)), [f"{v:g}" for v in vs])
@@ -205,4 +207,14 @@ def write_heatmap(summary: dict, path: str | Path) -> None:
             ax.set_ylabel("added left-hand mass [kg]")
     if im is not None:
         fig.colorbar(im, ax=list(axes[0]), label="success ratio", shrink=0.9)
+    fig.suptitle("Robustness grid (paper Fig. 7): successes / trials per cell")
     fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+
+def _text_color(rgba) -> str:
+    """Black or white, whichever reads better on ``rgba`` (by its relative luminance)."""
+    def linear(c: float) -> float:
+        return c / 12.92 if c <= 0.04045 else ((c + 0.055) / 1.055) ** 2.4
+    r, g, b = (linear(float(c)) for c in rgba[:3])
+    return "black" if 0.2126 * r + 0.7152 * g + 0.0722 * b > 0.179 else "white"

@@ -105,7 +105,7 @@ def _write_outputs(out: Path, built: BuiltScenario, metrics: dict, logs: dict,
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     (out / "config.yaml").write_text(dump_scenario(built.scenario))
     np.savez_compressed(out / "logs.npz", **logs)
-    write_plots(out, built, logs)
+    write_plots(out, built, logs, metrics)
     if meshcat is not None:
         meshcat.StopRecording()
         meshcat.PublishRecording()
