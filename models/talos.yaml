@@ -6,8 +6,13 @@
 # The URDF and meshes come from the installed example-robot-data package (CC BY-NC-ND)
 # and are adapted in memory at run time; nothing of them is stored in this repository.
 name: talos
-urdf_package: example-robot-data
-urdf_path: robots/talos_data/robots/talos_reduced.urdf
+urdf: {package: example-robot-data, path: robots/talos_data/robots/talos_reduced.urdf}
+licence: "URDF and meshes: PAL Robotics, CC BY-NC-ND (read at run time, never copied)"
+# Model mass of the adapted URDF (checked when a model is built; docs/robots.md).
+expected_mass_kg: 90.27
+# Every effector has an F/T sensor (the right ball hand too, docs/decisions.md#ft-sensing).
+wrench_source: ft
+limits_source: "the robot the paper ran (not the installed URDF where they differ)"
 base_body: base_link
 imu_body: imu_link
 torso_body: torso_2_link

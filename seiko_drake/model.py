@@ -49,7 +49,7 @@ from seiko_drake import compiled as compiled_kernels
 from seiko_drake import se3
 from seiko_drake.errors import ConfigError, ModelError
 from seiko_drake.robot import EffectorSpec, RobotDescription, load_robot_description
-from seiko_drake.talos_urdf import add_robot_to_plant
+from seiko_drake.urdf_adapter import add_robot_to_plant
 
 _I3 = np.eye(3)
 # a x b = [a1 b2, a2 b0, a0 b1] - [a2 b1, a0 b2, a1 b0]
@@ -147,6 +147,11 @@ class WholeBodyModel:
         self._m_sub = self._mem @ self._m_r
         self._F_grav = self._m_sub[:, None] * self.gravity_W[None, :]
         self.total_mass = float(self._m_r.sum())
+        expected = self.robot.expected_mass_kg
+        if expected is not None and abs(self.total_mass - expected) > 0.01 * expected:
+            raise ModelError(f"robot {self.robot.name!r}: the adapted model weighs "
+                             f"{self.total_mass:.3f} kg, its robot file expects "
+                             f"expected_mass_kg {expected} (more than 1 % apart)")
         # Lazily built AutoDiff reference.
         self._plant_ad = None
         # None only until set_configuration(default_q) below (default_configuration reads it)

@@ -1,7 +1,8 @@
-"""The robot description (models/talos.yaml): joints, limits, stiffness, effectors.
+"""The robot description (models/<robot>.yaml): URDF, joints, limits, stiffness, effectors.
 
 One file read by both the simulated plant and the controller's own model, so that they
-agree on every number (see docs/algorithm.md#robot-model).
+agree on every number. Its schema is docs/robots.md (and docs/algorithm.md#robot-model);
+the packaged default is models/talos.yaml.
 """
 from __future__ import annotations
 
@@ -16,6 +17,11 @@ import yaml
 from seiko_drake.errors import ConfigError
 
 
+#: Where an effector's measured wrench comes from (docs/robots.md#wrench-source).
+WRENCH_SOURCES = ("ft", "joint_torques")
+_LIMIT_FIELDS = ("lower", "upper", "velocity", "effort")
+
+
 @dataclasses.dataclass(frozen=True)
 class JointSpec:
     name: str
@@ -26,6 +32,7 @@ class JointSpec:
     K: float
     default: float
     margin_scale: float = 1.0
+    damping: float | None = None   # N m s/rad; None: servo_damping_s * K
 
 
 @dataclasses.dataclass(frozen=True)
@@ -35,6 +42,7 @@ class EffectorSpec:
     type: str  # "plane" or "point"
     sensor_joint: str
     contact_rpy: tuple[float, float, float] | None = None
+    wrench_source: str | None = None   # "ft" | "joint_torques"; None: the robot's default
 
     @property
     def wrench_size(self) -> int:
@@ -48,7 +56,7 @@ class AddedLinkSpec:
     joint: str
     xyz: tuple[float, float, float]
     mass: float
-    ball_radius: float
+    ball_radius: float = 0.0           # 0: no ball (e.g. a sole frame)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -77,6 +85,11 @@ class RobotDescription:
     effectors: tuple[EffectorSpec, ...]
     added_links: tuple[AddedLinkSpec, ...]
     contact: ContactSpec
+    urdf_file: str = ""                # a URDF file instead of (urdf_package, urdf_path)
+    expected_mass_kg: float | None = None
+    wrench_source: str = "ft"          # default of the effectors' wrench_source
+    limits_source: str = ""            # where the joint limits come from (documentation)
+    licence: str = ""                  # of the URDF and meshes (documentation)
 
     # ---- vector views, in the controlled-joint order --------------------------------
     @property
@@ -96,7 +109,17 @@ class RobotDescription:
 
     @property
     def damping(self) -> np.ndarray:
-        return self.servo_damping_s * self.K
+        """Servo damping per joint: its ``damping`` if given, else servo_damping_s * K."""
+        d = self.servo_damping_s * self.K
+        for i, j in enumerate(self.joints):
+            if j.damping is not None:
+                d[i] = j.damping
+        return d
+
+    def effector_wrench_source(self, name: str) -> str:
+        """``ft`` or ``joint_torques`` (docs/robots.md#wrench-source)."""
+        e = self.effector(name)
+        return e.wrench_source if e.wrench_source is not None else self.wrench_source
 
     @property
     def effort(self) -> np.ndarray:
@@ -159,7 +182,7 @@ def _build(cls, d: dict, where: str):
             v = d[f.name]
             if isinstance(v, list):
                 v = tuple(v)
-            if f.type == "float":
+            if f.type in ("float", "float | None") and v is not None:
                 # PyYAML reads '5.0e6' (no exponent sign) as a string: coerce, naming the field.
                 try:
                     v = float(v)
@@ -175,17 +198,43 @@ def default_robot_file() -> Path:
     return Path(str(resources.files("seiko_drake.models").joinpath("talos.yaml")))
 
 
-def load_robot_description(path: str | Path | None = None) -> RobotDescription:
-    """Reads and validates a robot description YAML (default: models/talos.yaml)."""
-    path = Path(path) if path is not None else default_robot_file()
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except FileNotFoundError as e:
-        raise ConfigError(f"robot description not found: {str(path)!r}") from e
-    where = str(path)
-    joints = tuple(
-        _build(JointSpec, j, f"{where}: joints[{i}]")
-        for i, j in enumerate(_require(raw, "joints", where)))
+def _urdf_source(raw: dict, path: Path, where: str) -> tuple[str, str, str]:
+    """(package, path in it, file) from ``urdf: {package, path}`` or ``urdf: {file}``
+    (a file relative to the robot file's folder)."""
+    src = _require(raw, "urdf", where)
+    if not isinstance(src, dict) or not (set(src) == {"package", "path"}
+                                         or set(src) == {"file"}):
+        raise ConfigError(f"{where}: urdf must be {{package: ..., path: ...}} or "
+                          f"{{file: ...}}, got {src!r}")
+    if "file" in src:
+        return "", "", str((path.parent / str(src["file"])).resolve())
+    return str(src["package"]), str(src["path"]), ""
+
+
+def _joint_specs(raw: dict, urdf: tuple[str, str, str], where: str) -> tuple[JointSpec, ...]:
+    """The controlled joints; a limit a joint does not give is read from the URDF."""
+    entries = _require(raw, "joints", where)
+    if not isinstance(entries, list):
+        raise ConfigError(f"{where}: joints must be a list")
+    urdf_limits = None
+    joints = []
+    for i, j in enumerate(entries):
+        j = dict(j) if isinstance(j, dict) else j
+        if isinstance(j, dict) and any(f not in j for f in _LIMIT_FIELDS):
+            if urdf_limits is None:
+                from seiko_drake.urdf_adapter import urdf_joint_limits, urdf_location
+                stub = dataclasses.replace(_STUB, urdf_package=urdf[0], urdf_path=urdf[1],
+                                           urdf_file=urdf[2])
+                urdf_limits = urdf_joint_limits(urdf_location(stub)[0])
+            lim = urdf_limits.get(j.get("name"), {})
+            for f in _LIMIT_FIELDS:
+                if f not in j and f in lim:
+                    j[f] = lim[f]
+        joints.append(_build(JointSpec, j, f"{where}: joints[{i}]"))
+    return tuple(joints)
+
+
+def _check_joints(joints: tuple[JointSpec, ...], where: str) -> None:
     for j in joints:
         for field in ("lower", "upper", "velocity", "effort", "K", "default"):
             v = getattr(j, field)
@@ -196,12 +245,17 @@ def load_robot_description(path: str | Path | None = None) -> RobotDescription:
             raise ConfigError(f"{where}: joint {j.name!r}: lower {j.lower} >= upper {j.upper}")
         if j.K <= 0 or j.effort <= 0 or j.velocity <= 0:
             raise ConfigError(f"{where}: joint {j.name!r}: K, effort, velocity must be > 0")
+        if j.damping is not None and not (math.isfinite(j.damping) and j.damping >= 0):
+            raise ConfigError(f"{where}: joint {j.name!r}: damping must be >= 0")
         if not j.lower <= j.default <= j.upper:
             raise ConfigError(f"{where}: joint {j.name!r}: default {j.default} outside "
                               f"[{j.lower}, {j.upper}]")
     names = [j.name for j in joints]
     if len(set(names)) != len(names):
         raise ConfigError(f"{where}: duplicate joint names")
+
+
+def _effector_specs(raw: dict, where: str) -> tuple[EffectorSpec, ...]:
     effectors = []
     for name, fields in _require(raw, "effectors", where).items():
         spec = _build(EffectorSpec, dict(fields, name=name), f"{where}: effectors.{name}")
@@ -210,20 +264,65 @@ def load_robot_description(path: str | Path | None = None) -> RobotDescription:
                               "expected 'plane' or 'point'")
         if spec.type == "point" and (spec.contact_rpy is None or len(spec.contact_rpy) != 3):
             raise ConfigError(f"{where}: effectors.{name}: a point contact needs contact_rpy")
+        if spec.wrench_source is not None and spec.wrench_source not in WRENCH_SOURCES:
+            raise ConfigError(f"{where}: effectors.{name}.wrench_source = "
+                              f"{spec.wrench_source!r}; expected one of {WRENCH_SOURCES}")
         effectors.append(spec)
+    return tuple(effectors)
+
+
+_TOP_LEVEL = ("name", "urdf", "base_body", "imu_body", "torso_body", "servo_damping_s",
+              "position_margin_rad", "joints", "locked_joints", "removed_links", "effectors",
+              "added_links", "contact", "expected_mass_kg", "wrench_source", "limits_source",
+              "licence")
+
+
+def resolve_robot_file(path: str | Path | None) -> Path:
+    """A robot file: a path to a YAML file, or a packaged robot's name (``g1``,
+    ``g1.yaml`` or ``models/g1.yaml`` = seiko_drake/models/g1.yaml); None: Talos."""
+    if path is None or str(path) == "":
+        return default_robot_file()
+    path = Path(path)
+    if path.is_file():
+        return path
+    name = path.name if path.suffix == ".yaml" else f"{path.name}.yaml"
+    packaged = Path(str(resources.files("seiko_drake.models").joinpath(name)))
+    if path.parent in (Path("."), Path("models")) and packaged.is_file():
+        return packaged
+    return path
+
+
+def load_robot_description(path: str | Path | None = None) -> RobotDescription:
+    """Reads and validates a robot description YAML (default: models/talos.yaml; a
+    packaged robot by name, see :func:`resolve_robot_file`; the schema: docs/robots.md)."""
+    path = resolve_robot_file(path)
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except FileNotFoundError as e:
+        raise ConfigError(f"robot description not found: {str(path)!r}") from e
+    where = str(path)
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{where}: expected a mapping")
+    unknown = set(raw) - set(_TOP_LEVEL)
+    if unknown:
+        raise ConfigError(f"{where}: unknown field(s) {sorted(unknown)}")
+    urdf = _urdf_source(raw, path, where)
+    joints = _joint_specs(raw, urdf, where)
+    _check_joints(joints, where)
+    effectors = _effector_specs(raw, where)
     added = tuple(_build(AddedLinkSpec, a, f"{where}: added_links[{i}]")
                   for i, a in enumerate(raw.get("added_links", [])))
     contact = _build(ContactSpec, _require(raw, "contact", where), f"{where}: contact")
-    top = {k: v for k, v in raw.items()
-           if k not in ("joints", "effectors", "added_links", "contact")}
-    known = {f.name for f in dataclasses.fields(RobotDescription)}
-    unknown = set(top) - known
-    if unknown:
-        raise ConfigError(f"{where}: unknown field(s) {sorted(unknown)}")
+    wrench_source = str(raw.get("wrench_source", "ft"))
+    if wrench_source not in WRENCH_SOURCES:
+        raise ConfigError(f"{where}: wrench_source = {wrench_source!r}; expected one of "
+                          f"{WRENCH_SOURCES}")
+    mass = raw.get("expected_mass_kg")
     return RobotDescription(
         name=_require(raw, "name", where),
-        urdf_package=_require(raw, "urdf_package", where),
-        urdf_path=_require(raw, "urdf_path", where),
+        urdf_package=urdf[0],
+        urdf_path=urdf[1],
+        urdf_file=urdf[2],
         base_body=_require(raw, "base_body", where),
         imu_body=_require(raw, "imu_body", where),
         torso_body=_require(raw, "torso_body", where),
@@ -232,7 +331,19 @@ def load_robot_description(path: str | Path | None = None) -> RobotDescription:
         joints=joints,
         locked_joints=dict(raw.get("locked_joints", {})),
         removed_links=tuple(raw.get("removed_links", [])),
-        effectors=tuple(effectors),
+        effectors=effectors,
         added_links=added,
         contact=contact,
+        expected_mass_kg=None if mass is None else float(mass),
+        wrench_source=wrench_source,
+        limits_source=str(raw.get("limits_source", "")),
+        licence=str(raw.get("licence", "")),
     )
+
+
+#: A placeholder description, only to locate a URDF before the joints are read.
+_STUB = RobotDescription(
+    name="", urdf_package="", urdf_path="", base_body="", imu_body="", torso_body="",
+    servo_damping_s=0.0, position_margin_rad=0.0, joints=(), locked_joints={},
+    removed_links=(), effectors=(), added_links=(),
+    contact=ContactSpec((0.0, 0.0, 0.0), 0.0, 0.0, 0.0, 0.0, 0.0))

@@ -33,7 +33,7 @@ from pydrake.systems.framework import DiagramBuilder
 from seiko_drake.errors import ConfigError
 from seiko_drake.robot import RobotDescription, load_robot_description
 from seiko_drake.sensors import SensorConfig, TalosSensors
-from seiko_drake.talos_urdf import add_robot_to_plant
+from seiko_drake.urdf_adapter import add_robot_to_plant
 from seiko_drake.world import Handrail, SideWall, Slope, Stairs, Table, Wall, add_world
 
 PropConfig = typing.Union[Wall, SideWall, Stairs, Slope, Table, Handrail]
@@ -73,7 +73,7 @@ class ModelErrors:
 class StationConfig:
     time_step: float = 0.001                   # s, plant step
     discrete_contact_approximation: str = "sap"
-    robot_file: str = ""                       # empty: the packaged models/talos.yaml
+    robot_file: str = ""                       # a robot file or packaged name (g1); empty: talos
     props: typing.List[PropConfig] = dataclasses.field(default_factory=list)
     model_errors: ModelErrors = dataclasses.field(default_factory=ModelErrors)
     sensors: SensorConfig = dataclasses.field(default_factory=SensorConfig)
@@ -263,17 +263,18 @@ class TalosStation:
             self.hand_load_bodies.append((load, body))
 
     def _set_default_pose(self):
-        """Default posture, soles flat on the ground, feet midpoint at the world origin."""
+        """Default posture, soles flat on the ground, their midpoint at the world origin."""
         plant, robot = self.plant, self.robot
         for name, angle in zip(robot.joint_names, robot.default_posture):
             plant.GetJointByName(name, self.instance).set_default_angle(angle)
         ctx = plant.CreateDefaultContext()
         base = plant.GetBodyByName(robot.base_body, self.instance)
         plant.SetFreeBodyPose(ctx, base, RigidTransform())
-        X_BL = plant.GetBodyByName(robot.effector("left_foot").frame).EvalPoseInWorld(ctx)
-        X_BR = plant.GetBodyByName(robot.effector("right_foot").frame).EvalPoseInWorld(ctx)
-        R_WB = X_BL.rotation().inverse()
-        p_mid_B = 0.5 * (X_BL.translation() + X_BR.translation())
+        # The plane contacts (soles) in the base frame: the first one sets the orientation.
+        X_BS = [plant.GetBodyByName(e.frame).EvalPoseInWorld(ctx)
+                for e in robot.effectors if e.type == "plane"]
+        R_WB = X_BS[0].rotation().inverse()
+        p_mid_B = sum(X.translation() for X in X_BS) / len(X_BS)
         X_WB = RigidTransform(R_WB, -R_WB.multiply(p_mid_B))
         plant.SetDefaultFloatingBaseBodyPose(base, X_WB)
         self.X_WB_default = X_WB

@@ -3,7 +3,7 @@ import xml.etree.ElementTree as ET
 import pytest
 from pydrake.multibody.plant import MultibodyPlant
 
-from seiko_drake.talos_urdf import add_robot_to_plant, adapted_urdf
+from seiko_drake.urdf_adapter import add_robot_to_plant, adapted_urdf
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +51,7 @@ def test_plant(robot):
 
 def test_missing_urdf_element_is_a_model_error_naming_it():
     from seiko_drake.errors import ModelError
-    from seiko_drake.talos_urdf import _subtree_links
+    from seiko_drake.urdf_adapter import _subtree_links
     root = ET.fromstring('<robot><link name="a"/><link name="b"/>'
                          '<joint name="j"><parent link="a"/><child link="b"/></joint></robot>')
     assert _subtree_links(root, "a") == {"a", "b"}

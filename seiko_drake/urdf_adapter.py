@@ -1,14 +1,15 @@
-"""Talos from the installed example-robot-data package, adapted in memory.
+"""Any robot from a URDF and its robot file (models/<robot>.yaml), adapted in memory.
 
-The PAL URDF is CC BY-NC-ND: it is read at run time from the pip-installed package and
-changed only in memory (never written into this repository):
+The URDF is read at run time (from an installed package, ``urdf: {package, path}``, or a
+file, ``urdf: {file}``) and changed only in memory, never written into this repository
+(docs/robots.md; a robot's licence is in its robot file):
 - ``<transmission>``, ``<gazebo>``, ``<collision>`` and ``<mimic>`` are dropped (Drake makes
   actuators only from SimpleTransmission; we add ours in code, and all contact geometry is
   the project's own, see seiko_drake.station);
 - locked joints become fixed joints at their locked angle; removed links go with their
-  whole subtree (the right forearm, replaced by the ball hand);
-- the controlled joints get the limits of the robot description (models/talos.yaml);
-- the project's effector links (hand frames, ball hand) are added;
+  whole subtree;
+- the controlled joints get the limits of the robot description;
+- the project's effector links (sole frames, hand frames, ball hands) are added;
 - visual STL meshes are converted to cached OBJ files (Meshcat cannot show STL).
 """
 from __future__ import annotations
@@ -25,11 +26,11 @@ from seiko_drake.errors import ModelError
 from seiko_drake.meshes import stl_to_cached_obj
 from seiko_drake.robot import RobotDescription
 
-_PACKAGE_PREFIX = "package://example-robot-data/"
 
 
-def package_share_dir(package: str = "example-robot-data") -> Path:
-    """The folder of the installed example-robot-data package (a cmeel prefix)."""
+def package_share_dir(package: str) -> Path:
+    """The share folder of an installed Python package that ships robot data in a cmeel
+    prefix (e.g. example-robot-data)."""
     try:
         dist = importlib.metadata.distribution(package)
     except importlib.metadata.PackageNotFoundError as e:
@@ -82,12 +83,36 @@ def _subtree_links(root: ET.Element, link: str) -> set[str]:
     return out
 
 
-def adapted_urdf(robot: RobotDescription, *, with_visuals: bool = True) -> str:
-    """Returns the adapted URDF text (in memory only)."""
+def urdf_location(robot: RobotDescription) -> tuple[Path, Path | None, str | None]:
+    """(URDF file, package share folder or None, package URI prefix or None)."""
+    if robot.urdf_file:
+        urdf_file = Path(robot.urdf_file)
+        if not urdf_file.is_file():
+            raise ModelError(f"urdf.file not found: {str(urdf_file)!r}")
+        return urdf_file, None, None
     share = package_share_dir(robot.urdf_package)
     urdf_file = share / robot.urdf_path
     if not urdf_file.is_file():
         raise ModelError(f"URDF not found in {robot.urdf_package!r}: {str(urdf_file)!r}")
+    return urdf_file, share, f"package://{robot.urdf_package}/"
+
+
+def urdf_joint_limits(urdf_file: str | Path) -> dict[str, dict[str, float]]:
+    """The <limit> of every revolute/continuous joint of a URDF file, by joint name:
+    {lower, upper, effort, velocity} (only the attributes present)."""
+    root = ET.parse(urdf_file).getroot()
+    out = {}
+    for j in root.findall("joint"):
+        lim = j.find("limit")
+        if j.get("type") in ("revolute", "continuous") and lim is not None:
+            out[j.get("name")] = {k: float(v) for k, v in lim.attrib.items()
+                                  if k in ("lower", "upper", "effort", "velocity")}
+    return out
+
+
+def adapted_urdf(robot: RobotDescription, *, with_visuals: bool = True) -> str:
+    """Returns the adapted URDF text (in memory only)."""
+    urdf_file, share, prefix = urdf_location(robot)
     root = ET.parse(urdf_file).getroot()
 
     for tag in ("transmission", "gazebo"):
@@ -100,7 +125,7 @@ def adapted_urdf(robot: RobotDescription, *, with_visuals: bool = True) -> str:
     _lock_joints(joints, robot.locked_joints, urdf_file.name)
     _strip_joint_tags(joints)
     _set_joint_limits(joints, robot, urdf_file.name)
-    _adapt_visuals(links, share, with_visuals)
+    _adapt_visuals(links, urdf_file.parent, share, prefix, with_visuals)
     _add_effector_links(root, links, robot, with_visuals)
     return ET.tostring(root, encoding="unicode")
 
@@ -166,7 +191,20 @@ def _set_joint_limits(joints: dict, robot: RobotDescription, urdf_name: str) -> 
                       effort=repr(spec.effort), velocity=repr(spec.velocity))
 
 
-def _adapt_visuals(links: dict, share: Path, with_visuals: bool) -> None:
+def _mesh_path(fn: str, urdf_dir: Path, share: Path | None, prefix: str | None) -> Path:
+    """A mesh URI of the URDF -> its file: ``package://<the robot's package>/...`` in the
+    package's share folder, ``file://`` absolute, anything else relative to the URDF."""
+    if prefix is not None and share is not None and fn.startswith(prefix):
+        return share / fn[len(prefix):]
+    if fn.startswith("file://"):
+        return Path(fn[len("file://"):])
+    if "://" in fn:
+        raise ModelError(f"unexpected mesh URI {fn!r}")
+    return urdf_dir / fn
+
+
+def _adapt_visuals(links: dict, urdf_dir: Path, share: Path | None, prefix: str | None,
+                   with_visuals: bool) -> None:
     """Drops the collisions (ours are in code); STL visuals -> cached OBJ for Meshcat, or none."""
     for link in links.values():
         for c in link.findall("collision"):
@@ -177,10 +215,8 @@ def _adapt_visuals(links: dict, share: Path, with_visuals: bool) -> None:
                 link.remove(vis)
             elif mesh is not None:
                 fn = _attr(mesh, None, "filename")
-                if not fn.startswith(_PACKAGE_PREFIX):
-                    raise ModelError(f"unexpected mesh URI {fn!r}")
                 scale = _floats(mesh.get("scale") or "1 1 1")
-                obj = stl_to_cached_obj(share / fn[len(_PACKAGE_PREFIX):], scale)
+                obj = stl_to_cached_obj(_mesh_path(fn, urdf_dir, share, prefix), scale)
                 mesh.set("filename", obj.as_uri())
                 if "scale" in mesh.attrib:
                     del mesh.attrib["scale"]
@@ -200,7 +236,7 @@ def _add_effector_links(root: ET.Element, links: dict, robot: RobotDescription,
             I = 0.4 * add.mass * add.ball_radius ** 2  # solid sphere
             ET.SubElement(inertial, "inertia", ixx=repr(I), iyy=repr(I), izz=repr(I),
                           ixy="0", ixz="0", iyz="0")
-        if with_visuals:
+        if with_visuals and add.ball_radius > 0:
             vis = ET.SubElement(link, "visual")
             ET.SubElement(vis, "origin", xyz="0 0 0", rpy="0 0 0")
             geo = ET.SubElement(vis, "geometry")
