@@ -68,8 +68,13 @@ def add_seiko_pipeline(builder, station_system, *, robot=None,
     builder.Connect(rt.get_output_port_q_d(), read.get_input_port_q_d())
     builder.Connect(rt.get_output_port_contact_state(), read.get_input_port_contact_state())
     for e in layout.names:
-        builder.Connect(st.GetOutputPort(f"wrench_{e}"), read.get_input_port_wrench(e))
+        # Only the effectors with an F/T sensor (wrench_source ft) read one; the others'
+        # wrenches come from the joint torques (docs/robots.md#wrench-source).
+        if read.has_input_port_wrench(e):
+            builder.Connect(st.GetOutputPort(f"wrench_{e}"), read.get_input_port_wrench(e))
         builder.Connect(read.get_output_port_wrench(e), filt.get_input_port_wrench(e))
+    if read.uses_joint_torques:
+        builder.Connect(st.GetOutputPort("joint_torque"), read.get_input_port_joint_torque())
     builder.Connect(ctrl.get_output_port_wrench_rate(),
                     filt.get_input_port_controller_wrench_rate())
     builder.Connect(ctrl.get_output_port_enabled(), filt.get_input_port_enabled())

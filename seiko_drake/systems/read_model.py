@@ -6,6 +6,11 @@ contact frame C (f_C = R_WC^T R_WE f_E), plus world-frame wrenches for the admit
 free effectors. The effector rotations come from a model posed with the *measured* joint
 angles, its floating base placed so that the support sole (left if enabled, else right)
 coincides with that sole in the goal model q_d.
+
+An effector whose ``wrench_source`` (robot file) is ``joint_torques`` has no F/T input:
+its wrench, when it is an enabled contact, is estimated from the measured joint torques
+and the model posed at that read configuration
+(:class:`seiko_drake.wrench_estimator.JointTorqueWrenchEstimator`); free, it reads zero.
 """
 from __future__ import annotations
 
@@ -17,6 +22,7 @@ from seiko_drake import se3
 from seiko_drake.errors import ConfigError
 from seiko_drake.layout import EffectorLayout
 from seiko_drake.model import WholeBodyModel
+from seiko_drake.wrench_estimator import JointTorqueWrenchEstimator
 
 
 class ReadModel(LeafSystem):
@@ -33,6 +39,7 @@ class ReadModel(LeafSystem):
         - wrench_right_foot
         - wrench_left_hand
         - wrench_right_hand
+        - joint_torque
         output_ports:
         - wrench_left_foot
         - wrench_right_foot
@@ -43,9 +50,11 @@ class ReadModel(LeafSystem):
         - wrench_left_hand_W
         - wrench_right_hand_W
 
-    One raw input and two outputs per effector of the layout (the ports above are
-    Talos'). Inputs: measured joint angles (n), the Retargeting's q_d (nq) and
-    contact_state (3 ne), the raw 6-D F/T readings of the effectors. Outputs: plane
+    One raw input per F/T effector and two outputs per effector of the layout (the ports
+    above: four F/T effectors). Inputs: measured joint angles (n), the Retargeting's q_d
+    (nq) and contact_state (3 ne), the raw 6-D F/T readings of the effectors whose
+    wrench_source is ``ft``, the measured joint torques (n, read only for the
+    ``joint_torques`` effectors). Outputs: plane
     contacts [torque; force] in the sole frame (6), point-contact forces in their contact
     frames (3), and the same in world orientation (``_W``; planes: torque about the sole
     origin). Stateless.
@@ -66,7 +75,19 @@ class ReadModel(LeafSystem):
         self._q_port = self.DeclareVectorInputPort("joint_position", m.n)
         self._qd_port = self.DeclareVectorInputPort("q_d", m.nq)
         self._cs_port = self.DeclareVectorInputPort("contact_state", 3 * lay.count)
-        self._raw = [self.DeclareVectorInputPort(f"wrench_{e}", 6) for e in lay.names]
+        # F/T effectors have a raw 6-D input; joint-torque effectors none: they read the
+        # joint_torque input (n; unused, and may stay unconnected, without them).
+        self.sources = [m.robot.effector_wrench_source(e) for e in lay.names]
+        self._raw = [self.DeclareVectorInputPort(f"wrench_{e}", 6) if src == "ft" else None
+                     for e, src in zip(lay.names, self.sources)]
+        estimated = [src == "joint_torques" for src in self.sources]
+        self._estimator = None
+        self._tau_port = self.DeclareVectorInputPort("joint_torque", m.n)
+        inputs = [self._q_port, self._qd_port, self._cs_port,
+                  *[p for p in self._raw if p is not None]]
+        if any(estimated):
+            self._estimator = JointTorqueWrenchEstimator(m, lay, estimated)
+            inputs.append(self._tau_port)
         self._is_plane = list(lay.is_plane)
         self._R_WC = [None if slot.is_plane else m.contact_frame_rotation(slot.name)
                       for slot in lay]
@@ -80,8 +101,7 @@ class ReadModel(LeafSystem):
             value_producer=ValueProducer(
                 allocate=lambda: AbstractValue.Make(BasicVector(2 * self._half)),
                 calc=self._calc_all),
-            prerequisites_of_calc={p.ticket() for p in
-                                   [self._q_port, self._qd_port, self._cs_port, *self._raw]})
+            prerequisites_of_calc={p.ticket() for p in inputs})
         self._out: list[OutputPort] = []      # wrench_<e>, per effector in layout order
         self._out_W: list[OutputPort] = []    # wrench_<e>_W, same order
         for k, e in enumerate(lay.names):
@@ -107,8 +127,24 @@ class ReadModel(LeafSystem):
         return self._cs_port
 
     def get_input_port_wrench(self, effector: str):
-        """The raw F/T reading input of ``effector``."""
-        return self._raw[self.layout.index(effector)]
+        """The raw F/T reading input of ``effector`` (only for wrench_source ``ft``)."""
+        port = self._raw[self.layout.index(effector)]
+        if port is None:
+            raise ConfigError(f"ReadModel: effector {effector!r} has wrench_source "
+                              "'joint_torques' (no F/T input)")
+        return port
+
+    def has_input_port_wrench(self, effector: str) -> bool:
+        return self._raw[self.layout.index(effector)] is not None
+
+    def get_input_port_joint_torque(self):
+        """Measured joint torques (n); read only when an effector's wrench_source is
+        ``joint_torques`` (:attr:`uses_joint_torques`)."""
+        return self._tau_port
+
+    @property
+    def uses_joint_torques(self) -> bool:
+        return self._estimator is not None
 
     def get_output_port_wrench(self, effector: str):
         """The wrench of ``effector`` in its contact frame (planes: the sole frame)."""
@@ -150,12 +186,38 @@ class ReadModel(LeafSystem):
         R_c = R_goal[support] @ R_read[support].T
         return R_c @ R_read
 
+    def _estimated_wrenches(self, ctx, theta, q_d, enabled, R) -> np.ndarray:
+        """The stacked contact-frame wrench: F/T effectors converted, joint-torque
+        effectors estimated at the read configuration."""
+        known = np.zeros(self._half)
+        for k, port in enumerate(self._raw):
+            if port is None:
+                continue
+            raw = port.Eval(ctx)
+            R_WC = self._R_WC[k]
+            known[self._slices[k]] = raw if self._is_plane[k] else R_WC.T @ (R[k] @ raw[3:])
+        q_read = self.read_configuration(theta, q_d, enabled)
+        assert self._estimator is not None
+        return self._estimator.estimate(q_read, self._tau_port.Eval(ctx), enabled, known)
+
     def _calc_all(self, ctx, value) -> None:
         theta = self._q_port.Eval(ctx)
         q_d = self._qd_port.Eval(ctx)
         enabled = self._cs_port.Eval(ctx)[:self.layout.count] > 0.5
         R = self._read_rotations(theta, q_d, enabled)
         out = np.empty(2 * self._half)
+        if self._estimator is not None:
+            lam = self._estimated_wrenches(ctx, theta, q_d, enabled, R)
+            for k in range(self.layout.count):
+                sl, h = self._slices[k], self._half
+                out[sl] = lam[sl]
+                if self._is_plane[k]:
+                    out[sl.start + h:sl.stop + h] = np.concatenate(
+                        [R[k] @ lam[sl][:3], R[k] @ lam[sl][3:]])
+                else:
+                    out[sl.start + h:sl.stop + h] = self._R_WC[k] @ lam[sl]
+            value.get_mutable_value().SetFromVector(out)
+            return
         for k in range(self.layout.count):
             raw = self._raw[k].Eval(ctx)
             sl, h = self._slices[k], self._half

@@ -1,0 +1,62 @@
+"""Contact wrenches from measured joint torques and the model (docs/robots.md#wrench-source).
+
+For a robot without F/T sensors (or an effector without one), the quasi-static
+equation of motion at the read configuration q,
+
+    g(q) - S tau = sum_i J_i(q)^T lambda_i          (M qdd + C neglected),
+
+is solved in least squares for the wrenches of the enabled contacts whose
+``wrench_source`` is ``joint_torques``; the wrenches of enabled contacts measured by
+F/T sensors are known and moved to the left. All nv rows are used: the six base rows
+(no actuation there) tie the contact wrenches to the model's weight and CoM, the joint
+rows distribute them. Wrenches are in the contact frames of the stacked layout
+(plane: [torque; force] in the sole frame, point: force in the fixed contact frame C).
+Effectors that are not enabled read zero: a free effector's wrench is not estimated.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from seiko_drake.layout import EffectorLayout
+from seiko_drake.model import WholeBodyModel
+
+__all__ = ["JointTorqueWrenchEstimator"]
+
+
+class JointTorqueWrenchEstimator:
+    """Least-squares contact wrenches from joint torques (pure math, no LeafSystem).
+
+    ``estimated``: per effector of the layout, True if its wrench comes from the joint
+    torques (the others are given, e.g. by F/T sensors).
+    """
+
+    def __init__(self, model: WholeBodyModel, layout: EffectorLayout, estimated):
+        self.model = model
+        self.layout = layout
+        self.estimated = np.asarray(estimated, dtype=bool)
+        if self.estimated.shape != (layout.count,):
+            raise ValueError("estimated: one flag per effector of the layout")
+        self._S = model.S
+
+    def estimate(self, q: np.ndarray, tau: np.ndarray, enabled, known=None) -> np.ndarray:
+        """The stacked wrench (layout.wrench_size): the estimated effectors' rows solved,
+        the others' rows copied from ``known`` (zero if None); disabled estimated
+        effectors read zero.
+
+        q: the read configuration (nq); tau: measured joint torques (n); enabled: per
+        effector; known: stacked wrench of the measured (F/T) effectors.
+        """
+        lay, m = self.layout, self.model
+        enabled = np.asarray(enabled, dtype=bool)
+        out = np.zeros(lay.wrench_size) if known is None else np.array(known, dtype=float)
+        m.set_configuration(q)
+        J = m.contact_jacobians()                        # (wrench_size, nv)
+        rhs = m.gravity_vector() - self._S @ np.asarray(tau, dtype=float)
+        given = lay.axes(enabled & ~self.estimated)
+        if given.any():
+            rhs = rhs - J[given].T @ out[given]
+        unknown = lay.axes(enabled & self.estimated)
+        out[lay.axes(self.estimated)] = 0.0
+        if unknown.any():
+            out[unknown] = np.linalg.lstsq(J[unknown].T, rhs, rcond=None)[0]
+        return out
