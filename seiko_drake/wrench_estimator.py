@@ -7,11 +7,19 @@ equation of motion at the read configuration q,
 
 is solved in least squares for the wrenches of the enabled contacts whose
 ``wrench_source`` is ``joint_torques``; the wrenches of enabled contacts measured by
-F/T sensors are known and moved to the left. All nv rows are used: the six base rows
-(no actuation there) tie the contact wrenches to the model's weight and CoM, the joint
-rows distribute them. Wrenches are in the contact frames of the stacked layout
+F/T sensors are known and moved to the left. All nv rows are used, the six base rows
+(no actuation there: the model's weight and CoM) weighted by ``BASE_ROW_WEIGHT``: where
+the joint rows determine the wrenches (a 6-joint leg per sole, an arm per hand) they
+decide, so an unmodelled mass (a hand load) shows in the feet's wrenches as it does in
+the leg torques; the base rows make the problem determined where the joints do not
+(docs/decisions.md#estimator-base-row-weight). Wrenches are in the contact frames of the stacked layout
 (plane: [torque; force] in the sole frame, point: force in the fixed contact frame C).
-Effectors that are not enabled read zero: a free effector's wrench is not estimated.
+
+Free plane contacts (a lifted or touching sole) are estimated too: a sole's six leg
+joints determine its wrench, so a free foot reads ~0 in the air and its touchdown force
+on the ground (for its admittance, and no jump when it enters or leaves the contact
+set; docs/decisions.md#free-feet-estimated). Free point contacts read zero: a free
+hand's arm torques would turn an unmodelled hand load into a contact force.
 """
 from __future__ import annotations
 
@@ -20,7 +28,10 @@ import numpy as np
 from seiko_drake.layout import EffectorLayout
 from seiko_drake.model import WholeBodyModel
 
-__all__ = ["JointTorqueWrenchEstimator"]
+__all__ = ["JointTorqueWrenchEstimator", "BASE_ROW_WEIGHT"]
+
+#: Weight of the six base rows against the joint rows (docs/decisions.md).
+BASE_ROW_WEIGHT = 1e-3
 
 
 class JointTorqueWrenchEstimator:
@@ -30,8 +41,11 @@ class JointTorqueWrenchEstimator:
     torques (the others are given, e.g. by F/T sensors).
     """
 
-    def __init__(self, model: WholeBodyModel, layout: EffectorLayout, estimated):
+    def __init__(self, model: WholeBodyModel, layout: EffectorLayout, estimated, *,
+                 base_row_weight: float = BASE_ROW_WEIGHT):
         self.model = model
+        self._row_w = np.ones(model.nv)
+        self._row_w[:6] = base_row_weight
         self.layout = layout
         self.estimated = np.asarray(estimated, dtype=bool)
         if self.estimated.shape != (layout.count,):
@@ -39,9 +53,9 @@ class JointTorqueWrenchEstimator:
         self._S = model.S
 
     def estimate(self, q: np.ndarray, tau: np.ndarray, enabled, known=None) -> np.ndarray:
-        """The stacked wrench (layout.wrench_size): the estimated effectors' rows solved,
-        the others' rows copied from ``known`` (zero if None); disabled estimated
-        effectors read zero.
+        """The stacked wrench (layout.wrench_size): the estimated effectors' rows solved
+        (enabled contacts and free plane contacts), the others' rows copied from
+        ``known`` (zero if None); free estimated point contacts read zero.
 
         q: the read configuration (nq); tau: measured joint torques (n); enabled: per
         effector; known: stacked wrench of the measured (F/T) effectors.
@@ -55,8 +69,10 @@ class JointTorqueWrenchEstimator:
         given = lay.axes(enabled & ~self.estimated)
         if given.any():
             rhs = rhs - J[given].T @ out[given]
-        unknown = lay.axes(enabled & self.estimated)
+        unknown = lay.axes((enabled | lay.is_plane) & self.estimated)
         out[lay.axes(self.estimated)] = 0.0
         if unknown.any():
-            out[unknown] = np.linalg.lstsq(J[unknown].T, rhs, rcond=None)[0]
+            w = self._row_w
+            out[unknown] = np.linalg.lstsq(w[:, None] * J[unknown].T, w * rhs,
+                                           rcond=None)[0]
         return out
