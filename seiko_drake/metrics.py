@@ -91,6 +91,15 @@ def push_metrics(scenario, logs: dict, *, plateau_tolerance_n: float = 0.5) -> d
         "push_force_max_abs_error_whole_push_n": (float(np.max(np.abs(err[pushing])))
                                                   if pushing.any() else None),
     }
+    true_n = _true_point_normal_force(scenario, logs, eff)
+    if true_n is not None:
+        # Against the simulator's contact force (the weld reaction at the hand frame;
+        # evaluation only): with wrenches estimated from joint torques, lambda_read is the
+        # estimate the Controller tracks, this is what the wall received.
+        err_true = true_n - lam_d[:, j]
+        out["push_force_rms_error_true_n"] = _rms(err_true[plateau])
+        out["push_force_plateau_mean_true_n"] = (float(np.mean(true_n[plateau]))
+                                                 if plateau.any() else None)
     per_foot = {}
     feet = lay.plane_names()
     for foot in feet:
@@ -98,6 +107,27 @@ def push_metrics(scenario, logs: dict, *, plateau_tolerance_n: float = 0.5) -> d
         per_foot[foot] = _rms(lam[pushing, i] - lam_d[pushing, i])
     out["foot_tangential_rms_error_n"] = per_foot[feet[0]] if feet else None
     out["foot_tangential_rms_error_n_per_foot"] = per_foot
+    return out
+
+
+def _true_point_normal_force(scenario, logs: dict, eff: str) -> np.ndarray | None:
+    """The normal force of point contact ``eff`` in its contact frame from the station's
+    weld reaction ``wrench_<eff>`` (effector frame) rotated with the TRUE plant state
+    (evaluation only); None if the logs lack them or ``eff`` is a plane contact."""
+    if f"wrench_{eff}" not in logs or "plant_state" not in logs:
+        return None
+    from seiko_drake.model import WholeBodyModel
+    from seiko_drake.robot import load_robot_description
+    robot = load_robot_description(scenario.station.robot_file or None)
+    if robot.effector(eff).type != "point":
+        return None
+    model = WholeBodyModel(robot)
+    R_CW = model.contact_frame_rotation(eff).T
+    x, w = logs["plant_state"], logs[f"wrench_{eff}"]
+    out = np.empty(len(w))
+    for i in range(len(w)):
+        R_WE, _ = model.effector_pose(eff, x[i, :model.nq])
+        out[i] = (R_CW @ (R_WE @ w[i, 3:]))[2]
     return out
 
 
@@ -142,12 +172,19 @@ def contact_switch_metrics(scenario, logs: dict, *, slope_window_s: float = 0.5,
             i1 = _enable_window_end(t, lam_d[:, lay.slot(k).normal], i0, settle_rate_n_per_s)
         windows.append({"effector": e.effector, "enable": bool(e.enable),
                         "start_s": float(t[i0]), "end_s": float(t[i1]), "i": (i0, i1)})
-    rates, rates_d = {}, {}
+    rates, rates_d, rates_true = {}, {}, {}
     for foot in feet:
         j = lay.slot(foot).normal
         rates[foot] = _max_rate_in_windows(t, lam[:, j], windows, slope_window_s)
         rates_d[foot] = _max_rate_in_windows(t, lam_d[:, j], windows, slope_window_s)
+        if f"wrench_{foot}" in logs:
+            # The station's weld reaction at the sole (evaluation only; the sole frame
+            # is the plane contact's frame): the true rate when lambda_read is estimated.
+            rates_true[foot] = _max_rate_in_windows(t, logs[f"wrench_{foot}"][:, 5], windows,
+                                                    slope_window_s)
+    extra = {"max_vertical_force_rate_n_per_s_true": rates_true} if rates_true else {}
     return {
+        **extra,
         "transfer_windows": [{k: v for k, v in w.items() if k != "i"} for w in windows],
         "max_vertical_force_rate_n_per_s": rates,
         "max_vertical_force_rate_n_per_s_desired": rates_d,
