@@ -69,7 +69,7 @@ def test_g1_stands(tmp_path_factory):
 @pytest.mark.slow
 def test_g1_wall_push_acceptance(tmp_path_factory):
     """40 N plateau: with the Controller <= 3 N RMS (estimate and true force), without
-    it at least twice worse (measured: 0.59 / 1.10 N true, open loop 22.4 / 21.9 N)."""
+    it at least twice worse (measured: 0.90 / 0.97 N true, open loop 22.4 / 21.9 N)."""
     cl = _run("wall_push", tmp_path_factory)
     ol = _run("wall_push", tmp_path_factory, no_controller=True)
     assert cl["fell"] is False and ol["fell"] is False
@@ -116,7 +116,8 @@ def test_g1_contact_switch_reload_rate_within_60_n_per_s(tmp_path_factory):
 
 @pytest.mark.slow
 def test_g1_far_reach(tmp_path_factory):
-    """Right hand 15 cm forward with 1 kg unmodelled: no fall."""
+    """Right hand 15 cm forward with 1 kg unmodelled: no fall (measured max torque
+    ratio 0.42; 20 cm with 2 kg fell)."""
     m = _run("far_reach", tmp_path_factory)
     assert m["fell"] is False
     assert m["hand_reach_m"] > 0.12
