@@ -226,7 +226,7 @@ def _joint_specs(raw: dict, urdf: tuple[str, str, str], where: str) -> tuple[Joi
                 stub = dataclasses.replace(_STUB, urdf_package=urdf[0], urdf_path=urdf[1],
                                            urdf_file=urdf[2])
                 urdf_limits = urdf_joint_limits(urdf_location(stub)[0])
-            lim = urdf_limits.get(j.get("name"), {})
+            lim = urdf_limits.get(str(j.get("name")), {})
             for f in _LIMIT_FIELDS:
                 if f not in j and f in lim:
                     j[f] = lim[f]

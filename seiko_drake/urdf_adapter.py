@@ -104,8 +104,9 @@ def urdf_joint_limits(urdf_file: str | Path) -> dict[str, dict[str, float]]:
     out = {}
     for j in root.findall("joint"):
         lim = j.find("limit")
-        if j.get("type") in ("revolute", "continuous") and lim is not None:
-            out[j.get("name")] = {k: float(v) for k, v in lim.attrib.items()
+        name = j.get("name")
+        if j.get("type") in ("revolute", "continuous") and lim is not None and name:
+            out[name] = {k: float(v) for k, v in lim.attrib.items()
                                   if k in ("lower", "upper", "effort", "velocity")}
     return out
 

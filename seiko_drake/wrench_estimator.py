@@ -12,8 +12,9 @@ F/T sensors are known and moved to the left. All nv rows are used, the six base 
 the joint rows determine the wrenches (a 6-joint leg per sole, an arm per hand) they
 decide, so an unmodelled mass (a hand load) shows in the feet's wrenches as it does in
 the leg torques; the base rows make the problem determined where the joints do not
-(docs/decisions.md#estimator-base-row-weight). Wrenches are in the contact frames of the stacked layout
-(plane: [torque; force] in the sole frame, point: force in the fixed contact frame C).
+(docs/decisions.md#estimator-base-row-weight). Wrenches are in the contact frames of
+the stacked layout (plane: [torque; force] in the sole frame, point: force in the fixed
+contact frame C).
 
 Free plane contacts (a lifted or touching sole) are estimated too: a sole's six leg
 joints determine its wrench, so a free foot reads ~0 in the air and its touchdown force

@@ -195,8 +195,12 @@ class ReadModel(LeafSystem):
             if port is None:
                 continue
             raw = port.Eval(ctx)
-            R_WC = self._R_WC[k]
-            known[self._slices[k]] = raw if self._is_plane[k] else R_WC.T @ (R[k] @ raw[3:])
+            if self._is_plane[k]:
+                known[self._slices[k]] = raw
+            else:
+                R_WC = self._R_WC[k]
+                assert R_WC is not None   # a point contact has a contact frame
+                known[self._slices[k]] = R_WC.T @ (R[k] @ raw[3:])
         q_read = self.read_configuration(theta, q_d, enabled)
         assert self._estimator is not None
         return self._estimator.estimate(q_read, self._tau_port.Eval(ctx), enabled, known)
@@ -216,11 +220,15 @@ class ReadModel(LeafSystem):
                     out[sl.start + h:sl.stop + h] = np.concatenate(
                         [R[k] @ lam[sl][:3], R[k] @ lam[sl][3:]])
                 else:
-                    out[sl.start + h:sl.stop + h] = self._R_WC[k] @ lam[sl]
+                    R_WC = self._R_WC[k]
+                    assert R_WC is not None
+                    out[sl.start + h:sl.stop + h] = R_WC @ lam[sl]
             value.get_mutable_value().SetFromVector(out)
             return
         for k in range(self.layout.count):
-            raw = self._raw[k].Eval(ctx)
+            port = self._raw[k]
+            assert port is not None   # no estimator: every effector has an F/T input
+            raw = port.Eval(ctx)
             sl, h = self._slices[k], self._half
             R_WE = R[k]
             if self._is_plane[k]:
