@@ -39,6 +39,7 @@ from pydrake.geometry import Box, Cylinder, MeshcatCone, Rgba
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 
+from seiko_drake.errors import ConfigError
 from seiko_drake.layout import EffectorLayout
 from seiko_drake.world import prop_boxes
 
@@ -359,8 +360,8 @@ class SeikoViews(LeafSystem):
 
     Input ports: ``plant_state`` (the station's ground truth); with ``pipeline=True``
     ``lambda_d`` (stacked, contact frames), ``contact_state`` (3 ne) and
-    ``lambda_read_<effector>`` (the ReadModel's contact-frame wrenches); without it the
-    raw F/T ``wrench_<effector>`` (6, effector frame). ``contact_rotations``: R_WC of the
+    ``wrench_<effector>`` (the ReadModel's contact-frame wrenches); without it the same
+    ports carry the raw F/T readings (6, effector frame). ``contact_rotations``: R_WC of the
     point contacts' fixed contact frames (the Retargeting model's), needed with the
     pipeline.
     """
@@ -390,13 +391,33 @@ class SeikoViews(LeafSystem):
         if pipeline:
             self._lambda_d = self.DeclareVectorInputPort("lambda_d", lay.wrench_size)
             self._cs = self.DeclareVectorInputPort("contact_state", 3 * lay.count)
-            self._read = [self.DeclareVectorInputPort(f"lambda_read_{s.name}", s.size)
+            self._read = [self.DeclareVectorInputPort(f"wrench_{s.name}", s.size)
                           for s in lay]
         else:
             self._read = [self.DeclareVectorInputPort(f"wrench_{s.name}", 6) for s in lay]
         self.DeclarePeriodicPublishEvent(period, 0.0, self._publish)
         self.DeclareInitializationPublishEvent(self._initialize)
         self._painter: _Painter | None = None
+
+    # -- typed port getters (the rule: seiko_drake.systems) ------------------------------
+    def get_input_port_plant_state(self):
+        return self._state_port
+
+    def _pipeline_port(self, name: str):
+        if not self._pipeline:
+            raise ConfigError(f"SeikoViews: no {name!r} input without the pipeline")
+        return getattr(self, name)
+
+    def get_input_port_lambda_d(self):
+        return self._pipeline_port("_lambda_d")
+
+    def get_input_port_contact_state(self):
+        return self._pipeline_port("_cs")
+
+    def get_input_port_wrench(self, effector: str):
+        """The measured wrench of ``effector``: the ReadModel's contact-frame one with the
+        pipeline, the raw F/T reading without it."""
+        return self._read[self.layout.index(effector)]
 
     # -- scene ---------------------------------------------------------------------------
     def _initialize(self, context) -> None:
@@ -525,7 +546,7 @@ def add_views(builder, built_station_system, station: TalosStation, meshcat, *,
         builder.Connect(rt.GetOutputPort("contact_state"), views.GetInputPort("contact_state"))
         for s in views.layout:
             builder.Connect(read.GetOutputPort(f"wrench_{s.name}"),
-                            views.GetInputPort(f"lambda_read_{s.name}"))
+                            views.get_input_port_wrench(s.name))
     else:
         for s in views.layout:
             builder.Connect(st.GetOutputPort(f"wrench_{s.name}"),

@@ -5,6 +5,7 @@ import ast
 import inspect
 from pathlib import Path
 
+import numpy as np
 import pytest
 from pydrake.systems.framework import InputPort, LeafSystem, OutputPort
 
@@ -26,6 +27,7 @@ _BUILDERS = {
     "EffectorAdmittance": EffectorAdmittance,
     "CommandTimeline": lambda: CommandTimeline([]),
     "TalosSensors": None,   # built by the station (it needs the plant)
+    "SeikoViews": None,     # built on the station, with the pipeline's inputs
 }
 
 
@@ -37,6 +39,12 @@ def station():
 def _system_and_effectors(name, station):
     if name == "TalosSensors":
         return station.sensors, station.robot.effector_names
+    if name == "SeikoViews":
+        from seiko_drake.views import SeikoViews
+        hands = {e.name: np.eye(3) for e in station.robot.effectors if e.type == "point"}
+        views = SeikoViews(station, None, period=0.1, pipeline=True,
+                           contact_rotations=hands)
+        return views, views.layout.names
     system = _BUILDERS[name]()
     return system, system.layout.names
 
