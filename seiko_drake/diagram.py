@@ -67,7 +67,8 @@ class BuiltScenario:
     station_system: typing.Any
     loggers: dict
     pipeline: typing.Any = None          # seiko_drake.pipeline.SeikoPipeline or None
-    timeline: CommandTimeline | None = None
+    # The command source: the scenario's CommandTimeline, or a live MeshcatOperator.
+    timeline: typing.Any = None
     timers: dict = field(default_factory=dict)
 
     @property
@@ -88,13 +89,19 @@ class _Loggers:
         self.sinks[name] = LogVectorOutput(port, self._builder, publish_period=self._period)
 
 
-def _add_timeline(builder, scenario: Scenario, station: TalosStation, st):
-    if not scenario.timeline:
+def _add_timeline(builder, scenario: Scenario, station: TalosStation, st,
+                  command_source=None):
+    if command_source is not None:
+        # A system with CommandTimeline's ports (the live operator, seiko_drake.teleop).
+        timeline = builder.AddSystem(command_source(station))
+        timeline.set_name("operator")
+    elif not scenario.timeline:
         return None
-    timeline = builder.AddSystem(CommandTimeline(
-        scenario.timeline, body_indices=body_indices_for(scenario.timeline, station.plant),
-        layout=EffectorLayout.from_robot(station.robot)))
-    timeline.set_name("timeline")
+    else:
+        timeline = builder.AddSystem(CommandTimeline(
+            scenario.timeline, body_indices=body_indices_for(scenario.timeline, station.plant),
+            layout=EffectorLayout.from_robot(station.robot)))
+        timeline.set_name("timeline")
     if timeline.has_external_pushes:
         builder.Connect(timeline.GetOutputPort("applied_spatial_force"),
                         st.GetInputPort("applied_spatial_force"))
@@ -142,14 +149,18 @@ def _add_posture_hold(builder, station: TalosStation, st) -> None:
     builder.Connect(command.get_output_port(), st.GetInputPort("desired_state"))
 
 
-def build_scenario(scenario: Scenario, *, meshcat=None) -> BuiltScenario:
+def build_scenario(scenario: Scenario, *, meshcat=None, command_source=None) -> BuiltScenario:
     """The full Diagram of a scenario: station + (SEIKO pipeline or posture hold) +
-    timeline + loggers (publish period ``scenario.log_period_s``)."""
+    timeline + loggers (publish period ``scenario.log_period_s``).
+
+    ``command_source``: a function of the TalosStation returning a LeafSystem with the
+    ports of CommandTimeline, used instead of the scenario's timeline (the live operator
+    of ``seiko-drake teleop``)."""
     builder = DiagramBuilder()
     station = TalosStation(scenario.station, meshcat=meshcat)
     st = builder.AddSystem(station.diagram)
     loggers = _Loggers(builder, scenario.log_period_s)
-    timeline = _add_timeline(builder, scenario, station, st)
+    timeline = _add_timeline(builder, scenario, station, st, command_source)
     pipeline, timers = None, {}
     if scenario.pipeline.enabled:
         pipeline, timers = _add_pipeline(builder, scenario, station, st, timeline, loggers)
