@@ -38,6 +38,7 @@ _LAZY = {
     "ComplementaryWrenchFilter": "seiko_drake.systems.wrench_filter",
     "EffectorAdmittance": "seiko_drake.systems.admittance",
     "TalosStation": "seiko_drake.station",
+    "MeshcatOperator": "seiko_drake.systems.operator",
     # wiring the pipeline into a DiagramBuilder
     "add_seiko_pipeline": "seiko_drake.pipeline",
     "SeikoPipeline": "seiko_drake.pipeline",
@@ -46,6 +47,9 @@ _LAZY = {
     "load_scenario": "seiko_drake.scenario",
     "build_scenario": "seiko_drake.run",
     "run_scenario": "seiko_drake.run",
+    # live teleoperation
+    "run_teleop": "seiko_drake.teleop",
+    "TeleopConfig": "seiko_drake.teleop",
 }
 
 __all__ = ["__version__", "SeikoError", "ConfigError", "InputError", "ModelError",

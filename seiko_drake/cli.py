@@ -1,5 +1,5 @@
-"""Command line: ``seiko-drake run SCENARIO.yaml``, ``seiko-drake graph SCENARIO.yaml`` and
-``seiko-drake grid GRID.yaml``."""
+"""Command line: ``seiko-drake run SCENARIO.yaml``, ``seiko-drake teleop SCENARIO.yaml``,
+``seiko-drake graph SCENARIO.yaml`` and ``seiko-drake grid GRID.yaml``."""
 from __future__ import annotations
 
 import argparse
@@ -106,6 +106,38 @@ def _cmd_run(args) -> int:
     return 0
 
 
+def _realtime_rate(text: str) -> float:
+    """argparse type of --realtime: a finite rate >= 0 (0 = as fast as possible)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a rate, got {text!r}")
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"must be a finite rate >= 0, got {text}")
+    return value
+
+
+def _cmd_teleop(args) -> int:
+    from seiko_drake.teleop import TeleopConfig, run_teleop
+    scenario = _load(args)
+    config = TeleopConfig(realtime=args.realtime, duration_s=args.duration,
+                          start_paused=args.paused)
+    metrics = run_teleop(scenario, port=args.port, host=args.host, config=config,
+                         record_dir=args.record, print_fn=lambda s: print(s, flush=True))
+    print(summary_line(metrics))
+    teleop = dict(metrics["teleop"])
+    teleop.pop("final_readout", None)
+    print(json.dumps(teleop, indent=2))
+    if args.record:
+        out = Path(args.record)
+        print(f"wrote {out / 'session.yaml'} (replay: seiko-drake run "
+              f"{out / 'session.yaml'}), metrics.json and logs.npz", flush=True)
+    if metrics.get("error"):
+        print(f"seiko-drake: error: the simulation stopped: {metrics['error']}", file=sys.stderr)
+        return 1
+    return 0
+
+
 def _cmd_graph(args) -> int:
     from seiko_drake.run import graphviz
     dot = graphviz(_load(args))
@@ -159,6 +191,26 @@ def build_parser() -> argparse.ArgumentParser:
                      help="SEIKO Retargeting only: sets pipeline.controller.enabled = false")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_cmd_run)
+    tele = sub.add_parser("teleop", help="live teleoperation in Meshcat (docs/teleop.md)")
+    tele.add_argument("scenario", help="a diagrams/*.yaml scenario (its station and pipeline)")
+    tele.add_argument("--port", type=int, metavar="P",
+                      help="Meshcat port (default: Drake's, 7000 or the next free one; "
+                      "0 = any free port)")
+    tele.add_argument("--host", default="localhost",
+                      help="interface Meshcat listens on (default: localhost)")
+    tele.add_argument("--realtime", type=_realtime_rate, default=1.0, metavar="R",
+                      help="target real-time rate (default 1.0; 0 = as fast as possible)")
+    tele.add_argument("--record", metavar="DIR",
+                      help="write DIR/session.yaml (replay with seiko-drake run), "
+                      "metrics.json, logs.npz")
+    tele.add_argument("--duration", type=_positive_seconds, metavar="SECONDS",
+                      help="stop at this simulated time (default: at the Stop button)")
+    tele.add_argument("--paused", action="store_true", help="start paused")
+    tele.add_argument("--set", metavar="YAML", action="append",
+                      help="inline YAML overriding scenario fields (repeatable)")
+    tele.add_argument("--no-controller", action="store_true",
+                      help="SEIKO Retargeting only: sets pipeline.controller.enabled = false")
+    tele.set_defaults(func=_cmd_teleop)
     graph = sub.add_parser("graph", help="write the GraphViz picture of the Diagram")
     graph.add_argument("scenario")
     graph.add_argument("-o", "--output", required=True, help="FILE.dot, FILE.svg, FILE.png")
