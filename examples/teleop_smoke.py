@@ -31,6 +31,8 @@ def main(argv=None) -> int:
                         help="keep the session's recording here (default: a temp dir)")
     parser.add_argument("--realtime", default="1.0", help="the session's --realtime")
     parser.add_argument("--target", type=float, default=30.0, help="push target [N]")
+    parser.add_argument("--speed", type=float, default=0.05,
+                        help="the hand's approach speed [m/s]")
     args = parser.parse_args(argv)
     tmp = None
     if args.record is None:
@@ -43,7 +45,7 @@ def main(argv=None) -> int:
     print(f"session at {session.web_url}", flush=True)
     browser = MeshcatBrowser(session.ws_url)
     try:
-        steps = drive_wall_push(browser, target_n=args.target,
+        steps = drive_wall_push(browser, target_n=args.target, speed=args.speed,
                                 log=lambda s: print(s, flush=True))
     except Exception:
         session.kill()

@@ -390,7 +390,8 @@ class TeleopSession:
         self.fell_at: float | None = None
         self.min_height, self.max_tilt = self.h0, 0.0
         self.actions = 0
-        self._wall_running = 0.0
+        self._run_wall = 0.0                   # wall time spent running (not paused)
+        self._run_t0: float | None = None
         self._pace_ref: tuple[float, float] | None = None
         self._rate_window: list[tuple[float, float]] = []
         self._last_readout = -math.inf
@@ -455,6 +456,9 @@ class TeleopSession:
         if p.pause_toggles % 2:
             self.paused = not self.paused
             self._pace_ref = None
+            self._rate_window.clear()
+            if self.paused:
+                self._clock_stop()
         if p.stop:
             self.stopped, self.stop_reason = True, "stop button"
         self._commit()
@@ -478,7 +482,8 @@ class TeleopSession:
         if end is not None:
             k_next = min(k_next, end)
         target = k_next * self.dt - _BEFORE_TICK_S
-        t0w = time.perf_counter()
+        if self._run_t0 is None:
+            self._run_t0 = time.perf_counter()
         try:
             while self._loads and self._loads[0][0] <= target:
                 t_load, body, mass = self._loads.pop(0)
@@ -491,7 +496,6 @@ class TeleopSession:
             self.stopped, self.stop_reason = True, "simulator error"
             return False
         self.tick = k_next
-        self._wall_running += time.perf_counter() - t0w
         st = self.built.station
         h, tilt = st.base_height(self._plant_ctx), st.base_tilt(self._plant_ctx)
         self.min_height, self.max_tilt = min(self.min_height, h), max(self.max_tilt, tilt)
@@ -505,9 +509,21 @@ class TeleopSession:
             return False
         return True
 
+    def _clock_stop(self) -> None:
+        if self._run_t0 is not None:
+            self._run_wall += time.perf_counter() - self._run_t0
+            self._run_t0 = None
+
+    @property
+    def running_wall_s(self) -> float:
+        """Wall time while running (advancing and pacing; pauses excluded)."""
+        extra = 0.0 if self._run_t0 is None else time.perf_counter() - self._run_t0
+        return self._run_wall + extra
+
     def finish(self) -> None:
         """The last AdvanceTo, to the final tick itself (as run_scenario's to its
         duration)."""
+        self._clock_stop()
         if self.error is None:
             try:
                 self.simulator.AdvanceTo(self.time)
@@ -596,6 +612,9 @@ class TeleopSession:
                 float(c.contact_desired[k]), "")
             if (c.contact_desired[k] > 0.5) == e["enabled"] or c.contact_desired[k] < 0:
                 req = ""
+            if c.push_mode[k] > 0.5:
+                req += (f" (push to {c.push_target[k]:g} N)" if c.push_to[k] > 0.5
+                        else f" (push {c.push_rate[k]:g} N/s)")
             lines.append(f"{mark}{slot.name}: {state}{req}  Fn {e['measured_n']:.1f} / "
                          f"{e['desired_n']:.1f} N")
         lines.append(f"QP failures {r['qp_failures']}  torque ratio {r['torque_ratio']:.2f}"
@@ -628,7 +647,9 @@ class TeleopSession:
                     continue
                 if not self.advance():
                     break
-                if not self.paused:
+                if self.paused:        # a single step
+                    self._clock_stop()
+                else:
                     self._pace()
                 self.refresh_readout()
         except KeyboardInterrupt:
@@ -656,7 +677,7 @@ class TeleopSession:
         root = self.simulator.get_context()
         built = dataclasses.replace(self.built, scenario=self.session_scenario())
         logs = collect_logs(built, root)
-        outcome = LoopOutcome(t=self.time, wall=self._wall_running, error=self.error,
+        outcome = LoopOutcome(t=self.time, wall=self.running_wall_s, error=self.error,
                               fell_at=self.fell_at, h0=self.h0, min_height=self.min_height,
                               max_tilt=self.max_tilt)
         metrics = run_metrics(built, root, logs, outcome)
@@ -664,8 +685,8 @@ class TeleopSession:
         metrics["teleop"] = {
             "stop_reason": self.stop_reason,
             "realtime_target": self.config.realtime,
-            "realtime_factor": (self.time / self._wall_running
-                                if self._wall_running > 0 else None),
+            "realtime_factor": (self.time / self.running_wall_s
+                                if self.running_wall_s > 0 else None),
             "operator_actions": self.actions,
             "command_changes": len(self.recorder.changes),
             "events_recorded": len(self.session_scenario().timeline) - len(self._external),

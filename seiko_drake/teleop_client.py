@@ -134,7 +134,7 @@ class MeshcatBrowser:
 
 
 def drive_wall_push(browser: MeshcatBrowser, *, effector: str = "left_hand",
-                    effector_number: int = 3, speed: float = 0.04, touch_n: float = 5.0,
+                    effector_number: int = 3, speed: float = 0.05, touch_n: float = 5.0,
                     target_n: float = 30.0, settle_band_n: float = 1.5,
                     settle_s: float = 0.5, limit_s: float = 10.0,
                     wall_timeout: float = 600.0, log=None) -> dict:
