@@ -714,7 +714,9 @@ def run_teleop(scenario: Scenario, *, port: int | None = None, host: str = "loca
     if port is not None:
         params.port = port
     meshcat = Meshcat(params)
-    meshcat.SetCameraPose(np.array([1.7, 1.2, 1.3]), np.array([0.1, 0.0, 0.7]))
+    # From behind the robot, on its left: a front view would look through the props (a
+    # wall in front of the hands) and hide what the operator drives.
+    meshcat.SetCameraPose(np.array([-0.6, 2.1, 1.5]), np.array([0.35, 0.0, 0.8]))
     session = TeleopSession(scenario, meshcat, config)
     if session.dropped:
         print_fn(f"teleop: the live operator replaces {len(session.dropped)} scripted "
