@@ -73,6 +73,8 @@ def _simulate(built: BuiltScenario, simulator, duration: float, bar) -> LoopOutc
     t = 0.0
     while t < duration - 1e-12:
         t_next = min(duration, t + _CHUNK_S)
+        if t_next > duration - 1e-9:
+            t_next = duration   # not 1e-16 short of it (t sums chunks): the last sample
         if events and events[0][0] <= t_next:
             t_next = max(t, events[0][0])
         try:

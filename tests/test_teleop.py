@@ -298,3 +298,14 @@ def test_websocket_operator_pushes_the_wall_and_the_session_replays(tmp_path):
         a, b = live[name], replay[name]
         assert a.shape == b.shape, name
         assert np.max(np.abs(a - b)) <= 1e-9, (name, np.max(np.abs(a - b)))
+
+
+def test_run_reaches_its_duration_exactly():
+    """run's loop sums 50 ms chunks: it must still end at the duration itself (0.4 s was
+    reached as 0.39999999999999997, so the replay of a session of that length missed its
+    last log sample)."""
+    from seiko_drake.run import run_scenario
+    from seiko_drake.scenario import load_scenario
+    m = run_scenario(load_scenario(ROOT / "diagrams" / "stand.yaml"), duration_s=0.4,
+                     progress=False)
+    assert m["sim_time_s"] == 0.4
