@@ -140,7 +140,8 @@ class OperatorPanel:
         self._button(PUSH_RATE_ON, "KeyP")
         self._button(PUSH_TARGET_ON, "KeyT")
         self._button(torso_push_label, "KeyB")
-        self._lines: list[str] = []
+        self._shown: list[str] = []     # the readout lines shown
+        self._lines: list[str] = []     # their controls' names (unique)
         self._pad_buttons = np.zeros(0)
         self.gamepad_seen = False
 
@@ -214,20 +215,23 @@ class OperatorPanel:
     def show(self, lines: list[str]) -> None:
         """Replaces the readout lines (inert buttons; see the module doc)."""
         lines = [READOUT_PREFIX + s for s in lines]
-        if lines == self._lines:
+        if lines == self._shown:
             return
         # Keep the order: from the first changed line on, delete and add again.
-        first = next((i for i, (a, b) in enumerate(zip(lines, self._lines)) if a != b),
-                     min(len(lines), len(self._lines)))
+        first = next((i for i, (a, b) in enumerate(zip(lines, self._shown)) if a != b),
+                     min(len(lines), len(self._shown)))
+        self._shown = lines
         for name in self._lines[first:]:
             self.meshcat.DeleteButton(name, strict=False)
-        seen = set(lines[:first])
+        kept = self._lines[:first]
+        seen = set(kept)
         for name in lines[first:]:
-            if name in seen:       # two equal lines would be one control
+            while name in seen:    # two equal lines would be one control
                 name += " "
             seen.add(name)
             self.meshcat.AddButton(name)
-        self._lines = lines[:first] + [n for n in lines[first:]]
+            kept.append(name)
+        self._lines = kept
 
 
 # -- the recording ----------------------------------------------------------------------
@@ -524,6 +528,8 @@ class TeleopSession:
         """The last AdvanceTo, to the final tick itself (as run_scenario's to its
         duration)."""
         self._clock_stop()
+        if self.simulator.get_context().get_time() > self.time + 1e-9:
+            return     # interrupted inside a chunk (Ctrl-C): the logs run past the record
         if self.error is None:
             try:
                 self.simulator.AdvanceTo(self.time)
