@@ -13,6 +13,7 @@ tests use).
 """
 from __future__ import annotations
 
+import contextlib
 import re
 import threading
 import time
@@ -53,7 +54,10 @@ class MeshcatBrowser:
         import umsgpack
         from websockets.sync.client import connect
         self._pack, self._unpack = umsgpack.packb, umsgpack.unpackb
-        self._ws = connect(ws_url, open_timeout=open_timeout, max_size=None)
+        # (a context manager, as websockets >= 17.1 wants; closed by close())
+        self._stack = contextlib.ExitStack()
+        self._ws = self._stack.enter_context(
+            connect(ws_url, open_timeout=open_timeout, max_size=None))
         self._lock = threading.Lock()
         self._controls: dict[str, dict] = {}    # insertion order = the panel's order
         self.messages = 0
@@ -127,7 +131,7 @@ class MeshcatBrowser:
 
     def close(self) -> None:
         try:
-            self._ws.close()
+            self._stack.close()
         except Exception:
             pass
         self._thread.join(timeout=5)
