@@ -27,7 +27,8 @@ from seiko_drake.timeline import CommandTimeline, body_indices_for
 
 __all__ = ["StepTimer", "BuiltScenario", "build_scenario", "graphviz"]
 
-_TIMELINE_COMMANDS = ("velocity_command", "contact_desired", "push_mode", "push_force_rate")
+_TIMELINE_COMMANDS = ("velocity_command", "contact_desired", "pose_command",
+                      "pose_command_active", "push_mode", "push_force_rate")
 
 
 class StepTimer:
@@ -93,9 +94,16 @@ class _Loggers:
 def _add_timeline(builder, scenario: Scenario, station: TalosStation, st):
     if not scenario.timeline:
         return None
+    model = None
+    X_WM = None
+    if scenario.pipeline.enabled:
+        from seiko_drake.model import WholeBodyModel
+        model = WholeBodyModel(station.robot)
+        X_WM = station.model_world_in_scene(model)
     timeline = builder.AddSystem(CommandTimeline(
         scenario.timeline, body_indices=body_indices_for(scenario.timeline, station.plant),
-        layout=EffectorLayout.from_robot(station.robot)))
+        layout=EffectorLayout.from_robot(station.robot), model=model, X_WM=X_WM,
+        dt=scenario.pipeline.period_s))
     timeline.set_name("timeline")
     if timeline.has_external_pushes:
         builder.Connect(timeline.get_output_port_applied_spatial_force(),
@@ -125,6 +133,11 @@ def _add_pipeline(builder, scenario: Scenario, station: TalosStation, st, timeli
             builder.Connect(timeline.GetOutputPort(name), rt.GetInputPort(name))
             log(name, timeline.GetOutputPort(name))
         builder.Connect(rt.get_output_port_lambda_d(), timeline.get_input_port_lambda_d())
+        builder.Connect(rt.get_output_port_q_d(), timeline.get_input_port_q_d())
+        builder.Connect(rt.get_output_port_contact_state(),
+                        timeline.get_input_port_contact_state())
+        builder.Connect(pipeline.wrench_filter.get_output_port_lambda_filtered(),
+                        timeline.get_input_port_lambda_measured())
     for name in ("q_d", "lambda_d", "tau_d", "contact_state"):
         log(name, rt.GetOutputPort(name))
     log("retargeting_diagnostics", rt.GetOutputPort("diagnostics"))

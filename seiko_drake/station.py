@@ -22,6 +22,7 @@ from pydrake.geometry import (
     AddCompliantHydroelasticProperties, Box, MeshcatVisualizer, MeshcatVisualizerParams,
     ProximityProperties, Role, Sphere,
 )
+from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import (
     AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig,
@@ -273,6 +274,15 @@ class TalosStation:
         X_WB = RigidTransform(R_WB, -R_WB.multiply(p_mid_B))
         plant.SetDefaultFloatingBaseBodyPose(base, X_WB)
         self.X_WB_default = X_WB
+
+    def model_world_in_scene(self, model) -> np.ndarray:
+        """X_WM (4x4): the pose in the scene world W (the props' frame) of the world M of
+        a WholeBodyModel of the robot, whose origin is its first plane contact's frame at
+        the start (WholeBodyModel.default_configuration)."""
+        support = [e.name for e in self.robot.effectors if e.type == "plane"][0]
+        q = model.default_configuration(support)
+        X_MB = RigidTransform(Quaternion(q[0:4] / np.linalg.norm(q[0:4])), q[4:7])
+        return self.X_WB_default.multiply(X_MB.inverse()).GetAsMatrix4()
 
     # -- run-time helpers ---------------------------------------------------------------
     def pending_load_events(self) -> list[tuple[float, object, float]]:

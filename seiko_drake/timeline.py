@@ -9,11 +9,17 @@ A scenario lists time-based events, each a dataclass that YAML names with its ta
       - !PushTo {effector: left_hand, start_s: 6.0, end_s: 20.0, target_n: 75.0}
       - !ExternalPush {body: torso_2_link, start_s: 3.0, duration_s: 0.1, force: [60, 0, 0]}
 
+      - !MoveTo {effector: right_foot, start_s: 3.0, offset: [0.25, 0, 0.05], max_speed: 0.05}
+      - !Contact {effector: right_foot, time_s: 3.0, enable: true, when: {near_target_m: 0.005}}
+
 :class:`CommandTimeline` turns them into the SEIKO Retargeting's command inputs
-(``velocity_command``, ``contact_desired``, ``push_mode``, ``push_force_rate``) and the
-station's ``applied_spatial_force`` input. It is stateless and a pure function of the
-context time (plus, for ``!PushTo``, of the Retargeting's ``lambda_d``), so runs are
-deterministic. Intervals are half open, ``start_s <= t < end_s``.
+(``velocity_command``, ``contact_desired``, ``pose_command``, ``pose_command_active``,
+``push_mode``, ``push_force_rate``) and the station's ``applied_spatial_force`` input.
+Time-based events are a pure function of the context time (plus, for ``!PushTo``, of the
+Retargeting's ``lambda_d``); the state-sequenced ones (``!MoveTo``, ``!Contact`` with
+``when``) latch their start poses and trigger times in a discrete state updated from
+q_d, the contact state and the measured wrenches, so runs stay deterministic
+(docs/scenarios.md). Intervals are half open, ``start_s <= t < end_s``.
 """
 
 import dataclasses
@@ -28,6 +34,11 @@ from pydrake.systems.framework import LeafSystem
 
 from seiko_drake.errors import ConfigError
 from seiko_drake.layout import EffectorLayout, default_layout
+from seiko_drake.sequencing import (
+    MOVE_STATE_SIZE, finite_or_none, move_duration, move_pose_at, move_target,
+    pack_move_state, pose_to_vector, settle_step, unpack_move_state,
+)
+from seiko_drake.timing import PERIOD_S
 
 # Times are compared with this tolerance so that an event at t = 2.0 is seen by the
 # 500 Hz update at k * 0.002 = 2.0 even when the latter is computed as 1.9999999999.
@@ -46,13 +57,50 @@ class Velocity:
 
 
 @dataclasses.dataclass
+class When:
+    """Conditions on the robot's state that a ``!Contact`` waits for (all given ones must
+    hold; docs/scenarios.md#state-sequenced-events):
+
+    - ``near_target_m``: the effector (in q_d) is within this distance of the target of
+      its latest latched ``!MoveTo``;
+    - ``normal_force_n``: its measured normal force (the wrench filter's lambda_filtered,
+      from the sensors) is at least this."""
+    near_target_m: typing.Optional[float] = None
+    normal_force_n: typing.Optional[float] = None
+
+
+@dataclasses.dataclass
 class Contact:
     """From ``time_s`` on, requests that the effector be an enabled contact (``enable:
     true``) or free (``false``); the request holds until the effector's next Contact
-    event. Before an effector's first Contact event there is no request (-1)."""
+    event. Before an effector's first Contact event there is no request (-1). With
+    ``when``, the request takes effect at the first tick at or after ``time_s`` where
+    the conditions hold (then it is latched)."""
     effector: str = "left_hand"
     time_s: float = 0.0
     enable: bool = True
+    when: typing.Optional[When] = None
+
+
+@dataclasses.dataclass
+class MoveTo:
+    """Moves a free effector to a target pose and holds it there (docs/scenarios.md).
+
+    Starts at the first tick at or after ``start_s`` where the effector is free (a
+    contact being removed starts it once released), from its pose in q_d; the pose
+    command then moves on a straight line at ``max_speed`` (m/s) and
+    ``max_angular_speed`` (rad/s) to the target and holds it until the effector's next
+    MoveTo starts or its next Contact event takes effect. Exactly one of ``pose`` /
+    ``offset`` ([x y z] or [x y z roll pitch yaw], m and rad); ``frame``: ``world`` (the
+    scene world of the props; ``offset`` along its axes) or ``current`` (relative to the
+    effector's frame at the start)."""
+    effector: str = "right_foot"
+    start_s: float = 0.0
+    pose: typing.List[float] = dataclasses.field(default_factory=list)
+    offset: typing.List[float] = dataclasses.field(default_factory=list)
+    frame: str = "world"
+    max_speed: float = 0.05
+    max_angular_speed: float = 0.3
 
 
 @dataclasses.dataclass
@@ -91,10 +139,10 @@ class ExternalPush:
     point: typing.List[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
 
 
-TimelineEvent = typing.Union[Velocity, Contact, Push, PushTo, ExternalPush]
-EVENT_TYPES = (Velocity, Contact, Push, PushTo, ExternalPush)
+TimelineEvent = typing.Union[Velocity, Contact, MoveTo, Push, PushTo, ExternalPush]
+EVENT_TYPES = (Velocity, Contact, MoveTo, Push, PushTo, ExternalPush)
 #: Events that drive the SEIKO Retargeting (they need ``pipeline.enabled: true``).
-PIPELINE_EVENT_TYPES = (Velocity, Contact, Push, PushTo)
+PIPELINE_EVENT_TYPES = (Velocity, Contact, MoveTo, Push, PushTo)
 
 
 def _finite(x) -> bool:
@@ -131,6 +179,9 @@ def validate_timeline(events, *, where: str = "timeline",
         elif isinstance(ev, Contact):
             if not isinstance(ev.enable, bool):
                 fail("enable", "must be true or false", ev.enable)
+            _validate_when(tag, ev, events[:i] + events[i + 1:])
+        elif isinstance(ev, MoveTo):
+            _validate_move(tag, ev)
         elif isinstance(ev, Push):
             if not _finite(ev.force_rate_n_per_s):
                 fail("force_rate_n_per_s", "must be a finite number", ev.force_rate_n_per_s)
@@ -148,15 +199,49 @@ def validate_timeline(events, *, where: str = "timeline",
                 fail("duration_s", "must be > 0", ev.duration_s)
             for field in ("force", "torque", "point"):
                 _vector(tag, field, getattr(ev, field), 3)
-    # Two Contact events of one effector at the same instant would be ambiguous.
+    # Two (unconditional) Contact events of one effector at the same instant would be
+    # ambiguous; a conditional one takes effect when its conditions hold.
     seen: dict[tuple, int] = {}
     for i, ev in enumerate(events):
-        if isinstance(ev, Contact):
+        if isinstance(ev, Contact) and ev.when is None:
             key = (ev.effector, float(ev.time_s))
             if key in seen:
                 raise ConfigError(f"{where}[{i}] (!Contact).time_s: {ev.effector} already has a "
                                   f"Contact event at t = {ev.time_s} ({where}[{seen[key]}])")
             seen[key] = i
+
+
+def _validate_when(tag, ev, others) -> None:
+    w = ev.when
+    if w is None:
+        return
+    for field in ("near_target_m", "normal_force_n"):
+        v = getattr(w, field)
+        if not (finite_or_none(v) and (v is None or v >= 0)):
+            raise ConfigError(f"{tag}.when.{field} must be a finite number >= 0, got {v!r}")
+    if w.near_target_m is None and w.normal_force_n is None:
+        raise ConfigError(f"{tag}.when needs near_target_m and/or normal_force_n")
+    if w.near_target_m is not None and not any(
+            isinstance(e, MoveTo) and e.effector == ev.effector
+            and e.start_s <= ev.time_s + _EPS for e in others):
+        raise ConfigError(f"{tag}.when.near_target_m: {ev.effector} has no !MoveTo "
+                          f"starting at or before time_s = {ev.time_s}")
+
+
+def _validate_move(tag, ev) -> None:
+    if bool(ev.pose) == bool(ev.offset):
+        raise ConfigError(f"{tag}: give exactly one of pose and offset")
+    field = "pose" if ev.pose else "offset"
+    v = getattr(ev, field)
+    if not (len(v) in (3, 6) and all(_finite(x) for x in v)):
+        raise ConfigError(f"{tag}.{field} must be [x, y, z] or [x, y, z, roll, pitch, "
+                          f"yaw] (finite), got {v!r}")
+    if ev.frame not in ("world", "current"):
+        raise ConfigError(f"{tag}.frame must be 'world' or 'current', got {ev.frame!r}")
+    for field in ("max_speed", "max_angular_speed"):
+        v = getattr(ev, field)
+        if not (_finite(v) and v > 0):
+            raise ConfigError(f"{tag}.{field} must be > 0, got {v!r}")
 
 
 def _vector(tag, field, v, size):
@@ -170,6 +255,8 @@ def timeline_end(events) -> float:
     for ev in events:
         if isinstance(ev, Contact):
             t = max(t, ev.time_s)
+        elif isinstance(ev, MoveTo):   # its end depends on the robot's state
+            t = max(t, ev.start_s)
         elif isinstance(ev, ExternalPush):
             t = max(t, ev.start_s + ev.duration_s)
         else:
@@ -182,16 +269,21 @@ def _active(t, start, end) -> bool:
 
 
 class CommandTimeline(LeafSystem):
-    """The scripted operator of a scenario (stateless, time-based).
+    """The scripted operator of a scenario.
 
     .. pydrake_system::
 
         name: CommandTimeline
         input_ports:
         - lambda_d (only read while a !PushTo event is active)
+        - q_d (with a model only; read by !MoveTo and when.near_target_m)
+        - contact_state (a !MoveTo waits for its effector to be free)
+        - lambda_measured (read by when.normal_force_n)
         output_ports:
         - velocity_command
         - contact_desired
+        - pose_command
+        - pose_command_active
         - push_mode
         - push_force_rate
         - applied_spatial_force
@@ -199,14 +291,24 @@ class CommandTimeline(LeafSystem):
     Outputs, ne effectors in the order of the layout (the robot's effectors):
     ``velocity_command`` (6 ne, per effector [w; v] world, summed over active Velocity
     events), ``contact_desired`` (ne: 1 enable, 0 disable, -1 no request),
-    ``push_mode`` (ne: 1 while a Push or PushTo event is active), ``push_force_rate`` (ne,
-    N/s), ``applied_spatial_force`` (list of ExternallyAppliedSpatialForce; empty outside
+    ``pose_command`` (7 ne: [qw qx qy qz x y z] in the Retargeting model's world) and
+    ``pose_command_active`` (ne) of the active !MoveTo events, ``push_mode`` (ne: 1
+    while a Push or PushTo event is active), ``push_force_rate`` (ne, N/s),
+    ``applied_spatial_force`` (list of ExternallyAppliedSpatialForce; empty outside
     ExternalPush intervals). ``body_indices`` maps each ExternalPush body name to its
     BodyIndex in the plant (built by :func:`body_indices_for`).
+
+    Time-based events make the outputs a function of time alone. The state-sequenced
+    ones (!MoveTo, !Contact with ``when``; seiko_drake.sequencing) need ``model`` (a
+    WholeBodyModel of the robot) and ``X_WM`` (4x4 pose of the model's world in the
+    scene world, identity by default): their start poses and trigger times are latched
+    in a discrete state updated every ``dt`` from the inputs, so the outputs are a
+    deterministic function of time and that state (one tick behind the inputs).
     """
 
     def __init__(self, events, *, body_indices: dict | None = None,
-                 layout: EffectorLayout | None = None):
+                 layout: EffectorLayout | None = None, model=None, X_WM=None,
+                 dt: float = PERIOD_S):
         super().__init__()
         self.layout = lay = default_layout() if layout is None else layout
         ne = lay.count
@@ -216,6 +318,8 @@ class CommandTimeline(LeafSystem):
         self._velocity = [e for e in events if isinstance(e, Velocity)]
         self._contact = sorted([e for e in events if isinstance(e, Contact)],
                                key=lambda e: e.time_s)
+        self._conditional = [e for e in self._contact if e.when is not None]
+        self._move = [e for e in events if isinstance(e, MoveTo)]
         self._push = [e for e in events if isinstance(e, Push)]
         self._push_to = [e for e in events if isinstance(e, PushTo)]
         self._external = [e for e in events if isinstance(e, ExternalPush)]
@@ -225,13 +329,22 @@ class CommandTimeline(LeafSystem):
                 raise ConfigError(f"timeline[{i}] (!ExternalPush).body: no body index for "
                                   f"{e.body!r}")
         self._body_index = body_indices
-
-        self._lambda_port = self.DeclareVectorInputPort("lambda_d", lay.wrench_size)
+        self._model = model
+        self._dt = float(dt)
+        self._X_WM = np.eye(4) if X_WM is None else np.asarray(X_WM, dtype=float)
+        self._declare_inputs(lay)
+        self._declare_state(dt)
         time_only = {self.time_ticket()}
+        sequenced = {self.time_ticket(), self.xd_ticket()}
         self._velocity_port = self.DeclareVectorOutputPort(
             "velocity_command", 6 * ne, self._calc_velocity, prerequisites_of_calc=time_only)
         self._contact_port = self.DeclareVectorOutputPort(
-            "contact_desired", ne, self._calc_contact, prerequisites_of_calc=time_only)
+            "contact_desired", ne, self._calc_contact, prerequisites_of_calc=sequenced)
+        self._pose_port = self.DeclareVectorOutputPort(
+            "pose_command", 7 * ne, self._calc_pose, prerequisites_of_calc=sequenced)
+        self._pose_active_port = self.DeclareVectorOutputPort(
+            "pose_command_active", ne, self._calc_pose_active,
+            prerequisites_of_calc=sequenced)
         self._push_mode_port = self.DeclareVectorOutputPort(
             "push_mode", ne, self._calc_push_mode, prerequisites_of_calc=time_only)
         self._push_rate_port = self.DeclareVectorOutputPort(
@@ -242,15 +355,53 @@ class CommandTimeline(LeafSystem):
             lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
             self._calc_applied_force, prerequisites_of_calc=time_only)
 
+    def _declare_inputs(self, lay: EffectorLayout) -> None:
+        self._lambda_port = self.DeclareVectorInputPort("lambda_d", lay.wrench_size)
+        self._qd_port = None if self._model is None else \
+            self.DeclareVectorInputPort("q_d", self._model.nq)
+        self._cs_port = self.DeclareVectorInputPort("contact_state", 3 * lay.count)
+        self._measured_port = self.DeclareVectorInputPort("lambda_measured", lay.wrench_size)
+
+    def _declare_state(self, dt: float) -> None:
+        """Per !MoveTo: [t_latch, R0, p0] (t_latch -1: not started); per conditional
+        !Contact: its trigger time (-1: not yet)."""
+        n_move, n_cond = len(self._move), len(self._conditional)
+        self._state_index = None
+        self._x0 = np.full(MOVE_STATE_SIZE * n_move + n_cond, -1.0)
+        if not (n_move or n_cond):
+            return
+        if self._model is None:
+            raise ConfigError("CommandTimeline: !MoveTo and conditional !Contact events "
+                              "need the robot's model (model=WholeBodyModel(robot))")
+        self._state_index = self.DeclareDiscreteState(self._x0)
+        self.DeclarePeriodicDiscreteUpdateEvent(dt, 0.0, self._update)
+
     # -- typed port getters (the rule: seiko_drake.systems) ------------------------------
     def get_input_port_lambda_d(self):
         return self._lambda_port
+
+    def get_input_port_q_d(self):
+        if self._qd_port is None:
+            raise ConfigError("CommandTimeline: the q_d input exists with a model only")
+        return self._qd_port
+
+    def get_input_port_contact_state(self):
+        return self._cs_port
+
+    def get_input_port_lambda_measured(self):
+        return self._measured_port
 
     def get_output_port_velocity_command(self):
         return self._velocity_port
 
     def get_output_port_contact_desired(self):
         return self._contact_port
+
+    def get_output_port_pose_command(self):
+        return self._pose_port
+
+    def get_output_port_pose_command_active(self):
+        return self._pose_active_port
 
     def get_output_port_push_mode(self):
         return self._push_mode_port
@@ -261,7 +412,7 @@ class CommandTimeline(LeafSystem):
     def get_output_port_applied_spatial_force(self):
         return self._force_port
 
-    # -- plain functions of time (also used by tests and plots) --------------------------
+    # -- plain functions of time (and the sequencing state; also used by tests) ----------
     @property
     def events(self) -> list:
         return list(self._events)
@@ -274,6 +425,16 @@ class CommandTimeline(LeafSystem):
     def has_external_pushes(self) -> bool:
         return bool(self._external)
 
+    @property
+    def is_sequenced(self) -> bool:
+        """Has !MoveTo or conditional !Contact events (a discrete state)."""
+        return self._state_index is not None
+
+    @property
+    def needs_measured_wrenches(self) -> bool:
+        return any(e.when is not None and e.when.normal_force_n is not None
+                   for e in self._conditional)
+
     def velocity_at(self, t: float) -> np.ndarray:
         lay = self.layout
         v = np.zeros((lay.count, 6))
@@ -282,12 +443,58 @@ class CommandTimeline(LeafSystem):
                 v[lay.index(e.effector)] += np.asarray(e.twist, dtype=float)
         return v.reshape(6 * lay.count)
 
-    def contact_desired_at(self, t: float) -> np.ndarray:
+    def _contact_times(self, x) -> list:
+        """(effective time, event) of the Contact events that have one (time_s, or the
+        trigger time of a conditional one), sorted by that time."""
+        x = self._x0 if x is None else x
+        base = MOVE_STATE_SIZE * len(self._move)
+        fired = {id(e): float(x[base + j]) for j, e in enumerate(self._conditional)}
+        out = []
+        for e in self._contact:
+            t_e = fired.get(id(e), e.time_s)
+            if t_e >= 0.0:
+                out.append((t_e, e))
+        return sorted(out, key=lambda te: te[0])
+
+    def contact_desired_at(self, t: float, x=None) -> np.ndarray:
+        """``x``: the sequencing state (default: the initial one, nothing latched)."""
         out = np.full(self.layout.count, -1.0)
-        for e in self._contact:   # sorted by time: the latest one that started wins
-            if t >= e.time_s - _EPS:
+        for t_e, e in self._contact_times(x):   # the latest one that started wins
+            if t >= t_e - _EPS:
                 out[self.layout.index(e.effector)] = 1.0 if e.enable else 0.0
         return out
+
+    def _latched_moves(self, x) -> dict:
+        """effector -> (event, t_latch, X_0, X_1, settling offset, index) of its latest
+        latched MoveTo."""
+        out: dict = {}
+        for i, e in enumerate(self._move):
+            t_latch, X_0, off = unpack_move_state(
+                x[MOVE_STATE_SIZE * i:MOVE_STATE_SIZE * (i + 1)])
+            if t_latch >= 0.0 and (e.effector not in out or t_latch >= out[e.effector][1]):
+                out[e.effector] = (e, t_latch, X_0, move_target(e, X_0, self._X_WM), off, i)
+        return out
+
+    def pose_command_at(self, t: float, x=None) -> tuple[np.ndarray, np.ndarray]:
+        """(pose_command (7 ne), pose_command_active (ne)) at time t and state x."""
+        x = self._x0 if x is None else x
+        ne = self.layout.count
+        poses, active = np.tile([1.0, 0, 0, 0, 0, 0, 0], (ne, 1)), np.zeros(ne)
+        contacts = self._contact_times(x)
+        for name, (e, t_latch, X_0, X_1, off, _) in self._latched_moves(x).items():
+            if any(c.effector == name and t_latch + _EPS < t_e <= t + _EPS
+                   for t_e, c in contacts):
+                continue   # ended by the effector's next Contact event
+            k = self.layout.index(name)
+            X = move_pose_at(e, t, t_latch, X_0, X_1)
+            X[:3, 3] += off
+            poses[k] = pose_to_vector(X)
+            active[k] = 1.0
+        return poses.reshape(7 * ne), active
+
+    def move_targets(self, x) -> dict:
+        """effector -> target pose (4x4, model world) of its latest latched MoveTo."""
+        return {k: v[3] for k, v in self._latched_moves(x).items()}
 
     def push_mode_at(self, t: float) -> np.ndarray:
         out = np.zeros(self.layout.count)
@@ -324,12 +531,85 @@ class CommandTimeline(LeafSystem):
                 forces.append(f)
         return forces
 
+    # -- the sequencing update ------------------------------------------------------------
+    def _update(self, ctx, discrete_state):
+        t = ctx.get_time()
+        x = ctx.get_discrete_state(self._state_index).get_value().copy()
+        assert self._qd_port is not None
+        if not self._qd_port.HasValue(ctx):
+            raise ConfigError("CommandTimeline: !MoveTo / conditional !Contact events need "
+                              "the q_d input connected")
+        q = self._qd_port.Eval(ctx)
+        cs = self._cs_port.Eval(ctx) if self._cs_port.HasValue(ctx) \
+            else np.zeros(3 * self.layout.count)
+        m = self._model
+        self._settle(x, q, t)
+        for i, e in enumerate(self._move):
+            sl = slice(MOVE_STATE_SIZE * i, MOVE_STATE_SIZE * (i + 1))
+            if x[sl.start] < 0.0 and t >= e.start_s - _EPS \
+                    and cs[self.layout.index(e.effector)] < 0.5:
+                R, p = m.effector_pose(e.effector, q)
+                X_0 = np.eye(4)
+                X_0[:3, :3], X_0[:3, 3] = R, p
+                x[sl] = pack_move_state(t, X_0)
+        base = MOVE_STATE_SIZE * len(self._move)
+        for j, e in enumerate(self._conditional):
+            if x[base + j] < 0.0 and t >= e.time_s - _EPS and self._holds(ctx, e, x, q):
+                x[base + j] = t
+        discrete_state.set_value(self._state_index, x)
+
+    def _settle(self, x, q, t: float) -> None:
+        """The settling integral of every active MoveTo whose line has ended."""
+        _, active = self.pose_command_at(t, x)
+        for name, (e, t_latch, X_0, X_1, off, i) in self._latched_moves(x).items():
+            if not active[self.layout.index(name)] \
+                    or t < t_latch + move_duration(e, X_0, X_1) - _EPS:
+                continue
+            _, p = self._model.effector_pose(name, q)
+            sl = slice(MOVE_STATE_SIZE * i + 13, MOVE_STATE_SIZE * (i + 1))
+            x[sl] = settle_step(off, X_1[:3, 3] - p, self._dt)
+
+    def _holds(self, ctx, e: Contact, x, q) -> bool:
+        w = e.when
+        assert w is not None
+        if w.near_target_m is not None:
+            target = self.move_targets(x).get(e.effector)
+            if target is None:
+                return False
+            _, p = self._model.effector_pose(e.effector, q)
+            if np.linalg.norm(p - target[:3, 3]) > w.near_target_m:
+                return False
+        if w.normal_force_n is not None:
+            if not self._measured_port.HasValue(ctx):
+                raise ConfigError("CommandTimeline: when.normal_force_n needs the "
+                                  "lambda_measured input connected")
+            lam = self._measured_port.Eval(ctx)
+            if lam[self.layout.slot(e.effector).normal] < w.normal_force_n:
+                return False
+        return True
+
+    def sequencing_state(self, context) -> np.ndarray:
+        """The latched start poses and trigger times in a context of this system."""
+        if self._state_index is None:
+            return self._x0.copy()
+        return context.get_discrete_state(self._state_index).get_value().copy()
+
     # -- output calculations --------------------------------------------------------------
+    def _xs(self, ctx):
+        return None if self._state_index is None else \
+            ctx.get_discrete_state(self._state_index).get_value()
+
     def _calc_velocity(self, ctx, out):
         out.SetFromVector(self.velocity_at(ctx.get_time()))
 
     def _calc_contact(self, ctx, out):
-        out.SetFromVector(self.contact_desired_at(ctx.get_time()))
+        out.SetFromVector(self.contact_desired_at(ctx.get_time(), self._xs(ctx)))
+
+    def _calc_pose(self, ctx, out):
+        out.SetFromVector(self.pose_command_at(ctx.get_time(), self._xs(ctx))[0])
+
+    def _calc_pose_active(self, ctx, out):
+        out.SetFromVector(self.pose_command_at(ctx.get_time(), self._xs(ctx))[1])
 
     def _calc_push_mode(self, ctx, out):
         out.SetFromVector(self.push_mode_at(ctx.get_time()))
@@ -360,6 +640,6 @@ def body_indices_for(events, plant) -> dict:
     return out
 
 
-__all__ = ["Velocity", "Contact", "Push", "PushTo", "ExternalPush", "TimelineEvent",
-           "EVENT_TYPES", "PIPELINE_EVENT_TYPES", "CommandTimeline", "validate_timeline",
-           "timeline_end", "body_indices_for"]
+__all__ = ["Velocity", "Contact", "When", "MoveTo", "Push", "PushTo", "ExternalPush",
+           "TimelineEvent", "EVENT_TYPES", "PIPELINE_EVENT_TYPES", "CommandTimeline",
+           "validate_timeline", "timeline_end", "body_indices_for"]

@@ -17,6 +17,7 @@ from seiko_drake.systems.controller import SeikoController
 from seiko_drake.systems.read_model import ReadModel
 from seiko_drake.systems.retargeting import SeikoRetargeting
 from seiko_drake.systems.wrench_filter import ComplementaryWrenchFilter
+from seiko_drake.model import WholeBodyModel
 from seiko_drake.timeline import CommandTimeline
 
 _BUILDERS = {
@@ -25,7 +26,7 @@ _BUILDERS = {
     "ReadModel": ReadModel,
     "ComplementaryWrenchFilter": ComplementaryWrenchFilter,
     "EffectorAdmittance": EffectorAdmittance,
-    "CommandTimeline": lambda: CommandTimeline([]),
+    "CommandTimeline": lambda: CommandTimeline([], model=WholeBodyModel()),
     "TalosSensors": None,   # built by the station (it needs the plant)
     "SeikoViews": None,     # built on the station, with the pipeline's inputs
 }

@@ -244,7 +244,7 @@ def test_bad_tag_lists_the_allowed_tags_by_name(tmp_path):
         load_scenario(p)
     msg = str(e.value)
     assert msg == (f"{p}: timeline[0]: unknown tag !Velcity (did you mean !Velocity?); "
-                   "allowed: !Velocity, !Contact, !Push, !PushTo, !ExternalPush")
+                   "allowed: !Velocity, !Contact, !MoveTo, !Push, !PushTo, !ExternalPush")
     p.write_text("station: {props: [!Door {}]}\n")
     with pytest.raises(ConfigError) as e:
         load_scenario(p)
