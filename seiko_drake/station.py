@@ -34,7 +34,12 @@ from seiko_drake.errors import ConfigError
 from seiko_drake.robot import RobotDescription, load_robot_description
 from seiko_drake.sensors import SensorConfig, TalosSensors
 from seiko_drake.urdf_adapter import add_robot_to_plant
-from seiko_drake.world import Handrail, SideWall, Slope, Stairs, Table, Wall, add_world
+from seiko_drake.world import (
+    Handrail, SideWall, Slope, Stairs, Table, Wall, add_world, surface_under,
+)
+
+#: A sole corner this far (m) above or below the surface it starts on is "on" it.
+_START_TOLERANCE_M = 1e-3
 
 PropConfig = typing.Union[Wall, SideWall, Stairs, Slope, Table, Handrail]
 
@@ -77,6 +82,10 @@ class StationConfig:
     props: typing.List[PropConfig] = dataclasses.field(default_factory=list)
     model_errors: ModelErrors = dataclasses.field(default_factory=ModelErrors)
     sensors: SensorConfig = dataclasses.field(default_factory=SensorConfig)
+    # False: the soles start on the ground (z = 0) and a prop above the ground under a
+    # sole is an error; True: the robot is raised so that its soles stand on the (flat,
+    # common) surface under them, e.g. a stairs' step or a table top.
+    start_on_props: bool = False
 
     def validate(self, robot: RobotDescription) -> None:
         if not (math.isfinite(self.time_step) and 0 < self.time_step <= 0.01):
@@ -272,8 +281,43 @@ class TalosStation:
         R_WB = X_BS[0].rotation().inverse()
         p_mid_B = sum(X.translation() for X in X_BS) / len(X_BS)
         X_WB = RigidTransform(R_WB, -R_WB.multiply(p_mid_B))
+        h = self._start_height([X_WB.multiply(X) for X in X_BS])
+        X_WB = RigidTransform(R_WB, X_WB.translation() + [0.0, 0.0, h])
         plant.SetDefaultFloatingBaseBodyPose(base, X_WB)
         self.X_WB_default = X_WB
+
+    def _start_height(self, X_WS: list) -> float:
+        """The height the soles start at (0 on the ground; with ``start_on_props`` the
+        flat surface under them). ConfigError for a sole inside a prop, or (settling) a
+        sole over a slope or an edge, or soles over surfaces of different heights."""
+        soles = [e.name for e in self.robot.effectors if e.type == "plane"]
+        hx, hy = np.asarray(self.robot.contact.sole_size[:2], dtype=float) / 2
+        heights = []
+        for name, X in zip(soles, X_WS):
+            under = [surface_under(self.config.props, *X.multiply([cx, cy, 0.0])[:2])
+                     for cx in (-hx, hx) for cy in (-hy, hy)]
+            top, what = max(under)
+            low = min(z for z, _ in under)
+            where = f"the {name} sole at the start (x {X.translation()[0]:.3f}, " \
+                    f"y {X.translation()[1]:.3f} m)"
+            if not self.config.start_on_props and top > _START_TOLERANCE_M:
+                raise ConfigError(
+                    f"station.{what}: {where} would be inside it (its top is {top:.3f} m "
+                    "above the ground there); move the prop or set "
+                    "station.start_on_props: true")
+            if top - low > _START_TOLERANCE_M:
+                raise ConfigError(
+                    f"station.start_on_props: {where} is not on a flat surface ({what}: "
+                    f"{low:.3f} to {top:.3f} m under its corners); a start on a slope or "
+                    "a step edge is not supported (the Retargeting's world is the support "
+                    "sole's frame, gravity along its -z)")
+            heights.append((top, what, name))
+        if max(heights)[0] - min(heights)[0] > _START_TOLERANCE_M:
+            raise ConfigError(
+                "station.start_on_props: the soles are over surfaces of different heights "
+                f"({', '.join(f'{n} {z:.3f} m on {w}' for z, w, n in heights)}); a start "
+                "with one foot up needs a start posture, not supported")
+        return float(heights[0][0])
 
     def model_world_in_scene(self, model) -> np.ndarray:
         """X_WM (4x4): the pose in the scene world W (the props' frame) of the world M of

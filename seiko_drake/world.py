@@ -165,3 +165,38 @@ def add_world(plant, props: list, friction: float) -> None:
                                             _rigid_props(friction, shape))
             plant.RegisterVisualGeometry(world, X_WG, shape, f"{name}_{i}_visual",
                                          _PROP_COLOR)
+
+
+def _top_under(shape, X_WG: RigidTransform, x: float, y: float) -> float | None:
+    """Height of the top of a prop's box (a cylinder by its bounding box) above the
+    point (x, y), where a vertical line meets it; None if it misses."""
+    if isinstance(shape, Box):
+        half = np.array([shape.width(), shape.depth(), shape.height()]) / 2
+    else:
+        half = np.array([shape.radius(), shape.radius(), shape.length() / 2])
+    X_GW = X_WG.inverse()
+    o = X_GW.multiply(np.array([x, y, 100.0]))
+    d = X_GW.rotation().multiply(np.array([0.0, 0.0, -1.0]))
+    t_in, t_out = -math.inf, math.inf
+    for i in range(3):                      # slab intersection of the line with the box
+        if abs(d[i]) < 1e-12:
+            if abs(o[i]) > half[i]:
+                return None
+            continue
+        t0, t1 = sorted(((-half[i] - o[i]) / d[i], (half[i] - o[i]) / d[i]))
+        t_in, t_out = max(t_in, t0), min(t_out, t1)
+    if t_in > t_out:
+        return None
+    return 100.0 - t_in
+
+
+def surface_under(props: list, x: float, y: float) -> tuple[float, str]:
+    """(height, what) of the highest surface above (x, y): a prop's top or the ground
+    (0, "ground"); ``what`` names the prop as ``props[i] (Type)``."""
+    best, what = 0.0, "ground"
+    for i, prop in enumerate(props):
+        for _, shape, X_WG in prop_boxes(prop):
+            z = _top_under(shape, X_WG, x, y)
+            if z is not None and z > best:
+                best, what = z, f"props[{i}] ({type(prop).__name__})"
+    return best, what
