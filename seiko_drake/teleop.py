@@ -360,7 +360,8 @@ class TeleopSession:
             idx = body_indices_for(self._external, station.plant)
             return MeshcatOperator(
                 layout=lay, body_index=station.plant.GetBodyByName(self._push_body).index(),
-                external_pushes=self._external, body_indices=idx)
+                external_pushes=self._external, body_indices=idx,
+                nq=station.plant.num_positions())
 
         self.built: BuiltScenario = build_scenario(self.scenario, meshcat=meshcat,
                                                    command_source=make_operator)

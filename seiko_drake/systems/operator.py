@@ -126,9 +126,14 @@ class MeshcatOperator(LeafSystem):
     """
 
     def __init__(self, *, layout: EffectorLayout | None = None, body_index=None,
-                 external_pushes=(), body_indices: dict | None = None):
+                 external_pushes=(), body_indices: dict | None = None,
+                 nq: int | None = None):
+        """``nq``: the size of q_d (default: the default robot's floating base + joints)."""
         super().__init__()
         self.layout = lay = default_layout() if layout is None else layout
+        if nq is None:
+            from seiko_drake.robot import load_robot_description
+            nq = 7 + load_robot_description().n
         self._ne = ne = lay.count
         self._push_body = body_index
         self._external = [e for e in external_pushes]
@@ -142,6 +147,12 @@ class MeshcatOperator(LeafSystem):
         self._state_index = self.DeclareDiscreteState(
             BasicVector(OperatorCommand.idle(ne).pack()))
         self._lambda_port = self.DeclareVectorInputPort("lambda_d", lay.wrench_size)
+        # CommandTimeline's state-sequencing inputs (the live operator sequences by eye:
+        # they are accepted, not read) and its pose outputs (no pose command: the operator
+        # drives twists).
+        self._qd_port = self.DeclareVectorInputPort("q_d", nq)
+        self._cs_port = self.DeclareVectorInputPort("contact_state", 3 * ne)
+        self._measured_port = self.DeclareVectorInputPort("lambda_measured", lay.wrench_size)
         state = {self.xd_ticket()}
         self._velocity_port = self.DeclareVectorOutputPort(
             "velocity_command", 6 * ne,
@@ -151,6 +162,13 @@ class MeshcatOperator(LeafSystem):
             "contact_desired", ne,
             lambda c, o: o.SetFromVector(self.command(c).contact_desired),
             prerequisites_of_calc=state)
+        no_pose = np.tile([1.0, 0, 0, 0, 0, 0, 0], ne)
+        self._pose_port = self.DeclareVectorOutputPort(
+            "pose_command", 7 * ne, lambda c, o: o.SetFromVector(no_pose),
+            prerequisites_of_calc={self.nothing_ticket()})
+        self._pose_active_port = self.DeclareVectorOutputPort(
+            "pose_command_active", ne, lambda c, o: o.SetFromVector(np.zeros(ne)),
+            prerequisites_of_calc={self.nothing_ticket()})
         self._push_mode_port = self.DeclareVectorOutputPort(
             "push_mode", ne, lambda c, o: o.SetFromVector(self.command(c).push_mode),
             prerequisites_of_calc=state)
@@ -166,6 +184,21 @@ class MeshcatOperator(LeafSystem):
     # -- typed port getters (the rule: seiko_drake.systems) ------------------------------
     def get_input_port_lambda_d(self):
         return self._lambda_port
+
+    def get_input_port_q_d(self):
+        return self._qd_port
+
+    def get_input_port_contact_state(self):
+        return self._cs_port
+
+    def get_input_port_lambda_measured(self):
+        return self._measured_port
+
+    def get_output_port_pose_command(self):
+        return self._pose_port
+
+    def get_output_port_pose_command_active(self):
+        return self._pose_active_port
 
     def get_output_port_velocity_command(self):
         return self._velocity_port
