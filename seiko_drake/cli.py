@@ -12,6 +12,10 @@ from pathlib import Path
 
 from seiko_drake.errors import SeikoError
 
+#: Exit codes of ``run`` and ``teleop``: 0 ran to the end standing; 1 the simulation
+#: stopped on an error; 2 a bad scenario or option (nothing simulated); 3 the robot fell.
+EXIT_ERROR, EXIT_CONFIG, EXIT_FELL = 1, 2, 3
+
 
 def _positive_seconds(text: str) -> float:
     """argparse type of --duration: the same rule as a scenario's ``duration_s`` (a finite
@@ -63,6 +67,30 @@ def summary_line(metrics: dict) -> str:
     return ", ".join(parts)
 
 
+def fall_line(metrics: dict) -> str:
+    """The one-line message of a run that fell, e.g. ``wall_push: the robot fell at
+    4.05 s (base drop 0.31 m)`` (the drop: initial minus lowest base height seen)."""
+    at, h0 = metrics.get("fell_at_s"), metrics.get("initial_base_height_m")
+    line = f"{metrics.get('scenario', 'scenario')}: the robot fell"
+    if at is not None:
+        line += f" at {at:.2f} s"
+    if h0 is not None and metrics.get("min_base_height_m") is not None:
+        line += f" (base drop {h0 - metrics['min_base_height_m']:.2f} m)"
+    return line
+
+
+def _exit_code(metrics: dict) -> int:
+    """1 (and its message) if the simulation stopped on an error, else 3 if the robot
+    fell, else 0."""
+    if metrics.get("error"):
+        print(f"seiko-drake: error: the simulation stopped: {metrics['error']}", file=sys.stderr)
+        return EXIT_ERROR
+    if metrics.get("fell"):
+        print(f"seiko-drake: {fall_line(metrics)}", file=sys.stderr)
+        return EXIT_FELL
+    return 0
+
+
 def _load(args):
     from seiko_drake.scenario import load_scenario
     scenario = load_scenario(args.scenario, overrides=args.set, overrides_source="--set")
@@ -100,10 +128,7 @@ def _cmd_run(args) -> int:
         else:
             print("seiko-drake: stdin is not a terminal: not waiting; the Meshcat server "
                   "closes now (use --record DIR for a replay.html)", file=sys.stderr)
-    if metrics.get("error"):
-        print(f"seiko-drake: error: the simulation stopped: {metrics['error']}", file=sys.stderr)
-        return 1
-    return 0
+    return _exit_code(metrics)
 
 
 def _realtime_rate(text: str) -> float:
@@ -132,10 +157,7 @@ def _cmd_teleop(args) -> int:
         out = Path(args.record)
         print(f"wrote {out / 'session.yaml'} (replay: seiko-drake run "
               f"{out / 'session.yaml'}), metrics.json and logs.npz", flush=True)
-    if metrics.get("error"):
-        print(f"seiko-drake: error: the simulation stopped: {metrics['error']}", file=sys.stderr)
-        return 1
-    return 0
+    return _exit_code(metrics)
 
 
 def _cmd_graph(args) -> int:
@@ -242,7 +264,7 @@ def main(argv=None) -> int:
         return args.func(args)
     except SeikoError as e:
         print(f"seiko-drake: error: {e}", file=sys.stderr)
-        return 2
+        return EXIT_CONFIG
     except KeyboardInterrupt:
         print("seiko-drake: interrupted", file=sys.stderr)
         return 130

@@ -169,6 +169,22 @@ def test_cli_reports_bad_scenario(tmp_path):
     assert "nme" in r.stderr and "Traceback" not in r.stderr
 
 
+def test_a_fall_exits_with_code_3_and_one_line(tmp_path):
+    # The stand scenario pushed over: a 600 N backward push on the torso for 0.4 s.
+    push = ("timeline: [!ExternalPush {body: torso_2_link, start_s: 0.1, duration_s: 0.4, "
+            "force: [-600, 0, 0]}]")
+    r = _cli("run", str(ROOT / "diagrams" / "stand.yaml"), "--duration", "1.5", "--quiet",
+             "--set", push, cwd=tmp_path)
+    assert r.returncode == 3, r.stderr
+    line = r.stderr.strip().splitlines()[-1]
+    assert line.startswith("seiko-drake: stand: the robot fell at ") and "base drop" in line
+    assert "Traceback" not in r.stderr
+    from seiko_drake.cli import fall_line
+    assert fall_line({"scenario": "wall_push", "fell": True, "fell_at_s": 4.05,
+                      "initial_base_height_m": 1.0, "min_base_height_m": 0.69}) == (
+        "wall_push: the robot fell at 4.05 s (base drop 0.31 m)")
+
+
 def test_graph_dot(tmp_path):
     out = tmp_path / "g.dot"
     r = _cli("graph", str(ROOT / "diagrams" / "stand.yaml"), "-o", str(out), cwd=tmp_path)
