@@ -34,7 +34,8 @@ LOG_DESCRIPTIONS = {
     "joint_torque": "measured joint torques (n) [N m]",
     "imu_angular_velocity": "gyroscope, IMU frame (3) [rad/s]",
     "imu_orientation": "IMU attitude quaternion w x y z (4)",
-    "wrench_<effector>": "raw F/T [torque; force] at the effector frame, in it (6)",
+    "wrench_<effector>": "F/T as read (station.faults included) [torque; force] at the "
+                         "effector frame, in it (6)",
     "plant_state": "ground truth [q; v] of the plant",
     "effector_position": "ground truth effector positions, station world (4 x 3 = 12)",
     "q_d": "Retargeting desired configuration (nq, Retargeting world = initial left sole)",

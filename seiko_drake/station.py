@@ -31,6 +31,9 @@ from pydrake.multibody.tree import PdControllerGains, SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
 
 from seiko_drake.errors import ConfigError
+from seiko_drake.faults import (
+    SENSOR_FAULTS, SERVO_FAULTS, Fault, SensorFaults, ServoFaults, validate_faults,
+)
 from seiko_drake.robot import RobotDescription, load_robot_description
 from seiko_drake.sensors import SensorConfig, TalosSensors
 from seiko_drake.urdf_adapter import add_robot_to_plant
@@ -86,6 +89,8 @@ class StationConfig:
     # sole is an error; True: the robot is raised so that its soles stand on the (flat,
     # common) surface under them, e.g. a stairs' step or a table top.
     start_on_props: bool = False
+    # Injected sensor and servo faults (seiko_drake.faults, docs/scenarios.md#faults).
+    faults: typing.List[Fault] = dataclasses.field(default_factory=list)
 
     def validate(self, robot: RobotDescription) -> None:
         if not (math.isfinite(self.time_step) and 0 < self.time_step <= 0.01):
@@ -116,6 +121,7 @@ class StationConfig:
                 raise ConfigError(f"model_errors.hand_loads[{i}].at = {load.at!r}: expected "
                                   "'hand' or 'wrist'")
         self.sensors.validate()
+        validate_faults(self.faults, robot.effector_names, robot.joint_names)
 
 
 def _compliant(modulus: float, dissipation: float, margin: float, friction: float,
@@ -195,11 +201,21 @@ class TalosStation:
                         sensors.GetInputPort("body_spatial_velocities"))
         self.sensors = sensors
 
-        builder.ExportInput(plant.get_desired_state_input_port(self.instance), "desired_state")
+        self.servo_faults = self._add_servo_faults(builder)
         builder.ExportInput(plant.get_applied_spatial_force_input_port(),
                             "applied_spatial_force")
-        for i in range(sensors.num_output_ports()):
-            port = sensors.get_output_port(i)
+        self.sensor_faults = None
+        readings = [sensors.get_output_port(i) for i in range(sensors.num_output_ports())]
+        if any(isinstance(f, SENSOR_FAULTS) for f in cfg.faults):
+            # What the controller side reads goes through the injected sensor faults.
+            self.sensor_faults = builder.AddSystem(SensorFaults(
+                [(p.get_name(), p.size()) for p in readings], cfg.faults, robot.joint_names))
+            self.sensor_faults.set_name("sensor_faults")
+            for p in readings:
+                builder.Connect(p, self.sensor_faults.GetInputPort(p.get_name()))
+            readings = [self.sensor_faults.GetOutputPort(p.get_name())
+                        for p in readings]
+        for port in readings:
             builder.ExportOutput(port, port.get_name())
         builder.ExportOutput(plant.get_state_output_port(), "plant_state")
         builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
@@ -213,6 +229,29 @@ class TalosStation:
         self.diagram.set_name("talos_station")
 
     # -- construction helpers ---------------------------------------------------------
+    def _add_servo_faults(self, builder):
+        """Exports ``desired_state``: to the plant, through ServoFaults if the config has
+        servo faults (returns it, else None)."""
+        plant, robot = self.plant, self.robot
+        desired = plant.get_desired_state_input_port(self.instance)
+        if not any(isinstance(f, SERVO_FAULTS) for f in self.config.faults):
+            builder.ExportInput(desired, "desired_state")
+            return None
+        scale = self.config.model_errors.stiffness_scale
+        joints = [plant.GetJointByName(j, self.instance) for j in robot.joint_names]
+        servo = builder.AddSystem(ServoFaults(
+            self.config.faults, joint_names=robot.joint_names,
+            q_index=[j.position_start() for j in joints],
+            v_index=[plant.num_positions() + j.velocity_start() for j in joints],
+            K=scale * np.asarray(robot.K), D=scale * np.asarray(robot.damping),
+            effort=[j.effort for j in robot.joints],
+            num_states=plant.num_positions() + plant.num_velocities()))
+        servo.set_name("servo_faults")
+        builder.ExportInput(servo.get_input_port_desired_state(), "desired_state")
+        builder.Connect(servo.get_output_port_servo_desired_state(), desired)
+        builder.Connect(plant.get_state_output_port(), servo.get_input_port_plant_state())
+        return servo
+
     def _add_contact_geometry(self):
         plant, robot, c = self.plant, self.robot, self.robot.contact
         mu = self.config.model_errors.friction

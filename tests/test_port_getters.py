@@ -31,6 +31,8 @@ _BUILDERS = {
     "MeshcatOperator": lambda: MeshcatOperator(),
     "TalosSensors": None,   # built by the station (it needs the plant)
     "SeikoViews": None,     # built on the station, with the pipeline's inputs
+    "SensorFaults": None,   # built by the station, with sensor faults
+    "ServoFaults": None,    # built by the station, with servo faults
 }
 
 
@@ -42,6 +44,12 @@ def station():
 def _system_and_effectors(name, station):
     if name == "TalosSensors":
         return station.sensors, station.robot.effector_names
+    if name in ("SensorFaults", "ServoFaults"):
+        from seiko_drake.faults import FtDropout, ServoStuck
+        from seiko_drake.station import StationConfig
+        faulty = TalosStation(StationConfig(faults=[FtDropout(), ServoStuck()]))
+        system = faulty.sensor_faults if name == "SensorFaults" else faulty.servo_faults
+        return system, faulty.robot.effector_names
     if name == "SeikoViews":
         from seiko_drake.views import SeikoViews
         hands = {e.name: np.eye(3) for e in station.robot.effectors if e.type == "point"}
