@@ -201,3 +201,37 @@ station:
 def test_bad_faults_are_refused(fault, match):
     with pytest.raises(ConfigError, match=match):
         TalosStation(StationConfig(faults=[fault]))
+
+
+def test_servo_effort_cap_in_the_plant():
+    # The standing left knee carries ~41 N m; capped at 5 % of its 400 N m from 0.2 s.
+    fault = ServoEffortCap(joint="leg_left_4_joint", start_s=0.2, effort_fraction=0.05)
+    station, st, diagram = _station(fault)
+    j = station.robot.joint_names.index("leg_left_4_joint")
+    sim = Simulator(diagram)
+    stc = st.GetMyContextFromRoot(sim.get_mutable_context())
+    tau = {}
+    for k in range(1, 41):
+        sim.AdvanceTo(0.01 * k)
+        tau[k] = abs(float(st.GetOutputPort("joint_torque").Eval(stc)[j]))
+    assert max(tau[k] for k in range(1, 20)) > 30.0
+    # Measured 21.07 N m over 0.21-0.8 s: the plant's implicit PD sees the next step's state.
+    assert max(tau[k] for k in range(21, 41)) < 1.1 * 20.0
+
+
+def test_an_ft_nan_mid_run_stops_the_run_before_it_reaches_the_servos(tmp_path):
+    # Today's behaviour (no health monitor yet): at the next 500 Hz tick a SEIKO system
+    # refuses the non-finite input (here the Retargeting, its admittance_velocity; at
+    # 1.0 s in wall_push the Controller, its lambda_read) and run_scenario stops there.
+    from pathlib import Path
+    from seiko_drake.run import run_scenario
+    s = load_scenario(Path(__file__).resolve().parents[1] / "diagrams" / "wall_push.yaml",
+                      overrides="station: {faults: [!FtNaN {ft_sensor: left_foot, "
+                      "start_s: 0.1}]}")
+    metrics = run_scenario(s, progress=False, duration_s=0.2, record_dir=tmp_path,
+                           replay=False)
+    assert metrics["error"].startswith("InputError at t = 0.102 s")
+    assert "is not finite" in metrics["error"] and not metrics["fell"]
+    logs = np.load(tmp_path / "logs.npz")
+    assert not np.isfinite(logs["wrench_left_foot"][-1]).any()
+    assert np.isfinite(logs["servo_command"]).all()
