@@ -98,9 +98,11 @@ def _experiment(name: str, tmp_path_factory, *, no_controller: bool = False,
         args = ["run", str(ROOT / "diagrams" / f"{name}.yaml"), "--record", str(out / name),
                 "--quiet"] + (["--no-controller"] if no_controller else []) + list(extra)
         r = _cli(*args, cwd=out)
-        assert r.returncode == 0, r.stderr
+        assert r.returncode in (0, 3), r.stderr       # 3: the robot fell
         scenario = load_scenario(ROOT / "diagrams" / f"{name}.yaml")
         _RUNS[key] = (_check_outputs(out / name, name, scenario.duration_s), out / name)
+        # The exit code says whether the robot fell, and only then.
+        assert (r.returncode == 3) == _RUNS[key][0]["fell"], r.stderr
     return _RUNS[key]
 
 
