@@ -268,7 +268,78 @@ def _active(t, start, end) -> bool:
     return start - _EPS <= t < end - _EPS
 
 
-class CommandTimeline(LeafSystem):
+def push_to_rate(target_n: float, normal_n: float, time_constant_s: float,
+                 max_rate_n_per_s: float) -> float:
+    """The normal-force rate of a push toward a target (``!PushTo``, and the live
+    operator's push to a target): clamp((target - lambda_n) / time_constant, +-max_rate)."""
+    rate = (target_n - normal_n) / time_constant_s
+    return float(np.clip(rate, -max_rate_n_per_s, max_rate_n_per_s))
+
+
+def spatial_force(body_index, point, torque, force) -> ExternallyAppliedSpatialForce:
+    """An external force on a plant body: [torque; force] in world at ``point`` (body
+    frame)."""
+    f = ExternallyAppliedSpatialForce()
+    f.body_index = body_index
+    f.p_BoBq_B = np.asarray(point, dtype=float)
+    f.F_Bq_W = SpatialForce(np.asarray(torque, dtype=float), np.asarray(force, dtype=float))
+    return f
+
+
+class CommandSourcePorts:
+    """The typed port getters of a command source, the ports the Retargeting and the
+    station read from the operator: :class:`CommandTimeline` (scripted) and
+    :class:`~seiko_drake.systems.operator.MeshcatOperator` (live) declare the same ports
+    under these attribute names, so either drives the pipeline."""
+    _lambda_port: typing.Any
+    _qd_port: typing.Any
+    _cs_port: typing.Any
+    _measured_port: typing.Any
+    _velocity_port: typing.Any
+    _contact_port: typing.Any
+    _pose_port: typing.Any
+    _pose_active_port: typing.Any
+    _push_mode_port: typing.Any
+    _push_rate_port: typing.Any
+    _force_port: typing.Any
+
+    def get_input_port_lambda_d(self):
+        return self._lambda_port
+
+    def get_input_port_q_d(self):
+        if self._qd_port is None:
+            raise ConfigError(f"{type(self).__name__}: the q_d input exists with a model only")
+        return self._qd_port
+
+    def get_input_port_contact_state(self):
+        return self._cs_port
+
+    def get_input_port_lambda_measured(self):
+        return self._measured_port
+
+    def get_output_port_velocity_command(self):
+        return self._velocity_port
+
+    def get_output_port_contact_desired(self):
+        return self._contact_port
+
+    def get_output_port_pose_command(self):
+        return self._pose_port
+
+    def get_output_port_pose_command_active(self):
+        return self._pose_active_port
+
+    def get_output_port_push_mode(self):
+        return self._push_mode_port
+
+    def get_output_port_push_force_rate(self):
+        return self._push_rate_port
+
+    def get_output_port_applied_spatial_force(self):
+        return self._force_port
+
+
+class CommandTimeline(CommandSourcePorts, LeafSystem):
     """The scripted operator of a scenario.
 
     .. pydrake_system::
@@ -376,42 +447,6 @@ class CommandTimeline(LeafSystem):
         self._state_index = self.DeclareDiscreteState(self._x0)
         self.DeclarePeriodicDiscreteUpdateEvent(dt, 0.0, self._update)
 
-    # -- typed port getters (the rule: seiko_drake.systems) ------------------------------
-    def get_input_port_lambda_d(self):
-        return self._lambda_port
-
-    def get_input_port_q_d(self):
-        if self._qd_port is None:
-            raise ConfigError("CommandTimeline: the q_d input exists with a model only")
-        return self._qd_port
-
-    def get_input_port_contact_state(self):
-        return self._cs_port
-
-    def get_input_port_lambda_measured(self):
-        return self._measured_port
-
-    def get_output_port_velocity_command(self):
-        return self._velocity_port
-
-    def get_output_port_contact_desired(self):
-        return self._contact_port
-
-    def get_output_port_pose_command(self):
-        return self._pose_port
-
-    def get_output_port_pose_command_active(self):
-        return self._pose_active_port
-
-    def get_output_port_push_mode(self):
-        return self._push_mode_port
-
-    def get_output_port_push_force_rate(self):
-        return self._push_rate_port
-
-    def get_output_port_applied_spatial_force(self):
-        return self._force_port
-
     # -- plain functions of time (and the sequencing state; also used by tests) ----------
     @property
     def events(self) -> list:
@@ -514,21 +549,16 @@ class CommandTimeline(LeafSystem):
                     raise ConfigError("CommandTimeline: a !PushTo event needs the lambda_d "
                                       "input connected")
                 slot = self.layout.slot(p.effector)
-                rate = (p.target_n - float(lambda_d[slot.normal])) / p.time_constant_s
-                out[slot.index] += float(np.clip(rate, -p.max_rate_n_per_s,
-                                                 p.max_rate_n_per_s))
+                out[slot.index] += push_to_rate(p.target_n, float(lambda_d[slot.normal]),
+                                                p.time_constant_s, p.max_rate_n_per_s)
         return out
 
     def applied_forces_at(self, t: float) -> list:
         forces = []
         for e in self._external:
             if _active(t, e.start_s, e.start_s + e.duration_s):
-                f = ExternallyAppliedSpatialForce()
-                f.body_index = self._body_index[e.body]
-                f.p_BoBq_B = np.asarray(e.point, dtype=float)
-                f.F_Bq_W = SpatialForce(np.asarray(e.torque, dtype=float),
-                                        np.asarray(e.force, dtype=float))
-                forces.append(f)
+                forces.append(spatial_force(self._body_index[e.body], e.point, e.torque,
+                                            e.force))
         return forces
 
     # -- the sequencing update ------------------------------------------------------------
@@ -642,4 +672,5 @@ def body_indices_for(events, plant) -> dict:
 
 __all__ = ["Velocity", "Contact", "When", "MoveTo", "Push", "PushTo", "ExternalPush",
            "TimelineEvent", "EVENT_TYPES", "PIPELINE_EVENT_TYPES", "CommandTimeline",
+           "CommandSourcePorts", "push_to_rate", "spatial_force",
            "validate_timeline", "timeline_end", "body_indices_for"]

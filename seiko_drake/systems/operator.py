@@ -21,13 +21,14 @@ import dataclasses
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from seiko_drake.errors import ConfigError
 from seiko_drake.layout import EffectorLayout, default_layout
-from seiko_drake.timeline import ExternalPush, _active, validate_timeline
+from seiko_drake.timeline import (
+    CommandSourcePorts, ExternalPush, _active, push_to_rate, spatial_force, validate_timeline,
+)
 
 __all__ = ["OperatorCommand", "MeshcatOperator"]
 
@@ -105,7 +106,7 @@ class OperatorCommand:
                               "must be > 0")
 
 
-class MeshcatOperator(LeafSystem):
+class MeshcatOperator(CommandSourcePorts, LeafSystem):
     """The live operator of a teleop session (outputs = a function of its command state).
 
     .. pydrake_system::
@@ -181,40 +182,6 @@ class MeshcatOperator(LeafSystem):
             self._calc_applied_force,
             prerequisites_of_calc={self.xd_ticket(), self.time_ticket()})
 
-    # -- typed port getters (the rule: seiko_drake.systems) ------------------------------
-    def get_input_port_lambda_d(self):
-        return self._lambda_port
-
-    def get_input_port_q_d(self):
-        return self._qd_port
-
-    def get_input_port_contact_state(self):
-        return self._cs_port
-
-    def get_input_port_lambda_measured(self):
-        return self._measured_port
-
-    def get_output_port_pose_command(self):
-        return self._pose_port
-
-    def get_output_port_pose_command_active(self):
-        return self._pose_active_port
-
-    def get_output_port_velocity_command(self):
-        return self._velocity_port
-
-    def get_output_port_contact_desired(self):
-        return self._contact_port
-
-    def get_output_port_push_mode(self):
-        return self._push_mode_port
-
-    def get_output_port_push_force_rate(self):
-        return self._push_rate_port
-
-    def get_output_port_applied_spatial_force(self):
-        return self._force_port
-
     # -- the command state ---------------------------------------------------------------
     @property
     def has_external_pushes(self) -> bool:
@@ -252,9 +219,8 @@ class MeshcatOperator(LeafSystem):
                 if lambda_d is None:
                     raise ConfigError("MeshcatOperator: a push toward a target needs the "
                                       "lambda_d input connected")
-                rate = (float(cmd.push_target[k]) - float(lambda_d[slot.normal])) / \
-                    cmd.push_time_constant_s
-                out[k] += float(np.clip(rate, -cmd.push_max_rate, cmd.push_max_rate))
+                out[k] += push_to_rate(float(cmd.push_target[k]), float(lambda_d[slot.normal]),
+                                       cmd.push_time_constant_s, cmd.push_max_rate)
             else:
                 out[k] += float(cmd.push_rate[k])
         return out
@@ -279,12 +245,7 @@ class MeshcatOperator(LeafSystem):
                            np.zeros(3)))
         for body, start, end, torque, force, point in pushes:
             if end > start and _active(t, start, end):
-                f = ExternallyAppliedSpatialForce()
-                f.body_index = body
-                f.p_BoBq_B = np.asarray(point, dtype=float)
-                f.F_Bq_W = SpatialForce(np.asarray(torque, dtype=float),
-                                        np.asarray(force, dtype=float))
-                forces.append(f)
+                forces.append(spatial_force(body, point, torque, force))
         return forces
 
     def _calc_applied_force(self, context, out):
