@@ -22,11 +22,16 @@ from seiko_drake import se3
 from seiko_drake.contact_cones import ConeRows, ContactConeParams, contact_rows
 from seiko_drake.layout import EffectorLayout, EffectorSlot
 
-__all__ = ["Contact", "PlaneContact", "PointContact", "make_contacts", "pose_error"]
+__all__ = ["Contact", "PlaneContact", "PointContact", "make_contacts", "pose_error",
+           "pose_row"]
 
-#: Rows of a 6-D spatial quantity [angular; linear].
-ANGULAR = slice(0, 3)
+#: The linear rows of a 6-D spatial quantity [angular; linear].
 LINEAR = slice(3, 6)
+
+
+def pose_row(R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """A pose stored in a state row (12): row-major R (9), then p (3)."""
+    return np.concatenate([np.ravel(R), p])
 
 
 def pose_error(target: np.ndarray, R: np.ndarray, p: np.ndarray) -> np.ndarray:

@@ -30,7 +30,7 @@ import numpy as np
 from seiko_drake import se3
 from seiko_drake import terms as T
 from seiko_drake.contact_cones import ContactConeParams
-from seiko_drake.contacts import make_contacts, pose_error
+from seiko_drake.contacts import make_contacts, pose_error, pose_row
 from seiko_drake.errors import ConfigError, InputError
 from seiko_drake.layout import EffectorLayout
 from seiko_drake.model import WholeBodyModel
@@ -292,7 +292,7 @@ class SeikoControllerCore:
         m.set_configuration(s.q)
         for slot in lay:
             R, p = m.effector_pose(slot.name)
-            s.contact_target[slot.index] = np.concatenate([R.ravel(), p])
+            s.contact_target[slot.index] = pose_row(R, p)
         theta_cmd = inp.q_d[m.q_index] + s.o
         for _ in range(self.config.run_init_iterations):
             self.run_init(s, theta_cmd)
@@ -433,7 +433,7 @@ class SeikoControllerCore:
             if want and not s.enabled[k]:
                 m.set_configuration(s.q)
                 R, p = m.effector_pose(slot.name)
-                s.contact_target[k] = np.concatenate([R.ravel(), p])
+                s.contact_target[k] = pose_row(R, p)
                 s.enabled[k] = True
                 s.lam[slot.wrench] = 0.0
                 switched = True

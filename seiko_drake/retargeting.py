@@ -37,10 +37,10 @@ import numpy as np
 from seiko_drake import se3
 from seiko_drake import terms as T
 from seiko_drake.contact_cones import ContactConeParams
-from seiko_drake.contacts import make_contacts
+from seiko_drake.contacts import make_contacts, pose_row
 from seiko_drake.errors import ConfigError, InputError
 from seiko_drake.filters import (
-    CommandFilterConfig, CommandProcessor, PushForceConfig, PushForceFilter,
+    CommandFilterConfig, CommandProcessor, PushForceConfig, PushForceFilter, pose,
 )
 from seiko_drake.layout import EffectorLayout, default_layout
 from seiko_drake.model import WholeBodyModel
@@ -236,10 +236,6 @@ class RetargetingQpContext:
     u_cols: typing.Any
 
 
-def _pose_row(R, p) -> np.ndarray:
-    return np.concatenate([np.ravel(R), p])
-
-
 class SeikoRetargetingCore:
     """The Retargeting QP (9) and its state machine (docs/algorithm.md#retargeting)."""
 
@@ -314,6 +310,8 @@ class SeikoRetargetingCore:
     def _make_terms(self) -> list:
         """QP (9) as a list of terms; the costs in this order (their sum's order)."""
         c = self.config
+        self._wrench_task = T.WrenchTask(self.base_weights, self.enabled_scale,
+                                         c.disabling_scale, c.push_scale)
         return [
             T.MomentumRegularization(c.momentum_weight),
             T.JointRateRegularization(c.joint_rate_weight),
@@ -321,8 +319,7 @@ class SeikoRetargetingCore:
             T.EffectorPoseTask(self.pose_weights, c.pose_clamp_rad, c.pose_clamp_m,
                                c.hand_orientation_weight),
             T.JointTorqueTask(self.w_tau),
-            T.WrenchTask(self.base_weights, self.enabled_scale, c.disabling_scale,
-                         c.push_scale),
+            self._wrench_task,
             T.BaseEquilibrium(),
             T.FixedContacts(),
             T.JointStepBounds(self.u_max, self.theta_min, self.theta_max),
@@ -359,8 +356,8 @@ class SeikoRetargetingCore:
         command = np.zeros((lay.count, CommandProcessor.state_size))
         for slot in lay:
             R, p = m.effector_pose(slot.name)
-            targets[slot.index] = _pose_row(R, p)
-            command[slot.index] = self.commands.reset(_pose(R, p))
+            targets[slot.index] = pose_row(R, p)
+            command[slot.index] = self.commands.reset(pose(R, p))
         push_filter = np.array([self.push_filter.reset(0.0) for _ in lay])
         return RetargetingState(
             q=q, u=np.zeros(self.nv), lam=lam, w=np.zeros(self.m), tau=sol.tau.copy(),
@@ -378,7 +375,7 @@ class SeikoRetargetingCore:
     # ---- helpers ----------------------------------------------------------------------
     def wrench_weights(self, s: RetargetingState, k: int) -> np.ndarray:
         """The weights of contact k's wrench cost (9e) in its current mode."""
-        return self.terms[5].weights(s, k)
+        return self._wrench_task.weights(s, k)
 
     def contact_target_pose(self, s: RetargetingState, k: int):
         t = s.contact_target[k]
@@ -441,7 +438,7 @@ class SeikoRetargetingCore:
                 # orientation term instead of the last command target.
                 R, p = m.effector_pose(slot.name)
                 s.enabled[k], s.disabling[k], s.pushing[k], s.f_min[k] = True, False, False, 0.0
-                s.contact_target[k] = _pose_row(R, p)
+                s.contact_target[k] = pose_row(R, p)
                 s.lam[sl] = 0.0
             elif want == 1.0 and s.disabling[k]:
                 # An enable request during a removal cancels the removal; the contact
@@ -473,7 +470,7 @@ class SeikoRetargetingCore:
                     s.stall_time[k] = 0.0
                     removed.append(slot.name)
                     R, p = self.model.effector_pose(slot.name)
-                    s.command[k] = self.commands.reset(_pose(R, p))
+                    s.command[k] = self.commands.reset(pose(R, p))
             elif s.f_min[k] < self.nominal_f_min[k] and fn > s.f_min[k] + 0.01:
                 s.f_min[k] = min(fn - 0.01, self.nominal_f_min[k])
         return removed
@@ -487,10 +484,10 @@ class SeikoRetargetingCore:
         for k in range(self.layout.count):
             if s.enabled[k]:
                 R_t, p_t = self.contact_target_pose(s, k)
-                targets[k] = _pose(R_t, p_t)
+                targets[k] = pose(R_t, p_t)
                 s.command[k] = self.commands.reset(targets[k])
                 continue
-            X_d = _pose(R_E[k], p_E[k])
+            X_d = pose(R_E[k], p_E[k])
             nu_op = cmd.velocity[k].copy()
             if cmd.pose_active[k]:
                 # An absolute pose command drags the anchor toward it, inside the clamp
@@ -635,15 +632,8 @@ class SeikoRetargetingCore:
         return self._base_residual(s)
 
 
-def _pose(R, p) -> np.ndarray:
-    X = np.eye(4)
-    X[:3, :3] = R
-    X[:3, 3] = p
-    return X
-
-
 def _anchor_pose(cmd_state) -> np.ndarray:
-    return _pose(np.asarray(cmd_state.anchor_R).reshape(3, 3), cmd_state.anchor_p)
+    return pose(np.asarray(cmd_state.anchor_R).reshape(3, 3), cmd_state.anchor_p)
 
 
 _COMMAND_FIELDS = ("velocity", "admittance", "pose", "pose_active", "push", "push_rate")
