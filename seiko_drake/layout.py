@@ -127,11 +127,6 @@ class EffectorLayout:
         """Per-effector booleans spread over the stacked wrench's rows (bool array)."""
         return np.repeat(np.asarray(flags, dtype=bool), self.sizes)
 
-    def split(self, stacked) -> list[np.ndarray]:
-        """The per-effector parts of a stacked wrench (views)."""
-        stacked = np.asarray(stacked)
-        return [stacked[s.wrench] for s in self.slots]
-
     def plane_names(self) -> tuple[str, ...]:
         return tuple(s.name for s in self.slots if s.is_plane)
 

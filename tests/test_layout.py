@@ -27,7 +27,7 @@ def test_any_layout_and_its_errors():
     assert lay.wrench_size == 12 and list(lay.normal_index) == [2, 8, 11]
     np.testing.assert_array_equal(lay.axes([True, False, True]),
                                   [1, 1, 1] + [0] * 6 + [1, 1, 1])
-    assert [p.shape for p in lay.split(np.arange(12))] == [(3,), (6,), (3,)]
+    assert [lay.slot(k).wrench for k in range(3)] == [slice(0, 3), slice(3, 9), slice(9, 12)]
     with pytest.raises(ConfigError, match="known: \\['a', 'b', 'c'\\]"):
         lay.index("d")
     with pytest.raises(ConfigError, match="kind 'line'"):
