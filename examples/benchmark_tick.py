@@ -37,14 +37,14 @@ from seiko_drake.model import WholeBodyModel
 from seiko_drake.pipeline import add_seiko_pipeline
 from seiko_drake.qp import kClarabelReferenceOptions
 from seiko_drake.retargeting import RetargetingConfig, SeikoRetargetingCore
-from seiko_drake.station import TalosStation
+from seiko_drake.station import RobotStation
 
 PHASES = ("model", "assembly", "solve", "integration")
 
 
 def record(seconds: float):
     """Closed-loop run; returns per-tick (state, command) of both systems and the rtf."""
-    station = TalosStation()
+    station = RobotStation()
     builder = DiagramBuilder()
     st = builder.AddSystem(station.diagram)
     p = add_seiko_pipeline(builder, st)

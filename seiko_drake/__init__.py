@@ -37,7 +37,7 @@ _LAZY = {
     "ReadModel": "seiko_drake.systems.read_model",
     "ComplementaryWrenchFilter": "seiko_drake.systems.wrench_filter",
     "EffectorAdmittance": "seiko_drake.systems.admittance",
-    "TalosStation": "seiko_drake.station",
+    "RobotStation": "seiko_drake.station",
     "MeshcatOperator": "seiko_drake.systems.operator",
     # wiring the pipeline into a DiagramBuilder
     "add_seiko_pipeline": "seiko_drake.pipeline",

@@ -49,7 +49,7 @@ POINT_ROW_GROUPS: tuple[tuple[str, slice], ...] = (
 class ContactConeParams:
     """Contact-stability parameters of one contact.
 
-    Defaults are the Talos values of the Retargeting (docs/algorithm.md#retargetingconfig):
+    Defaults: the Retargeting's, default robot (docs/algorithm.md#retargetingconfig):
     mu = 0.6 for all contacts; CoP half-box X = 0.04 m (sole x), Y = 0.03 m (sole y),
     also used as X, Y in the yaw rows; feet normal force 100..1000 N, hands
     10..150 N (see :func:`foot_cone_params`, :func:`hand_cone_params`). Override f_min

@@ -1,6 +1,6 @@
 """The Diagram of a scenario: the station driven by the SEIKO pipeline or a posture hold.
 
-The station (simulated Talos) is driven either by a constant default-posture hold
+The station (the simulated robot) is driven either by a constant default-posture hold
 (``pipeline.enabled: false``) or by the SEIKO pipeline (Retargeting -> Controller ->
 servos, seiko_drake.pipeline), whose command inputs come from the scenario's timeline
 (:class:`~seiko_drake.timeline.CommandTimeline`, which also applies external pushes).
@@ -21,7 +21,7 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from seiko_drake.logs import SENSOR_LOGS
 from seiko_drake.scenario import Scenario
-from seiko_drake.station import TalosStation
+from seiko_drake.station import RobotStation
 from seiko_drake.layout import EffectorLayout
 from seiko_drake.timeline import CommandTimeline, body_indices_for
 
@@ -63,7 +63,7 @@ class StepTimer:
 @dataclass
 class BuiltScenario:
     scenario: Scenario
-    station: TalosStation
+    station: RobotStation
     diagram: typing.Any              # pydrake Diagram
     station_system: typing.Any
     loggers: dict
@@ -92,7 +92,7 @@ class _Loggers:
         self.sinks[name] = sink
 
 
-def _add_timeline(builder, scenario: Scenario, station: TalosStation, st,
+def _add_timeline(builder, scenario: Scenario, station: RobotStation, st,
                   command_source=None):
     if command_source is not None:
         # A system with CommandTimeline's ports (the live operator, seiko_drake.teleop).
@@ -118,7 +118,7 @@ def _add_timeline(builder, scenario: Scenario, station: TalosStation, st,
     return timeline
 
 
-def _add_pipeline(builder, scenario: Scenario, station: TalosStation, st, timeline,
+def _add_pipeline(builder, scenario: Scenario, station: RobotStation, st, timeline,
                   loggers: _Loggers):
     """The SEIKO pipeline, fed by the timeline, with its signals logged."""
     from seiko_drake.pipeline import add_seiko_pipeline
@@ -159,7 +159,7 @@ def _add_pipeline(builder, scenario: Scenario, station: TalosStation, st, timeli
     return pipeline, timers
 
 
-def _add_posture_hold(builder, station: TalosStation, st) -> None:
+def _add_posture_hold(builder, station: RobotStation, st) -> None:
     command = builder.AddSystem(ConstantVectorSource(station.default_desired_state()))
     command.set_name("posture_hold")
     builder.Connect(command.get_output_port(), st.GetInputPort("desired_state"))
@@ -170,11 +170,11 @@ def build_scenario(scenario: Scenario, *, meshcat=None, command_source=None) -> 
     timeline + loggers (publish period ``scenario.log_period_s``); with a ``meshcat``,
     the views of :mod:`seiko_drake.views` (forces, CoM, support polygon, sim time).
 
-    ``command_source``: a function of the TalosStation returning a LeafSystem with the
+    ``command_source``: a function of the RobotStation returning a LeafSystem with the
     ports of CommandTimeline, used instead of the scenario's timeline (the live operator
     of ``seiko-drake teleop``)."""
     builder = DiagramBuilder()
-    station = TalosStation(scenario.station, meshcat=meshcat)
+    station = RobotStation(scenario.station, meshcat=meshcat)
     st = builder.AddSystem(station.diagram)
     loggers = _Loggers(builder, scenario.log_period_s)
     timeline = _add_timeline(builder, scenario, station, st, command_source)

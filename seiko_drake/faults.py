@@ -12,7 +12,7 @@ Each fault is a tagged dataclass (like the timeline's events) active over
 
 Honest physics: a sensor fault only changes what the controller side reads (the
 station's exported sensor ports, through :class:`SensorFaults`, between
-:class:`~seiko_drake.sensors.TalosSensors` and the exports); a servo fault only changes
+:class:`~seiko_drake.sensors.RobotSensors` and the exports); a servo fault only changes
 what a servo does with its command (:class:`ServoFaults`, between the station's
 ``desired_state`` input and the plant). Nothing else of the plant changes. Values held by
 a "frozen" fault are latched by a discrete update at ``start_s`` (one event per fault, no
@@ -174,7 +174,7 @@ def _active(f, t: float) -> bool:
 class SensorFaults(LeafSystem):
     """Passes the sensors' readings through, faulty while a fault is active.
 
-    Its input and output ports have the names and sizes of TalosSensors' outputs
+    Its input and output ports have the names and sizes of RobotSensors' outputs
     (``wrench_<effector>``, ``joint_position``, ``joint_velocity``, ``joint_torque``,
     ``imu_angular_velocity``, ``imu_orientation``), in the order of ``ports``."""
 
@@ -244,7 +244,7 @@ class SensorFaults(LeafSystem):
                     value[j] = 0.0
         return value
 
-    # -- typed port getters (the rule: seiko_drake.systems), as TalosSensors' ---------
+    # -- typed port getters (the rule: seiko_drake.systems), as RobotSensors' ---------
     def _wrench(self, ports: dict, effector: str):
         try:
             return ports[f"wrench_{effector}"]

@@ -133,6 +133,6 @@ class EffectorLayout:
 
 @functools.lru_cache(maxsize=1)
 def default_layout() -> EffectorLayout:
-    """The layout of the default robot description (models/talos.yaml)."""
+    """The layout of the default robot description (models/__init__.py)."""
     from seiko_drake.robot import load_robot_description
     return EffectorLayout.from_robot(load_robot_description())

@@ -14,7 +14,7 @@ import numpy as np
 
 from seiko_drake.layout import EffectorLayout
 
-from seiko_drake.station import TalosStation
+from seiko_drake.station import RobotStation
 
 if TYPE_CHECKING:  # pragma: no cover
     from seiko_drake.diagram import BuiltScenario
@@ -75,7 +75,7 @@ def collect_logs(built: BuiltScenario, root) -> dict:
     return logs
 
 
-def _measured_effector_positions(station: TalosStation, plant_state: np.ndarray) -> np.ndarray:
+def _measured_effector_positions(station: RobotStation, plant_state: np.ndarray) -> np.ndarray:
     plant = station.plant
     ctx = plant.CreateDefaultContext()
     frames = [plant.GetFrameByName(e.frame) for e in station.robot.effectors]
@@ -88,7 +88,7 @@ def _measured_effector_positions(station: TalosStation, plant_state: np.ndarray)
     return out
 
 
-def _retargeting_origin(station: TalosStation) -> np.ndarray:
+def _retargeting_origin(station: RobotStation) -> np.ndarray:
     """Station-world position of the Retargeting world's origin (the initial support
     sole: the robot's first plane contact)."""
     plant = station.plant

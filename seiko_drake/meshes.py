@@ -1,9 +1,9 @@
 """STL -> OBJ conversion into a user cache folder.
 
 Drake's Meshcat path does not show ``.stl`` visuals and its proximity engine cannot read
-them, so the Talos visual meshes (from the installed example-robot-data package) are
-converted on first use. The converted files stay on the user's machine only: the meshes
-are CC BY-NC-ND and are never committed to this repository.
+them, so a robot's STL meshes (e.g. from the installed example-robot-data package) are
+converted on first use. The converted files stay on the user's machine only: meshes under
+licences such as CC BY-NC-ND are never committed to this repository.
 """
 from __future__ import annotations
 

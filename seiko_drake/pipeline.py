@@ -3,7 +3,7 @@
     commands -> SeikoRetargeting -(q_d, theta_d, lambda_d, ...)-> SeikoController
                      ^  admittance                                     | desired_state
                      |                                                 v
-    EffectorAdmittance <- ReadModel <- raw F/T, encoders <- TalosStation (plant + servos)
+    EffectorAdmittance <- ReadModel <- raw F/T, encoders <- RobotStation (plant + servos)
                                   \\-> ComplementaryWrenchFilter -> SeikoController
 
 Every SEIKO system runs at 500 Hz as a periodic discrete update; the plant steps at 1 kHz.
@@ -45,7 +45,7 @@ def add_seiko_pipeline(builder, station_system, *, robot=None,
                        use_admittance: bool = True,
                        initial_contacts=None, period_s: float = PERIOD_S,
                        lookahead_s: float = LOOKAHEAD_S) -> SeikoPipeline:
-    """Adds and connects the SEIKO systems; ``station_system`` is the TalosStation diagram
+    """Adds and connects the SEIKO systems; ``station_system`` is the RobotStation diagram
     added to ``builder``. Command inputs of the Retargeting are left for the caller;
     ``initial_contacts`` defaults to the robot's plane contacts (its soles);
     ``period_s`` and ``lookahead_s`` are handed to every system (seiko_drake.timing)."""

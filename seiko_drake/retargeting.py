@@ -59,7 +59,7 @@ __all__ = ["RetargetingConfig", "RetargetingCommand", "RetargetingState", "TickI
 
 @dataclasses.dataclass
 class RetargetingConfig:
-    """Weights, limits and thresholds; Talos defaults (docs/algorithm.md#retargetingconfig)."""
+    """Weights, limits and thresholds; default robot's (docs/algorithm.md#retargetingconfig)."""
     solver: str = "daqp"                   # or "clarabel" (reference), "osqp", ...
     derivative: str = "closed_form"        # or "autodiff" (the slow reference path)
     # Costs, paper (9b)-(9e) (docs/algorithm.md#retargeting-costs).

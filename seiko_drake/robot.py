@@ -2,11 +2,12 @@
 
 One file read by both the simulated plant and the controller's own model, so that they
 agree on every number. Its schema is docs/robots.md (and docs/algorithm.md#robot-model);
-the packaged default is models/talos.yaml.
+the packaged default is named in models/__init__.py.
 """
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import math
 from importlib import resources
 from pathlib import Path
@@ -195,7 +196,9 @@ def _build(cls, d: dict, where: str):
 
 
 def default_robot_file() -> Path:
-    return Path(str(resources.files("seiko_drake.models").joinpath("talos.yaml")))
+    # models/ is mapped onto seiko_drake.models by pyproject's package-dir.
+    name = importlib.import_module("seiko_drake.models").DEFAULT_ROBOT_FILE
+    return Path(str(resources.files("seiko_drake.models").joinpath(name)))
 
 
 def _urdf_source(raw: dict, path: Path, where: str) -> tuple[str, str, str]:
@@ -278,8 +281,8 @@ _TOP_LEVEL = ("name", "urdf", "base_body", "imu_body", "torso_body", "servo_damp
 
 
 def resolve_robot_file(path: str | Path | None) -> Path:
-    """A robot file: a path to a YAML file, or a packaged robot's name (``g1``,
-    ``g1.yaml`` or ``models/g1.yaml`` = seiko_drake/models/g1.yaml); None: Talos."""
+    """A robot file: a path to a YAML file, or a packaged robot's name (``NAME``,
+    ``NAME.yaml`` or ``models/NAME.yaml``); None: the default robot (models/__init__.py)."""
     if path is None or str(path) == "":
         return default_robot_file()
     path = Path(path)
@@ -293,7 +296,7 @@ def resolve_robot_file(path: str | Path | None) -> Path:
 
 
 def load_robot_description(path: str | Path | None = None) -> RobotDescription:
-    """Reads and validates a robot description YAML (default: models/talos.yaml; a
+    """Reads and validates a robot description YAML (default: models/__init__.py; a
     packaged robot by name, see :func:`resolve_robot_file`; the schema: docs/robots.md)."""
     path = resolve_robot_file(path)
     try:

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from seiko_drake.metrics import experiment_metrics
-from seiko_drake.station import TalosStation
+from seiko_drake.station import RobotStation
 from seiko_drake.layout import EffectorLayout
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -54,7 +54,7 @@ def run_metrics(built: BuiltScenario, root, logs: dict, outcome: LoopOutcome) ->
     return metrics
 
 
-def standing_metrics(station: TalosStation, logs: dict) -> dict:
+def standing_metrics(station: RobotStation, logs: dict) -> dict:
     t = logs["time"]
     # The sum of the soles' measured normal forces (F/T z, the last of [torque; force]).
     soles = EffectorLayout.from_robot(station.robot).plane_names()
@@ -69,7 +69,7 @@ def standing_metrics(station: TalosStation, logs: dict) -> dict:
     }
 
 
-def torque_metrics(station: TalosStation, logs: dict) -> dict:
+def torque_metrics(station: RobotStation, logs: dict) -> dict:
     tau = logs["joint_torque"]
     if not len(tau):
         return {"max_torque_ratio": None}

@@ -1,6 +1,6 @@
-"""The simulated robot's sensors: what a real Talos gives the controller, and nothing more.
+"""The simulated robot's sensors: what a real robot gives the controller, and nothing more.
 
-``TalosSensors`` reads the plant's (sampled) output ports and produces:
+``RobotSensors`` reads the plant's (sampled) output ports and produces:
 
 - ``wrench_<effector>`` (6): the F/T reading of each effector, [torque; force] of the
   environment on the robot, at the effector frame origin, expressed in the effector frame.
@@ -56,12 +56,12 @@ class SensorConfig:
                                   f"got std={n.std!r}, bias={n.bias!r}")
 
 
-class TalosSensors(LeafSystem):
-    """Encoders, joint torque sensors, F/T sensors and IMU of the simulated Talos.
+class RobotSensors(LeafSystem):
+    """Encoders, joint torque sensors, F/T sensors and IMU of the simulated robot.
 
     .. pydrake_system::
 
-        name: TalosSensors
+        name: RobotSensors
         input_ports:
         - plant_state
         - reaction_forces

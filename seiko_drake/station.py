@@ -1,14 +1,14 @@
-"""The simulated, position-controlled Talos ("station"): plant, contact, servos, sensors.
+"""The simulated, position-controlled robot ("station"): plant, contact, servos, sensors.
 
 This is the stand-in for the real robot. The controller side of seiko-drake only ever
-talks to it through the ports listed in :class:`TalosStation` (joint commands in; encoder,
+talks to it through the ports listed in :class:`RobotStation` (joint commands in; encoder,
 torque, F/T and IMU readings out). Ground-truth ports (``plant_state``, ``contact_results``)
 are exported for evaluation and visualisation only, never for control.
 
 Physics (docs/algorithm.md#simulated-robot, docs/decisions.md#contact-model):
 - discrete MultibodyPlant (1 ms default) with the SAP solver;
 - each controlled joint is a JointActuator with PdControllerGains (p = K of
-  models/talos.yaml = the joint flexibility model of SEIKO, d = servo_damping_s * K) and
+  the robot file = the joint flexibility model of SEIKO, d = servo_damping_s * K) and
   the robot's effort limit; driven through the plant's desired-state input port;
 - compliant-hydroelastic box soles and ball hands against rigid world geometry.
 """
@@ -35,7 +35,7 @@ from seiko_drake.faults import (
     SENSOR_FAULTS, SERVO_FAULTS, Fault, SensorFaults, ServoFaults, validate_faults,
 )
 from seiko_drake.robot import RobotDescription, load_robot_description
-from seiko_drake.sensors import SensorConfig, TalosSensors
+from seiko_drake.sensors import SensorConfig, RobotSensors
 from seiko_drake.urdf_adapter import add_robot_to_plant
 from seiko_drake.world import (
     Handrail, SideWall, Slope, Stairs, Table, Wall, add_world, surface_under,
@@ -81,7 +81,7 @@ class ModelErrors:
 class StationConfig:
     time_step: float = 0.001                   # s, plant step
     discrete_contact_approximation: str = "sap"
-    robot_file: str = ""                       # a robot file or packaged name (g1); empty: talos
+    robot_file: str = ""                       # robot file or packaged name; empty: default
     props: typing.List[PropConfig] = dataclasses.field(default_factory=list)
     model_errors: ModelErrors = dataclasses.field(default_factory=ModelErrors)
     sensors: SensorConfig = dataclasses.field(default_factory=SensorConfig)
@@ -152,7 +152,7 @@ def _load_inertia(mass: float) -> SpatialInertia:
     return SpatialInertia.SolidSphereWithMass(mass, 0.05)
 
 
-class TalosStation:
+class RobotStation:
     """Builds the station Diagram and keeps handles on its parts.
 
     Exported ports of ``self.diagram``:
@@ -188,7 +188,7 @@ class TalosStation:
         plant.Finalize()
         self._set_default_pose()
 
-        sensors = builder.AddSystem(TalosSensors(plant, robot, config=cfg.sensors,
+        sensors = builder.AddSystem(RobotSensors(plant, robot, config=cfg.sensors,
                                                  period=cfg.time_step))
         sensors.set_name("sensors")
         builder.Connect(plant.get_state_output_port(), sensors.GetInputPort("plant_state"))
@@ -226,7 +226,7 @@ class TalosStation:
                 builder, scene_graph, meshcat,
                 MeshcatVisualizerParams(role=Role.kIllustration, prefix="visual"))
         self.diagram = builder.Build()
-        self.diagram.set_name("talos_station")
+        self.diagram.set_name("robot_station")
 
     # -- construction helpers ---------------------------------------------------------
     def _add_servo_faults(self, builder):

@@ -44,7 +44,7 @@ from seiko_drake.layout import EffectorLayout
 from seiko_drake.world import prop_boxes
 
 if TYPE_CHECKING:  # pragma: no cover
-    from seiko_drake.station import TalosStation
+    from seiko_drake.station import RobotStation
 
 __all__ = ["ViewParams", "SeikoViews", "add_views", "default_camera", "set_default_camera",
            "set_page_title", "MEASURED_RGBA", "DESIRED_RGBA"]
@@ -171,7 +171,7 @@ def clock_pose(props, eye, target) -> RigidTransform:
     return RigidTransform(R, p)
 
 
-def camera_target(station: TalosStation) -> np.ndarray:
+def camera_target(station: RobotStation) -> np.ndarray:
     """The pelvis (floating base) at the default pose."""
     return np.asarray(station.X_WB_default.translation(), dtype=float)
 
@@ -366,7 +366,7 @@ class SeikoViews(LeafSystem):
     pipeline.
     """
 
-    def __init__(self, station: TalosStation, meshcat, *, period: float, pipeline: bool,
+    def __init__(self, station: RobotStation, meshcat, *, period: float, pipeline: bool,
                  contact_rotations: dict | None = None, camera=None,
                  params: ViewParams | None = None):
         super().__init__()
@@ -521,7 +521,7 @@ class SeikoViews(LeafSystem):
         p.scale(f"{ROOT}/com/line/bar", [1.0, 1.0, height])
 
 
-def add_views(builder, built_station_system, station: TalosStation, meshcat, *,
+def add_views(builder, built_station_system, station: RobotStation, meshcat, *,
               period: float, pipeline=None, camera=None,
               params: ViewParams | None = None) -> SeikoViews:
     """Adds a :class:`SeikoViews` named ``views`` to ``builder``, wired to the station

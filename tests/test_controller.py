@@ -106,7 +106,7 @@ def test_structure_and_disabled_variant(model):
 def test_prediction_matches_the_plant_static_equilibrium(model):
     """For a held theta_cmd, the predicted (q_flex, lambda_flex) is what the simulated
     plant (same model, no errors) settles to: normal forces within 2 %, base within 2 mm."""
-    from seiko_drake.station import TalosStation
+    from seiko_drake.station import RobotStation
     core = SeikoControllerCore(model)
     inp = standing_input(model)
     s = core.initial_state(inp)
@@ -117,7 +117,7 @@ def test_prediction_matches_the_plant_static_equilibrium(model):
         core.run_init(s, theta_cmd)
     predicted = np.array([s.lam[5], s.lam[11]])
 
-    station = TalosStation()
+    station = RobotStation()
     builder = DiagramBuilder()
     st = builder.AddSystem(station.diagram)
     src = builder.AddSystem(ConstantVectorSource(np.concatenate([theta_cmd, np.zeros(25)])))
@@ -152,12 +152,12 @@ def test_prediction_matches_the_plant_static_equilibrium(model):
 
 def _closed_loop(enabled, duration, sample_dt=0.1):
     from seiko_drake.pipeline import add_seiko_pipeline
-    from seiko_drake.station import ModelErrors, StationConfig, TalosStation
+    from seiko_drake.station import ModelErrors, StationConfig, RobotStation
     # 6.3 kg unmodelled (the paper's real-robot mass error), 0.1 m left of the torso: it
     # loads the left foot.
     cfg = StationConfig(model_errors=ModelErrors(torso_extra_mass_kg=6.3,
                                                  torso_mass_offset_m=[0.0, 0.1, 0.1]))
-    station = TalosStation(cfg)
+    station = RobotStation(cfg)
     builder = DiagramBuilder()
     st = builder.AddSystem(station.diagram)
     p = add_seiko_pipeline(builder, st, controller=ControllerConfig(enabled=enabled))
@@ -214,8 +214,8 @@ def _reach_with_load(torque_limits, duration):
     from pydrake.trajectories import PiecewisePolynomial
 
     from seiko_drake.pipeline import add_seiko_pipeline
-    from seiko_drake.station import HandLoad, ModelErrors, StationConfig, TalosStation
-    station = TalosStation(StationConfig(model_errors=ModelErrors(
+    from seiko_drake.station import HandLoad, ModelErrors, StationConfig, RobotStation
+    station = RobotStation(StationConfig(model_errors=ModelErrors(
         hand_loads=[HandLoad(effector="right_hand", mass_kg=9.0, time_s=0.0)])))
     builder = DiagramBuilder()
     st = builder.AddSystem(station.diagram)

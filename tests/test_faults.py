@@ -13,14 +13,14 @@ from seiko_drake.faults import (
     ServoEffortCap, ServoStuck, TorqueLost,
 )
 from seiko_drake.scenario import load_scenario
-from seiko_drake.station import StationConfig, TalosStation
+from seiko_drake.station import StationConfig, RobotStation
 
 JOINT = "arm_left_4_joint"
 
 
 def _station(*faults):
     """The station with ``faults`` in a Diagram that commands the default posture."""
-    station = TalosStation(StationConfig(faults=list(faults)))
+    station = RobotStation(StationConfig(faults=list(faults)))
     builder = DiagramBuilder()
     st = builder.AddSystem(station.diagram)
     src = builder.AddSystem(ConstantVectorSource(station.default_desired_state()))
@@ -52,7 +52,7 @@ def _simulated(fault, port, t_end):
 
 
 def test_no_faults_no_fault_systems():
-    station = TalosStation()
+    station = RobotStation()
     assert station.sensor_faults is None and station.servo_faults is None
 
 
@@ -138,7 +138,7 @@ def _servo(fault, q_d, v_d=None):
 
 def test_servo_effort_cap_limits_the_pd_torque():
     fault = ServoEffortCap(joint=JOINT, start_s=1.0, effort_fraction=0.25)
-    station0 = TalosStation()
+    station0 = RobotStation()
     robot = station0.robot
     j = robot.joint_names.index(JOINT)
     q_d = np.array(robot.default_posture)
@@ -186,7 +186,7 @@ station:
     kinds = [type(f).__name__ for f in s.station.faults]
     assert kinds == ["FtDropout", "FtBias", "EncoderOffset", "ServoEffortCap", "ImuDropout"]
     assert s.station.faults[1].duration_s == math.inf
-    station = TalosStation(s.station)
+    station = RobotStation(s.station)
     assert station.sensor_faults is not None and station.servo_faults is not None
 
 
@@ -200,7 +200,7 @@ station:
 ])
 def test_bad_faults_are_refused(fault, match):
     with pytest.raises(ConfigError, match=match):
-        TalosStation(StationConfig(faults=[fault]))
+        RobotStation(StationConfig(faults=[fault]))
 
 
 def test_servo_effort_cap_in_the_plant():

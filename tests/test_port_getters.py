@@ -11,7 +11,7 @@ from pydrake.systems.framework import InputPort, LeafSystem, OutputPort
 
 import seiko_drake
 from seiko_drake.errors import ConfigError
-from seiko_drake.station import TalosStation
+from seiko_drake.station import RobotStation
 from seiko_drake.systems.admittance import EffectorAdmittance
 from seiko_drake.systems.controller import SeikoController
 from seiko_drake.systems.read_model import ReadModel
@@ -29,7 +29,7 @@ _BUILDERS = {
     "EffectorAdmittance": EffectorAdmittance,
     "CommandTimeline": lambda: CommandTimeline([], model=WholeBodyModel()),
     "MeshcatOperator": lambda: MeshcatOperator(),
-    "TalosSensors": None,   # built by the station (it needs the plant)
+    "RobotSensors": None,   # built by the station (it needs the plant)
     "SeikoViews": None,     # built on the station, with the pipeline's inputs
     "SensorFaults": None,   # built by the station, with sensor faults
     "ServoFaults": None,    # built by the station, with servo faults
@@ -38,16 +38,16 @@ _BUILDERS = {
 
 @pytest.fixture(scope="module")
 def station():
-    return TalosStation()
+    return RobotStation()
 
 
 def _system_and_effectors(name, station):
-    if name == "TalosSensors":
+    if name == "RobotSensors":
         return station.sensors, station.robot.effector_names
     if name in ("SensorFaults", "ServoFaults"):
         from seiko_drake.faults import FtDropout, ServoStuck
         from seiko_drake.station import StationConfig
-        faulty = TalosStation(StationConfig(faults=[FtDropout(), ServoStuck()]))
+        faulty = RobotStation(StationConfig(faults=[FtDropout(), ServoStuck()]))
         system = faulty.sensor_faults if name == "SensorFaults" else faulty.servo_faults
         return system, faulty.robot.effector_names
     if name == "SeikoViews":

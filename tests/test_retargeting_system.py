@@ -70,8 +70,8 @@ def test_velocity_command_through_the_port(dut):
 
 def test_open_loop_on_the_station_moves_the_hand_and_stays_up():
     """Retargeting only (no Controller): its look-ahead command drives the PD servos."""
-    from seiko_drake.station import TalosStation
-    station = TalosStation()
+    from seiko_drake.station import RobotStation
+    station = RobotStation()
     builder = DiagramBuilder()
     st = builder.AddSystem(station.diagram)
     rt = builder.AddSystem(SeikoRetargeting())

@@ -190,7 +190,7 @@ def test_graph_dot(tmp_path):
     r = _cli("graph", str(ROOT / "diagrams" / "stand.yaml"), "-o", str(out), cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     text = out.read_text()
-    assert text.startswith("digraph") and "talos_station" in text
+    assert text.startswith("digraph") and "robot_station" in text
 
 
 # -- the command line as a new user meets it ----------------------------------------------

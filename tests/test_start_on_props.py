@@ -4,7 +4,7 @@ import math
 import pytest
 
 from seiko_drake.errors import ConfigError
-from seiko_drake.station import StationConfig, TalosStation
+from seiko_drake.station import StationConfig, RobotStation
 from seiko_drake.world import Slope, Stairs, Table, surface_under
 
 # A first step 1 m deep under both soles (the soles are at x = 0, y = +-0.085).
@@ -21,8 +21,8 @@ def test_surface_under_props():
 
 
 def test_start_on_a_step_raises_the_robot_by_its_height():
-    flat = TalosStation(StationConfig()).X_WB_default.translation()
-    on = TalosStation(StationConfig(props=[WIDE_STEP], start_on_props=True))
+    flat = RobotStation(StationConfig()).X_WB_default.translation()
+    on = RobotStation(StationConfig(props=[WIDE_STEP], start_on_props=True))
     assert on.X_WB_default.translation()[2] == pytest.approx(flat[2] + 0.1)
 
 
@@ -35,4 +35,4 @@ def test_start_on_a_step_raises_the_robot_by_its_height():
 ])
 def test_inconsistent_starts_are_config_errors(props, on, match):
     with pytest.raises(ConfigError, match=match):
-        TalosStation(StationConfig(props=props, start_on_props=on))
+        RobotStation(StationConfig(props=props, start_on_props=on))

@@ -7,11 +7,11 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from seiko_drake.errors import ConfigError
 from seiko_drake.sensors import NoiseConfig, SensorConfig
-from seiko_drake.station import HandLoad, ModelErrors, StationConfig, TalosStation
+from seiko_drake.station import HandLoad, ModelErrors, StationConfig, RobotStation
 
 
 def _standing(config=None):
-    station = TalosStation(config)
+    station = RobotStation(config)
     builder = DiagramBuilder()
     st = builder.AddSystem(station.diagram)
     src = builder.AddSystem(ConstantVectorSource(station.default_desired_state()))
@@ -22,7 +22,7 @@ def _standing(config=None):
 
 
 def test_actuators_are_pd_servos_in_joint_order(robot):
-    station = TalosStation()
+    station = RobotStation()
     plant = station.plant
     assert plant.num_actuators() == robot.n
     for i, a in enumerate(plant.GetJointActuatorIndices()):
@@ -37,7 +37,7 @@ def test_actuators_are_pd_servos_in_joint_order(robot):
 
 
 def test_stiffness_scale_error_knob(robot):
-    station = TalosStation(StationConfig(model_errors=ModelErrors(stiffness_scale=0.5)))
+    station = RobotStation(StationConfig(model_errors=ModelErrors(stiffness_scale=0.5)))
     a = station.plant.get_joint_actuator(station.plant.GetJointActuatorIndices()[0])
     assert a.get_controller_gains().p == 0.5 * robot.K[0]
 
@@ -157,7 +157,7 @@ def test_sensor_noise_is_seeded_and_has_the_asked_spread():
 def test_hand_load_attached_at_time(robot):
     cfg = StationConfig(model_errors=ModelErrors(
         hand_loads=[HandLoad(effector="right_hand", mass_kg=9.0, time_s=0.5)]))
-    station = TalosStation(cfg)
+    station = RobotStation(cfg)
     events = station.pending_load_events()
     assert len(events) == 1 and events[0][0] == 0.5 and events[0][2] == 9.0
     ctx = station.plant.CreateDefaultContext()
@@ -171,7 +171,7 @@ def test_hand_load_at_the_wrist_or_the_hand(robot):
     hand's sensor-frame parent; a bad value names the field."""
     welded = {}
     for at in ("hand", "wrist"):
-        station = TalosStation(StationConfig(model_errors=ModelErrors(
+        station = RobotStation(StationConfig(model_errors=ModelErrors(
             hand_loads=[HandLoad(effector="left_hand", mass_kg=3.0, at=at)])))
         plant = station.plant
         _, body = station.hand_load_bodies[0]
@@ -180,13 +180,13 @@ def test_hand_load_at_the_wrist_or_the_hand(robot):
         welded[at] = joint.parent_body().name()
     assert welded == {"hand": "gripper_left_base_link", "wrist": "arm_left_7_link"}
     with pytest.raises(ConfigError, match=r"hand_loads\[0\].at"):
-        TalosStation(StationConfig(model_errors=ModelErrors(
+        RobotStation(StationConfig(model_errors=ModelErrors(
             hand_loads=[HandLoad(effector="left_hand", mass_kg=1.0, at="elbow")])))
 
 
 def test_torso_extra_mass(robot):
-    base = TalosStation()
-    heavy = TalosStation(StationConfig(model_errors=ModelErrors(torso_extra_mass_kg=6.3)))
+    base = RobotStation()
+    heavy = RobotStation(StationConfig(model_errors=ModelErrors(torso_extra_mass_kg=6.3)))
     m0 = base.plant.CalcTotalMass(base.plant.CreateDefaultContext())
     m1 = heavy.plant.CalcTotalMass(heavy.plant.CreateDefaultContext())
     assert m1 == pytest.approx(m0 + 6.3)
@@ -194,11 +194,11 @@ def test_torso_extra_mass(robot):
 
 def test_bad_station_config_names_the_field():
     with pytest.raises(ConfigError, match="time_step"):
-        TalosStation(StationConfig(time_step=-1.0))
+        RobotStation(StationConfig(time_step=-1.0))
     with pytest.raises(ConfigError, match="discrete_contact_approximation"):
-        TalosStation(StationConfig(discrete_contact_approximation="tamsi"))
+        RobotStation(StationConfig(discrete_contact_approximation="tamsi"))
     with pytest.raises(ConfigError, match=r"hand_loads\[0\].effector"):
-        TalosStation(StationConfig(model_errors=ModelErrors(
+        RobotStation(StationConfig(model_errors=ModelErrors(
             hand_loads=[HandLoad(effector="left_foot", mass_kg=1.0)])))
     with pytest.raises(ConfigError, match="sensors.gyro"):
-        TalosStation(StationConfig(sensors=SensorConfig(gyro=NoiseConfig(std=-1.0))))
+        RobotStation(StationConfig(sensors=SensorConfig(gyro=NoiseConfig(std=-1.0))))

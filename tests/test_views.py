@@ -10,7 +10,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from seiko_drake.scenario import load_scenario
-from seiko_drake.station import StationConfig, TalosStation
+from seiko_drake.station import StationConfig, RobotStation
 from seiko_drake.views import (
     SeikoViews, _Clock, _prop_obbs, _robot_points, _segment_hits_box, convex_hull_2d,
     default_camera, set_page_title,
@@ -129,7 +129,7 @@ def test_page_title():
 # -- the system on a standing robot (no pipeline: raw F/T) --------------------------------
 @pytest.fixture(scope="module")
 def standing_views():
-    station = TalosStation(StationConfig())
+    station = RobotStation(StationConfig())
     builder = DiagramBuilder()
     st = builder.AddSystem(station.diagram)
     hold = builder.AddSystem(ConstantVectorSource(station.default_desired_state()))
@@ -197,7 +197,7 @@ def test_clock_shows_the_sim_time(standing_views):
 
 
 def test_point_contact_force_is_drawn_from_the_wall_surface():
-    station = TalosStation(StationConfig())
+    station = RobotStation(StationConfig())
     from seiko_drake.model import WholeBodyModel
     model = WholeBodyModel(station.robot)
     rotations = {n: model.contact_frame_rotation(n) for n in ("left_hand", "right_hand")}

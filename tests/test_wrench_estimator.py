@@ -9,14 +9,14 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from seiko_drake.layout import EffectorLayout
 from seiko_drake.model import WholeBodyModel
-from seiko_drake.station import StationConfig, TalosStation
+from seiko_drake.station import StationConfig, RobotStation
 from seiko_drake.wrench_estimator import JointTorqueWrenchEstimator
 
 
 def _standing(robot_file: str, t: float = 0.6):
     """A station holding its default posture for ``t`` s: (station, its context, diagram
     context)."""
-    station = TalosStation(StationConfig(robot_file=robot_file))
+    station = RobotStation(StationConfig(robot_file=robot_file))
     builder = DiagramBuilder()
     st = builder.AddSystem(station.diagram)
     src = builder.AddSystem(ConstantVectorSource(station.default_desired_state()))

@@ -2,7 +2,7 @@
 ComplementaryWrenchFilter, EffectorAdmittance.
 
 Port getters, one rule for every LeafSystem of the package (these five, and
-:class:`seiko_drake.timeline.CommandTimeline` and :class:`seiko_drake.sensors.TalosSensors`):
+:class:`seiko_drake.timeline.CommandTimeline` and :class:`seiko_drake.sensors.RobotSensors`):
 each input port ``<name>`` has a typed getter ``get_input_port_<name>()`` and each output
 port ``<name>`` a ``get_output_port_<name>()``, returning the port (Drake's convention,
 as pydrake's ``JointStiffnessController.get_input_port_estimated_state()``). Ports

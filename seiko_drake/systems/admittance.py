@@ -30,7 +30,7 @@ class EffectorAdmittance(LeafSystem):
     rotation upstream keeps this system free of frame bookkeeping (the read model
     owns R_WS and C). ``enabled`` (ne, > 0.5 = in contact); when unconnected all
     effectors count as enabled, so the output is zero (no spurious motion). One
-    ``wrench_<effector>_W`` input per effector of the layout (the ports above are Talos').
+    ``wrench_<effector>_W`` input per effector of the layout (above: the default robot's).
 
     Output ``admittance_velocity`` (6 ne) = ne × [ω; v] in world, in layout order; per
     channel (eq. (14)):

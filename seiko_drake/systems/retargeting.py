@@ -56,7 +56,7 @@ class SeikoRetargeting(LeafSystem):
         - diagnostics
 
     Inputs (ne effectors in the order of the robot's effector layout, e.g. left_foot,
-    right_foot, left_hand, right_hand for Talos; world frame of the Retargeting model,
+    right_foot, left_hand, right_hand for the default robot; world frame of the Retargeting model,
     whose origin is the initial support sole). Flags are 0.0 / 1.0 (> 0.5 = true):
 
     - ``velocity_command`` (6 ne): per effector twist [w; v] (hands may leave w = 0);

@@ -37,7 +37,8 @@ class ComplementaryWrenchFilter(LeafSystem):
         - lambda_read_rate
 
     One ``wrench_<effector>`` input per effector of the layout (the ports above are
-    Talos'). Inputs: raw measured wrenches λ_read (plane contacts: 6 = [torque; force] in
+    the default robot's).
+    Inputs: raw measured wrenches λ_read (plane contacts: 6 = [torque; force] in
     the sole frame; point contacts: 3 = force in the contact frame C); the Controller's
     wrench-rate solution w (m, the layout's stacked wrench; zero when unconnected);
     ``enabled`` (ne, > 0.5 = contact enabled; all enabled when unconnected);
