@@ -21,7 +21,7 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from seiko_drake.logs import SENSOR_LOGS
 from seiko_drake.scenario import Scenario
-from seiko_drake.station import RobotStation
+from seiko_drake.station import RobotStation, make_station
 from seiko_drake.layout import EffectorLayout
 from seiko_drake.timeline import CommandTimeline, body_indices_for
 
@@ -174,7 +174,7 @@ def build_scenario(scenario: Scenario, *, meshcat=None, command_source=None) -> 
     ports of CommandTimeline, used instead of the scenario's timeline (the live operator
     of ``seiko-drake teleop``)."""
     builder = DiagramBuilder()
-    station = RobotStation(scenario.station, meshcat=meshcat)
+    station = make_station(scenario.station, meshcat=meshcat)
     st = builder.AddSystem(station.diagram)
     loggers = _Loggers(builder, scenario.log_period_s)
     timeline = _add_timeline(builder, scenario, station, st, command_source)

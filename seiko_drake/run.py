@@ -64,7 +64,7 @@ def _simulate(built: BuiltScenario, simulator, duration: float, bar) -> LoopOutc
     their times; stops early on a fall or a simulator error (keeping what was logged)."""
     scenario, station = built.scenario, built.station
     root = simulator.get_mutable_context()
-    plant_ctx = station.plant.GetMyContextFromRoot(root)
+    plant_ctx = station.plant_context(root)
     fall = scenario.fall
     h0 = station.base_height(plant_ctx)
     o = LoopOutcome(t=0.0, wall=0.0, error=None, fell_at=None, h0=h0, min_height=h0,
@@ -91,6 +91,7 @@ def _simulate(built: BuiltScenario, simulator, duration: float, bar) -> LoopOutc
         if bar is not None:
             bar.update(t_next - t)
         t = t_next
+        plant_ctx = station.plant_context(root)  # (the MuJoCo station's is a copy)
         h = station.base_height(plant_ctx)
         tilt = station.base_tilt(plant_ctx)
         o.min_height, o.max_tilt = min(o.min_height, h), max(o.max_tilt, tilt)

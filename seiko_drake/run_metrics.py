@@ -27,7 +27,7 @@ __all__ = ["run_metrics", "standing_metrics", "torque_metrics", "pipeline_metric
 def run_metrics(built: BuiltScenario, root, logs: dict, outcome: LoopOutcome) -> dict:
     """Every metric of a finished run (the content of metrics.json)."""
     scenario, station = built.scenario, built.station
-    plant_ctx = station.plant.GetMyContextFromRoot(root)
+    plant_ctx = station.plant_context(root)
     o = outcome
     metrics = {
         "scenario": scenario.name,

@@ -56,6 +56,19 @@ class SensorConfig:
                                   f"got std={n.std!r}, bias={n.bias!r}")
 
 
+def noisy(seed: int, step: int, value: np.ndarray, noise: NoiseConfig,
+          port_tag: str) -> np.ndarray:
+    """``value`` with the bias and the Gaussian noise of ``noise``: a deterministic
+    function of (seed, time-step index, port tag), so that runs are reproducible."""
+    if noise.std == 0.0 and noise.bias == 0.0:
+        return value
+    out = value + noise.bias
+    if noise.std > 0.0:
+        rng = np.random.default_rng([seed, step, zlib.crc32(port_tag.encode())])
+        out = out + noise.std * rng.standard_normal(value.shape)
+    return out
+
+
 class RobotSensors(LeafSystem):
     """Encoders, joint torque sensors, F/T sensors and IMU of the simulated robot.
 
@@ -208,15 +221,8 @@ class RobotSensors(LeafSystem):
 
     # ------------------------------------------------------------------------------
     def _noisy(self, ctx, value: np.ndarray, noise: NoiseConfig, port_tag: str) -> np.ndarray:
-        if noise.std == 0.0 and noise.bias == 0.0:
-            return value
-        out = value + noise.bias
-        if noise.std > 0.0:
-            step = int(round(ctx.get_time() / self._period))
-            rng = np.random.default_rng(
-                [self._config.seed, step, zlib.crc32(port_tag.encode())])
-            out = out + noise.std * rng.standard_normal(value.shape)
-        return out
+        return noisy(self._config.seed, int(round(ctx.get_time() / self._period)), value,
+                     noise, port_tag)
 
     def _calc_raw(self, ctx, value) -> None:
         """The noise-free wrenches and IMU signals (see the cache entry above)."""

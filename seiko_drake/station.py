@@ -34,12 +34,19 @@ from seiko_drake.errors import ConfigError
 from seiko_drake.faults import (
     SENSOR_FAULTS, SERVO_FAULTS, Fault, SensorFaults, ServoFaults, validate_faults,
 )
+from seiko_drake.mujoco_model import MujocoConfig
 from seiko_drake.robot import RobotDescription, load_robot_description
 from seiko_drake.sensors import SensorConfig, RobotSensors
 from seiko_drake.urdf_adapter import add_robot_to_plant
 from seiko_drake.world import (
     Handrail, SideWall, Slope, Stairs, Table, Wall, add_world, surface_under,
 )
+
+__all__ = ["HandLoad", "ModelErrors", "StationConfig", "RobotStation", "make_station",
+           "ENGINES"]
+
+#: The physics engines a station can run on (``station.engine``).
+ENGINES = ("drake", "mujoco")
 
 #: A sole corner this far (m) above or below the surface it starts on is "on" it.
 _START_TOLERANCE_M = 1e-3
@@ -79,6 +86,8 @@ class ModelErrors:
 
 @dataclasses.dataclass
 class StationConfig:
+    # The physics engine: "drake" (RobotStation) or "mujoco" (seiko_drake.mujoco_station).
+    engine: str = "drake"
     time_step: float = 0.001                   # s, plant step
     discrete_contact_approximation: str = "sap"
     robot_file: str = ""                       # robot file or packaged name; empty: default
@@ -91,8 +100,14 @@ class StationConfig:
     start_on_props: bool = False
     # Injected sensor and servo faults (seiko_drake.faults, docs/scenarios.md#faults).
     faults: typing.List[Fault] = dataclasses.field(default_factory=list)
+    # MuJoCo's contact and solver parameters (engine: mujoco only).
+    mujoco: MujocoConfig = dataclasses.field(default_factory=MujocoConfig)
 
     def validate(self, robot: RobotDescription) -> None:
+        if self.engine not in ENGINES:
+            raise ConfigError(f"station.engine must be one of {list(ENGINES)}, "
+                              f"got {self.engine!r}")
+        self.mujoco.validate()
         if not (math.isfinite(self.time_step) and 0 < self.time_step <= 0.01):
             raise ConfigError(f"station.time_step must be in (0, 0.01] s, got {self.time_step!r}")
         if self.discrete_contact_approximation not in ("sap", "lagged", "similar"):
@@ -201,22 +216,13 @@ class RobotStation:
                         sensors.GetInputPort("body_spatial_velocities"))
         self.sensors = sensors
 
-        self.servo_faults = self._add_servo_faults(builder)
+        self.servo_faults = self._add_servo_faults(
+            builder, plant.get_desired_state_input_port(self.instance),
+            plant.get_state_output_port())
         builder.ExportInput(plant.get_applied_spatial_force_input_port(),
                             "applied_spatial_force")
-        self.sensor_faults = None
-        readings = [sensors.get_output_port(i) for i in range(sensors.num_output_ports())]
-        if any(isinstance(f, SENSOR_FAULTS) for f in cfg.faults):
-            # What the controller side reads goes through the injected sensor faults.
-            self.sensor_faults = builder.AddSystem(SensorFaults(
-                [(p.get_name(), p.size()) for p in readings], cfg.faults, robot.joint_names))
-            self.sensor_faults.set_name("sensor_faults")
-            for p in readings:
-                builder.Connect(p, self.sensor_faults.GetInputPort(p.get_name()))
-            readings = [self.sensor_faults.GetOutputPort(p.get_name())
-                        for p in readings]
-        for port in readings:
-            builder.ExportOutput(port, port.get_name())
+        self._export_readings(
+            builder, [sensors.get_output_port(i) for i in range(sensors.num_output_ports())])
         builder.ExportOutput(plant.get_state_output_port(), "plant_state")
         builder.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
         builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
@@ -229,11 +235,29 @@ class RobotStation:
         self.diagram.set_name("robot_station")
 
     # -- construction helpers ---------------------------------------------------------
-    def _add_servo_faults(self, builder):
-        """Exports ``desired_state``: to the plant, through ServoFaults if the config has
-        servo faults (returns it, else None)."""
+    def _export_readings(self, builder, readings: list) -> None:
+        """Exports the sensor ``readings`` (output ports), through SensorFaults if the
+        config has sensor faults (kept as ``self.sensor_faults``, else None)."""
+        cfg = self.config
+        self.sensor_faults = None
+        if any(isinstance(f, SENSOR_FAULTS) for f in cfg.faults):
+            # What the controller side reads goes through the injected sensor faults.
+            self.sensor_faults = builder.AddSystem(SensorFaults(
+                [(p.get_name(), p.size()) for p in readings], cfg.faults,
+                self.robot.joint_names))
+            self.sensor_faults.set_name("sensor_faults")
+            for p in readings:
+                builder.Connect(p, self.sensor_faults.GetInputPort(p.get_name()))
+            readings = [self.sensor_faults.GetOutputPort(p.get_name())
+                        for p in readings]
+        for port in readings:
+            builder.ExportOutput(port, port.get_name())
+
+    def _add_servo_faults(self, builder, desired, plant_state):
+        """Exports ``desired_state``: to the servos' ``desired`` input port, through
+        ServoFaults (reading the ``plant_state`` output port) if the config has servo
+        faults (returns it, else None)."""
         plant, robot = self.plant, self.robot
-        desired = plant.get_desired_state_input_port(self.instance)
         if not any(isinstance(f, SERVO_FAULTS) for f in self.config.faults):
             builder.ExportInput(desired, "desired_state")
             return None
@@ -249,7 +273,7 @@ class RobotStation:
         servo.set_name("servo_faults")
         builder.ExportInput(servo.get_input_port_desired_state(), "desired_state")
         builder.Connect(servo.get_output_port_servo_desired_state(), desired)
-        builder.Connect(plant.get_state_output_port(), servo.get_input_port_plant_state())
+        builder.Connect(plant_state, servo.get_input_port_plant_state())
         return servo
 
     def _add_contact_geometry(self):
@@ -368,6 +392,11 @@ class RobotStation:
         return self.X_WB_default.multiply(X_MB.inverse()).GetAsMatrix4()
 
     # -- run-time helpers ---------------------------------------------------------------
+    def plant_context(self, root_context):
+        """The Drake plant's context, at the station's current state, in the root context
+        of a diagram that holds the station (for base_height, attach_load, ...)."""
+        return self.plant.GetMyContextFromRoot(root_context)
+
     def pending_load_events(self) -> list[tuple[float, object, float]]:
         """(time, body, mass) of the hand loads attached after t = 0."""
         return sorted([(load.time_s, body, load.mass_kg)
@@ -390,3 +419,13 @@ class RobotStation:
 
     def default_desired_state(self) -> np.ndarray:
         return np.concatenate([self.robot.default_posture, np.zeros(self.robot.n)])
+
+
+def make_station(config: StationConfig | None = None, *, meshcat=None,
+                 robot: RobotDescription | None = None) -> RobotStation:
+    """The station of ``config.engine``: a RobotStation (Drake) or a MujocoStation."""
+    config = config or StationConfig()
+    if config.engine == "mujoco":
+        from seiko_drake.mujoco_station import MujocoStation
+        return MujocoStation(config, meshcat=meshcat, robot=robot)
+    return RobotStation(config, meshcat=meshcat, robot=robot)

@@ -372,7 +372,7 @@ class TeleopSession:
         root = self.simulator.get_mutable_context()
         self._op_ctx = self.operator.GetMyMutableContextFromRoot(root)
         st = self.built.station
-        self._plant_ctx = st.plant.GetMyContextFromRoot(root)
+        self._plant_ctx = st.plant_context(root)
         self.h0 = st.base_height(self._plant_ctx)
         self._loads = st.pending_load_events()
         rt_cfg = self.scenario.pipeline.retargeting
@@ -502,6 +502,7 @@ class TeleopSession:
             return False
         self.tick = k_next
         st = self.built.station
+        self._plant_ctx = st.plant_context(self.simulator.get_mutable_context())
         h, tilt = st.base_height(self._plant_ctx), st.base_tilt(self._plant_ctx)
         self.min_height, self.max_tilt = min(self.min_height, h), max(self.max_tilt, tilt)
         fall = self.scenario.fall
