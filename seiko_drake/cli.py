@@ -181,6 +181,8 @@ def _cmd_grid(args) -> int:
     import time
     from seiko_drake.grid import load_grid_config, overall, run_grid
     cfg, base = load_grid_config(args.config, quick=args.quick)
+    if args.engine is not None:
+        cfg.engine = args.engine
     t0 = time.perf_counter()
     result = run_grid(cfg, base, args.out, workers=args.workers, progress=not args.quiet,
                       limit=args.limit)
@@ -254,6 +256,8 @@ def build_parser() -> argparse.ArgumentParser:
                       help="run at most N of the remaining trials (a part of a long grid; "
                       "trial index first: N = the number of cells adds one per cell)")
     grid.add_argument("--quiet", action="store_true", help="no progress bar")
+    grid.add_argument("--engine", choices=["drake", "mujoco"],
+                      help="every trial's station.engine (default: the config's, drake)")
     grid.set_defaults(func=_cmd_grid)
     return parser
 

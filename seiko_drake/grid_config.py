@@ -65,6 +65,8 @@ class GridConfig:
     variants: typing.List[str] = dataclasses.field(default_factory=lambda: list(VARIANTS))
     trials_per_cell: int = 10
     seed: int = 0
+    # The physics engine of every trial (station.engine; seiko-drake grid --engine).
+    engine: str = "drake"
     quick: QuickGrid = dataclasses.field(default_factory=QuickGrid)
 
     def validate(self) -> None:
@@ -98,6 +100,8 @@ class GridConfig:
             bad("trials_per_cell", f"must be >= 1, got {self.trials_per_cell}")
         if self.seed < 0:
             bad("seed", f"must be >= 0, got {self.seed}")
+        if self.engine not in ("drake", "mujoco"):      # seiko_drake.station.ENGINES
+            bad("engine", f"= {self.engine!r} is not 'drake' or 'mujoco'")
         if p.effector != "left_hand":
             bad("protocol.effector", f"must be 'left_hand' (paper Fig. 7), got {p.effector!r}")
         if p.load_at not in ("hand", "wrist"):

@@ -43,6 +43,7 @@ class Trial:
     effector: str = "left_hand"
     load_at: str = "hand"
     standing_drop_m: float = 0.0
+    engine: str = "drake"
 
     @property
     def key(self) -> tuple:
@@ -99,7 +100,7 @@ def enumerate_trials(cfg: GridConfig, base_scenario: str | Path,
                     trials.append(Trial(variant, float(v), float(m), i, str(base_scenario),
                                         d, u, p.start_s, p.hold_s, p.settle_s,
                                         p.load_time_s, p.effector, p.load_at,
-                                        p.standing_drop_m))
+                                        p.standing_drop_m, cfg.engine))
     return trials
 
 
@@ -129,6 +130,7 @@ def trial_scenario(trial: Trial):
         "description": "robustness grid trial (paper Fig. 7)",
         "duration_s": trial.duration_s,
         "station.model_errors.hand_loads": loads,
+        "station.engine": trial.engine,
         "pipeline.enabled": True,
         "pipeline.initial_contacts": ["left_foot", "right_foot"],
         "pipeline.controller.enabled": ctrl["enabled"],

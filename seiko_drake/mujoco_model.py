@@ -177,8 +177,8 @@ def _add_loads(spec, station) -> None:
             b for _, b in station.hand_load_bodies]:
         joint = next(plant.get_joint(j) for j in plant.GetJointIndices(station.instance)
                      if plant.get_joint(j).child_body().index() == load_body.index())
-        F = joint.frame_on_parent()
-        X_PL = F.GetFixedPoseInBodyFrame()
+        F = joint.frame_on_parent()      # the weld: X_PL = X_PF X_FM (its child frame: L)
+        X_PL = F.GetFixedPoseInBodyFrame().multiply(joint.X_FM())
         mass = load_body.default_mass() if not math.isnan(load_body.default_mass()) else 0.0
         _add_load(spec, F.body().name(), load_body.name(), X_PL, mass)
 

@@ -28,6 +28,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from seiko_drake.errors import ConfigError
 from seiko_drake.mujoco_model import import_mujoco, set_load_inertia
 from seiko_drake.mujoco_state import StateMap
 from seiko_drake.sensors import NoiseConfig, SensorConfig, noisy
@@ -144,7 +145,12 @@ class MujocoPlant(LeafSystem):
         return self._forces
 
     def get_output_port_wrench(self, effector: str):
-        return self._wrench_ports[effector]
+        """The F/T reading of ``effector`` (6 = [torque; force] in the effector frame)."""
+        try:
+            return self._wrench_ports[effector]
+        except (KeyError, TypeError):
+            raise ConfigError(f"unknown effector {effector!r}; known: "
+                              f"{list(self._wrench_ports)}") from None
 
     def get_output_port_joint_position(self):
         return self._q_port

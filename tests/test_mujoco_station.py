@@ -62,6 +62,19 @@ def test_scenario_selects_the_engine():
     assert load_scenario(ROOT / "diagrams" / "stand.yaml").station.engine == "drake"
 
 
+def test_grid_trials_take_the_engine():
+    """`seiko-drake grid ... --engine mujoco` sets station.engine in every trial."""
+    from seiko_drake.grid import load_grid_config
+    from seiko_drake.grid_trials import enumerate_trials, trial_scenario
+    cfg, base = load_grid_config(ROOT / "diagrams" / "grids" / "grid.yaml", quick=True)
+    assert trial_scenario(enumerate_trials(cfg, base)[0]).station.engine == "drake"
+    cfg.engine = "mujoco"
+    assert {trial_scenario(t).station.engine for t in enumerate_trials(cfg, base)} == {"mujoco"}
+    cfg.engine = "bullet"
+    with pytest.raises(ConfigError, match="grid config: engine"):
+        cfg.validate()
+
+
 def test_same_ports_as_the_drake_station(station):
     drake = RobotStation(StationConfig())
 
@@ -119,15 +132,16 @@ def test_servo_is_the_drake_pd_law_with_its_effort_limit(station):
 
 def test_standing_normal_forces_carry_the_weight(standing):
     """After 1 s of posture hold the soles' F/T normal forces sum to the robot's weight
-    (1 %: the residual sway's inertial forces; measured 0.1 N of 886 N) and the base has
-    not sunk by more than 1 mm (the contacts' static sink, measured ~0.03 mm)."""
+    (1 %: the residual sway's inertial forces; measured 0.1 N of 886 N) and the base is
+    within 5 mm of its start height (measured 1.3 mm lower, the servos' sag under the
+    weight: the Drake station's is the same, 1.049255 m against 1.049231 m here)."""
     station, st, root = standing
     ctx = st.GetMyContextFromRoot(root)
     fz = sum(st.GetOutputPort(f"wrench_{e}").Eval(ctx)[5] for e in ("left_foot", "right_foot"))
     weight = station.plant.CalcTotalMass(station.plant_context(root)) * 9.81
     assert fz == pytest.approx(weight, rel=0.01)
     h0 = station.X_WB_default.translation()[2]
-    assert abs(station.base_height(station.plant_context(root)) - h0) < 1e-3
+    assert abs(station.base_height(station.plant_context(root)) - h0) < 5e-3
     assert np.all(np.isfinite(st.GetOutputPort("joint_torque").Eval(ctx)))
 
 
@@ -146,3 +160,52 @@ def test_ft_matches_mujoco_contact_forces(standing):
         np.testing.assert_allclose(R_WE @ w_E[3:], contact[k, 3:], atol=1.0)
         np.testing.assert_allclose(R_WE @ w_E[:3], contact[k, :3], atol=0.5)
     assert contact[0, 5] > 300 and contact[1, 5] > 300     # the feet carry the robot
+
+
+def test_cli_runs_a_scenario_on_mujoco_with_its_replay(tmp_path):
+    """`seiko-drake run ... --set "station: {engine: mujoco}"`: the run, its metrics and
+    the replay (the MuJoCo state drawn through the Drake plant's geometry)."""
+    import json
+    import subprocess
+    import sys
+    out = tmp_path / "run"
+    r = subprocess.run([sys.executable, "-m", "seiko_drake.cli", "run",
+                        str(ROOT / "diagrams" / "wall_push.yaml"), "--set",
+                        "station: {engine: mujoco}", "--duration", "0.3", "--quiet",
+                        "--record", str(out)], capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["sim_time_s"] == pytest.approx(0.3) and not metrics["fell"]
+    assert "engine: mujoco" in (out / "config.yaml").read_text()
+    assert (out / "replay.html").stat().st_size > 100_000
+
+
+# -- closed loop on MuJoCo (slow) ----------------------------------------------------------
+def _run(name: str, *overrides: str, duration_s: float) -> dict:
+    from seiko_drake.run import run_scenario
+    scenario = load_scenario(ROOT / "diagrams" / f"{name}.yaml",
+                             overrides=["station: {engine: mujoco}", *overrides])
+    return run_scenario(scenario, progress=False, duration_s=duration_s)
+
+
+#: The wall push to 16 s: the ramp to 75 N ends at ~13.5 s, so 2.5 s of the plateau
+#: (the full 30 s run, measured: plateau RMS 0.91 N over 6.7 s with the Controller).
+_WALL_PUSH_S = 16.0
+
+
+@pytest.mark.slow
+def test_mujoco_wall_push_tracks_the_plateau_within_3_n():
+    m = _run("wall_push", duration_s=_WALL_PUSH_S)
+    assert not m["fell"] and m["qp_failures"] == 0
+    assert m["push_force_plateau_s"] > 2.0
+    assert m["push_force_rms_error_n"] <= 3.0
+
+
+@pytest.mark.slow
+def test_mujoco_wall_push_without_controller_is_at_least_2x_worse():
+    """Open loop the plateau error is >= 6 N: twice the 3 N bound the Controller's run
+    meets in the test above, so at least 2x its error (two tests: they run in parallel)."""
+    m = _run("wall_push", "pipeline: {controller: {enabled: false}}", duration_s=_WALL_PUSH_S)
+    assert not m["fell"]
+    assert m["push_force_plateau_s"] > 2.0
+    assert m["push_force_rms_error_n"] >= 6.0

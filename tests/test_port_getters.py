@@ -33,6 +33,7 @@ _BUILDERS = {
     "SeikoViews": None,     # built on the station, with the pipeline's inputs
     "SensorFaults": None,   # built by the station, with sensor faults
     "ServoFaults": None,    # built by the station, with servo faults
+    "MujocoPlant": None,    # built by the MuJoCo station (it needs the model)
 }
 
 
@@ -50,6 +51,10 @@ def _system_and_effectors(name, station):
         faulty = RobotStation(StationConfig(faults=[FtDropout(), ServoStuck()]))
         system = faulty.sensor_faults if name == "SensorFaults" else faulty.servo_faults
         return system, faulty.robot.effector_names
+    if name == "MujocoPlant":
+        from seiko_drake.station import StationConfig, make_station
+        mj = make_station(StationConfig(engine="mujoco"))
+        return mj.mujoco_plant, mj.robot.effector_names
     if name == "SeikoViews":
         from seiko_drake.views import SeikoViews
         hands = {e.name: np.eye(3) for e in station.robot.effectors if e.type == "point"}

@@ -1,0 +1,79 @@
+"""Real-time factor of the Drake and the MuJoCo stations, alone and in the closed loop,
+side by side (issue #25, item 4).
+
+Alone: the station on a constant PD target (the default posture), its sensor ports read
+every 2 ms as the pipeline reads them. Closed loop: ``diagrams/wall_push.yaml`` without
+recording. The engines alternate (drake, mujoco, drake, mujoco, ...) so that a loaded
+machine loads both alike; the ratio mujoco / drake of each pair is the comparable number.
+
+    .venv/bin/python examples/engine_rtf.py [--alone-s 3] [--loop-s 10] [--pairs 2] \
+        [--out examples/results/engine_rtf.json]
+"""
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from seiko_drake.run import run_scenario
+from seiko_drake.scenario import load_scenario
+from seiko_drake.station import StationConfig, make_station
+
+ROOT = Path(__file__).resolve().parents[1]
+READ_PERIOD_S = 0.002
+
+
+def station_alone(engine: str, duration: float) -> float:
+    station = make_station(StationConfig(engine=engine))
+    b = DiagramBuilder()
+    st = b.AddSystem(station.diagram)
+    hold = b.AddSystem(ConstantVectorSource(station.default_desired_state()))
+    b.Connect(hold.get_output_port(), st.GetInputPort("desired_state"))
+    sim = Simulator(b.Build())
+    sim.Initialize()
+    ctx = st.GetMyContextFromRoot(sim.get_mutable_context())
+    readings = [st.GetOutputPort(f"wrench_{e}") for e in station.robot.effector_names] + [
+        st.GetOutputPort(n) for n in ("joint_position", "joint_velocity", "joint_torque",
+                                      "imu_angular_velocity", "imu_orientation")]
+    t0 = time.perf_counter()
+    for t in np.arange(READ_PERIOD_S, duration + 1e-9, READ_PERIOD_S):
+        sim.AdvanceTo(t)
+        for port in readings:
+            port.Eval(ctx)
+    return duration / (time.perf_counter() - t0)
+
+
+def closed_loop(engine: str, duration: float) -> float:
+    scenario = load_scenario(ROOT / "diagrams" / "wall_push.yaml",
+                             overrides=f"station: {{engine: {engine}}}")
+    m = run_scenario(scenario, progress=False, duration_s=duration, replay=False)
+    return float(m["realtime_factor"])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--alone-s", type=float, default=3.0)
+    ap.add_argument("--loop-s", type=float, default=10.0)
+    ap.add_argument("--pairs", type=int, default=2)
+    ap.add_argument("--out", type=Path)
+    a = ap.parse_args()
+    rows: dict = {"station_alone": [], "closed_loop": []}
+    for kind, fn, dur in (("station_alone", station_alone, a.alone_s),
+                          ("closed_loop", closed_loop, a.loop_s)):
+        for _ in range(a.pairs):
+            pair = {e: fn(e, dur) for e in ("drake", "mujoco")}
+            pair["ratio_mujoco_over_drake"] = pair["mujoco"] / pair["drake"]
+            rows[kind].append(pair)
+            print(kind, {k: round(v, 3) for k, v in pair.items()}, flush=True)
+    rows["settings"] = {"alone_s": a.alone_s, "loop_s": a.loop_s, "pairs": a.pairs}
+    if a.out:
+        a.out.parent.mkdir(parents=True, exist_ok=True)
+        a.out.write_text(json.dumps(rows, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    main()
