@@ -38,6 +38,8 @@ _LAZY = {
     "ComplementaryWrenchFilter": "seiko_drake.systems.wrench_filter",
     "EffectorAdmittance": "seiko_drake.systems.admittance",
     "RobotStation": "seiko_drake.station",
+    "make_station": "seiko_drake.station",
+    "MujocoStation": "seiko_drake.mujoco_station",
     "MeshcatOperator": "seiko_drake.systems.operator",
     # wiring the pipeline into a DiagramBuilder
     "add_seiko_pipeline": "seiko_drake.pipeline",

@@ -85,6 +85,51 @@ def test_same_ports_as_the_drake_station(station):
     assert ports(station.diagram) == ports(drake.diagram)
 
 
+def test_faults_wrap_the_mujoco_station():
+    """Sensor and servo faults sit on the MuJoCo station's ports as on the Drake one's: a
+    dropped-out F/T reads zero while the standing feet's read the weight."""
+    from seiko_drake.faults import FtDropout, ServoStuck
+    st = make_station(StationConfig(engine="mujoco", faults=[
+        FtDropout(ft_sensor="left_foot", start_s=0.0), ServoStuck(joint="arm_left_4_joint")]))
+    assert st.sensor_faults is not None and st.servo_faults is not None
+    b = DiagramBuilder()
+    sys_ = b.AddSystem(st.diagram)
+    hold = b.AddSystem(ConstantVectorSource(st.default_desired_state()))
+    b.Connect(hold.get_output_port(), sys_.GetInputPort("desired_state"))
+    sim = Simulator(b.Build())
+    sim.AdvanceTo(0.1)
+    ctx = sys_.GetMyContextFromRoot(sim.get_context())
+    assert np.all(sys_.GetOutputPort("wrench_left_foot").Eval(ctx) == 0.0)
+    assert sys_.GetOutputPort("wrench_right_foot").Eval(ctx)[5] > 300.0
+
+
+def test_hand_load_attached_during_the_run_reaches_mujoco():
+    """A hand load attached at 0.3 s (the grid's unmodelled mass) changes MuJoCo's model:
+    at 1 s the feet carry the robot plus the load (1 %), the hand's F/T does not see it
+    (it hangs upstream of the sensor, as in the Drake station)."""
+    from seiko_drake.station import HandLoad, ModelErrors
+    st = make_station(StationConfig(engine="mujoco", model_errors=ModelErrors(
+        hand_loads=[HandLoad(effector="right_hand", mass_kg=6.0, time_s=0.3, at="wrist")])))
+    b = DiagramBuilder()
+    sys_ = b.AddSystem(st.diagram)
+    hold = b.AddSystem(ConstantVectorSource(st.default_desired_state()))
+    b.Connect(hold.get_output_port(), sys_.GetInputPort("desired_state"))
+    sim = Simulator(b.Build())
+    root = sim.get_mutable_context()
+    (t_load, body, mass), = st.pending_load_events()
+    weight0 = st.plant.CalcTotalMass(st.plant_context(root)) * 9.81
+    sim.AdvanceTo(t_load)
+    st.attach_load(st.plant_context(root), body, mass)
+    sim.AdvanceTo(1.0)
+    ctx = sys_.GetMyContextFromRoot(root)
+    fz = sum(sys_.GetOutputPort(f"wrench_{e}").Eval(ctx)[5] for e in ("left_foot", "right_foot"))
+    assert st.model.body(body.name()).mass[0] == 6.0
+    assert fz == pytest.approx(weight0 + 6.0 * 9.81, rel=0.01)
+    assert st.plant.CalcTotalMass(st.plant_context(root)) * 9.81 == pytest.approx(
+        weight0 + 6.0 * 9.81)
+    assert abs(sys_.GetOutputPort("wrench_right_hand").Eval(ctx)[5]) < 1.0
+
+
 def test_state_map_round_trip_and_kinematics(station):
     """Random Drake states survive Drake -> MuJoCo -> Drake, and MuJoCo's body poses at
     a random configuration are the Drake plant's (same URDF, same frames): 1e-9 m."""
@@ -209,3 +254,17 @@ def test_mujoco_wall_push_without_controller_is_at_least_2x_worse():
     assert not m["fell"]
     assert m["push_force_plateau_s"] > 2.0
     assert m["push_force_rms_error_n"] >= 6.0
+
+
+@pytest.mark.slow
+def test_mujoco_contact_switch_transfers_within_60_n_per_s():
+    """Fig. 4 on MuJoCo, the whole scenario (removal and re-enable): the measured 0.5 s
+    slopes of both feet's normal forces stay within 60 N/s (measured 55.5 / 56.9 N/s;
+    Drake: 55 N/s), the right foot leaves and rejoins the contact set and touches down."""
+    m = _run("contact_switch", duration_s=36.0)
+    assert not m["fell"] and m["qp_failures"] == 0
+    switched = [(s["effector"], s["enabled"]) for s in m["contact_switches"]]
+    assert switched == [("right_foot", False), ("right_foot", True)]
+    rates = m["max_vertical_force_rate_n_per_s"]
+    assert rates["left_foot"] <= 60.0 and rates["right_foot"] <= 60.0
+    assert m["touchdown_peak_force_n"]["right_foot"] > 20.0
