@@ -5,6 +5,8 @@ Alone: the station on a constant PD target (the default posture), its sensor por
 every 2 ms as the pipeline reads them. Closed loop: ``diagrams/wall_push.yaml`` without
 recording. The engines alternate (drake, mujoco, drake, mujoco, ...) so that a loaded
 machine loads both alike; the ratio mujoco / drake of each pair is the comparable number.
+Each run gives two factors: simulated time over wall time (``wall``) and over the
+process's CPU time (``cpu``, much less sensitive to the other processes of the machine).
 
     .venv/bin/python examples/engine_rtf.py [--alone-s 3] [--loop-s 10] [--pairs 2] \
         [--out examples/results/engine_rtf.json]
@@ -19,7 +21,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from seiko_drake.run import run_scenario
+from seiko_drake.diagram import build_scenario
 from seiko_drake.scenario import load_scenario
 from seiko_drake.station import StationConfig, make_station
 
@@ -27,7 +29,15 @@ ROOT = Path(__file__).resolve().parents[1]
 READ_PERIOD_S = 0.002
 
 
-def station_alone(engine: str, duration: float) -> float:
+def timed(fn, duration: float) -> dict:
+    """{"wall": duration / wall time, "cpu": duration / CPU time} of ``fn()``."""
+    w0, c0 = time.perf_counter(), time.process_time()
+    fn()
+    return {"wall": duration / (time.perf_counter() - w0),
+            "cpu": duration / (time.process_time() - c0)}
+
+
+def station_alone(engine: str, duration: float) -> dict:
     station = make_station(StationConfig(engine=engine))
     b = DiagramBuilder()
     st = b.AddSystem(station.diagram)
@@ -39,19 +49,20 @@ def station_alone(engine: str, duration: float) -> float:
     readings = [st.GetOutputPort(f"wrench_{e}") for e in station.robot.effector_names] + [
         st.GetOutputPort(n) for n in ("joint_position", "joint_velocity", "joint_torque",
                                       "imu_angular_velocity", "imu_orientation")]
-    t0 = time.perf_counter()
-    for t in np.arange(READ_PERIOD_S, duration + 1e-9, READ_PERIOD_S):
-        sim.AdvanceTo(t)
-        for port in readings:
-            port.Eval(ctx)
-    return duration / (time.perf_counter() - t0)
+    def advance():
+        for t in np.arange(READ_PERIOD_S, duration + 1e-9, READ_PERIOD_S):
+            sim.AdvanceTo(t)
+            for port in readings:
+                port.Eval(ctx)
+    return timed(advance, duration)
 
 
-def closed_loop(engine: str, duration: float) -> float:
+def closed_loop(engine: str, duration: float) -> dict:
     scenario = load_scenario(ROOT / "diagrams" / "wall_push.yaml",
                              overrides=f"station: {{engine: {engine}}}")
-    m = run_scenario(scenario, progress=False, duration_s=duration, replay=False)
-    return float(m["realtime_factor"])
+    sim = Simulator(build_scenario(scenario).diagram)
+    sim.Initialize()
+    return timed(lambda: sim.AdvanceTo(duration), duration)
 
 
 def main() -> None:
@@ -66,9 +77,11 @@ def main() -> None:
                           ("closed_loop", closed_loop, a.loop_s)):
         for _ in range(a.pairs):
             pair = {e: fn(e, dur) for e in ("drake", "mujoco")}
-            pair["ratio_mujoco_over_drake"] = pair["mujoco"] / pair["drake"]
+            pair["ratio_mujoco_over_drake"] = {
+                k: pair["mujoco"][k] / pair["drake"][k] for k in ("wall", "cpu")}
             rows[kind].append(pair)
-            print(kind, {k: round(v, 3) for k, v in pair.items()}, flush=True)
+            print(kind, {e: {k: round(v, 3) for k, v in r.items()} for e, r in pair.items()},
+                  flush=True)
     rows["settings"] = {"alone_s": a.alone_s, "loop_s": a.loop_s, "pairs": a.pairs}
     if a.out:
         a.out.parent.mkdir(parents=True, exist_ok=True)

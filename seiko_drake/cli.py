@@ -242,6 +242,11 @@ def build_parser() -> argparse.ArgumentParser:
                        help="inline YAML overriding scenario fields (repeatable)")
     graph.add_argument("--no-controller", action="store_true")
     graph.set_defaults(func=_cmd_graph)
+    _add_grid_parser(sub)
+    return parser
+
+
+def _add_grid_parser(sub) -> None:
     grid = sub.add_parser("grid", help="robustness grid (Fig. 7): trials in parallel, "
                           "resumable, success tables and heatmap")
     grid.add_argument("config", help="a grid config, e.g. diagrams/grids/grid.yaml")
@@ -259,7 +264,6 @@ def build_parser() -> argparse.ArgumentParser:
     grid.add_argument("--engine", choices=["drake", "mujoco"],
                       help="every trial's station.engine (default: the config's, drake)")
     grid.set_defaults(func=_cmd_grid)
-    return parser
 
 
 def main(argv=None) -> int:

@@ -20,6 +20,7 @@ masses_kg: [0.0, 3.0, 6.0, 9.0, 12.0]
 variants: [open_loop, no_torque_limits, full]
 trials_per_cell: 10
 seed: 0
+engine: drake
 quick:
   velocities_cm_s: [10.0]
   masses_kg: [0.0, 12.0]
