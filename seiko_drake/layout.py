@@ -49,6 +49,12 @@ class EffectorSlot:
         return slice(self.offset, self.offset + self.size)
 
     @property
+    def force(self) -> slice:
+        """Rows of this effector's force [f_x f_y f_z] in the stacked wrench (the last
+        three of its slice: after the torque of a plane contact); f_x, f_y tangential."""
+        return slice(self.offset + self.size - 3, self.offset + self.size)
+
+    @property
     def normal(self) -> int:
         """Row of this effector's normal force in the stacked wrench."""
         return self.offset + self.size - 1

@@ -12,8 +12,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from seiko_drake.layout import EffectorLayout
-
 from seiko_drake.station import RobotStation
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -88,24 +86,17 @@ def _measured_effector_positions(station: RobotStation, plant_state: np.ndarray)
     return out
 
 
-def _retargeting_origin(station: RobotStation) -> np.ndarray:
-    """Station-world position of the Retargeting world's origin (the initial support
-    sole: the robot's first plane contact)."""
-    plant = station.plant
-    ctx = plant.CreateDefaultContext()
-    support = EffectorLayout.from_robot(station.robot).plane_names()[0]
-    frame = plant.GetFrameByName(station.robot.effector(support).frame)
-    return frame.CalcPoseInWorld(ctx).translation()
-
-
 def _desired_effector_positions(built: BuiltScenario, q_d: np.ndarray) -> np.ndarray:
+    """Effector positions of the Retargeting's q_d (its world M: the initial support
+    sole) in the station world W, through X_WM of :meth:`RobotStation.model_world_in_scene`."""
     model = built.pipeline.retargeting.core.model
-    origin = _retargeting_origin(built.station)
+    X_WM = built.station.model_world_in_scene(model)
+    R_WM, p_WM = X_WM[:3, :3], X_WM[:3, 3]
     names = built.layout.names
     out = np.zeros((len(q_d), 3 * len(names)))
     for i, q in enumerate(q_d):
         model.set_configuration(q)
         for k, e in enumerate(names):
-            out[i, 3 * k:3 * k + 3] = model.effector_pose(e)[1] + origin
+            out[i, 3 * k:3 * k + 3] = R_WM @ model.effector_pose(e)[1] + p_WM
     return out
 

@@ -24,17 +24,18 @@ import math
 
 import numpy as np
 
+from seiko_drake.layout import EffectorLayout
 from seiko_drake.timeline import Contact, ExternalPush, Push, PushTo, Velocity
 
-#: Offset of a plane contact's sagittal tangential force f_x (sole frame x = the foot's
-#: forward direction) in its [torque; force] wrench.
-_TANGENTIAL_X = 3
 
-
-def _layout(scenario):
-    """The effector layout of the scenario's robot (feet = its plane contacts)."""
-    from seiko_drake.scenario import scenario_layout
-    return scenario_layout(scenario)
+def _robot(scenario, robot=None):
+    """The scenario's robot description: ``robot`` if given (:func:`experiment_metrics`
+    reads the robot file once for every metric family), else read from
+    ``scenario.station.robot_file``."""
+    if robot is not None:
+        return robot
+    from seiko_drake.robot import load_robot_description
+    return load_robot_description(scenario.station.robot_file or None)
 
 
 def _rms(x: np.ndarray) -> float | None:
@@ -55,7 +56,8 @@ def _slope(t: np.ndarray, y: np.ndarray, window_s: float) -> np.ndarray:
 
 
 # -- Fig. 3: pushing mode -----------------------------------------------------------------
-def push_metrics(scenario, logs: dict, *, plateau_tolerance_n: float = 0.5) -> dict:
+def push_metrics(scenario, logs: dict, *, plateau_tolerance_n: float = 0.5,
+                 robot=None) -> dict:
     """Hand normal-force tracking in pushing mode (paper Fig. 3).
 
     For the first pushed effector: ``push_force_target_n`` (the largest ``!PushTo``
@@ -70,7 +72,8 @@ def push_metrics(scenario, logs: dict, *, plateau_tolerance_n: float = 0.5) -> d
     if not events or "lambda_read" not in logs:
         return {}
     eff = events[0].effector
-    lay = _layout(scenario)
+    robot = _robot(scenario, robot)
+    lay = EffectorLayout.from_robot(robot)
     k = lay.index(eff)
     j = lay.slot(k).normal
     t = logs["time"]
@@ -91,7 +94,7 @@ def push_metrics(scenario, logs: dict, *, plateau_tolerance_n: float = 0.5) -> d
         "push_force_max_abs_error_whole_push_n": (float(np.max(np.abs(err[pushing])))
                                                   if pushing.any() else None),
     }
-    true_n = _true_point_normal_force(scenario, logs, eff)
+    true_n = _true_point_normal_force(robot, logs, eff)
     if true_n is not None:
         # Against the simulator's contact force (the weld reaction at the hand frame;
         # evaluation only): with wrenches estimated from joint torques, lambda_read is the
@@ -103,22 +106,21 @@ def push_metrics(scenario, logs: dict, *, plateau_tolerance_n: float = 0.5) -> d
     per_foot = {}
     feet = lay.plane_names()
     for foot in feet:
-        i = lay.slot(foot).offset + _TANGENTIAL_X
+        # f_x of the sole frame (x = the foot's forward direction): sagittal.
+        i = lay.slot(foot).force.start
         per_foot[foot] = _rms(lam[pushing, i] - lam_d[pushing, i])
     out["foot_tangential_rms_error_n"] = per_foot[feet[0]] if feet else None
     out["foot_tangential_rms_error_n_per_foot"] = per_foot
     return out
 
 
-def _true_point_normal_force(scenario, logs: dict, eff: str) -> np.ndarray | None:
+def _true_point_normal_force(robot, logs: dict, eff: str) -> np.ndarray | None:
     """The normal force of point contact ``eff`` in its contact frame from the station's
     weld reaction ``wrench_<eff>`` (effector frame) rotated with the TRUE plant state
     (evaluation only); None if the logs lack them or ``eff`` is a plane contact."""
     if f"wrench_{eff}" not in logs or "plant_state" not in logs:
         return None
     from seiko_drake.model import WholeBodyModel
-    from seiko_drake.robot import load_robot_description
-    robot = load_robot_description(scenario.station.robot_file or None)
     if robot.effector(eff).type != "point":
         return None
     model = WholeBodyModel(robot)
@@ -134,7 +136,7 @@ def _true_point_normal_force(scenario, logs: dict, eff: str) -> np.ndarray | Non
 # -- Fig. 4: contact switch -----------------------------------------------------------------
 def contact_switch_metrics(scenario, logs: dict, *, slope_window_s: float = 0.5,
                            settle_rate_n_per_s: float = 1.0,
-                           lift_threshold_n: float = 5.0) -> dict:
+                           lift_threshold_n: float = 5.0, robot=None) -> dict:
     """Vertical force rates while a foot's load is transferred (paper Fig. 4).
 
     Transfer windows: for each foot ``!Contact`` event, from its time until the
@@ -150,7 +152,7 @@ def contact_switch_metrics(scenario, logs: dict, *, slope_window_s: float = 0.5,
     between its first lift-off after the disable (measured below ``lift_threshold_n``)
     and its re-enable: the impact of lowering it onto the ground.
     """
-    lay = _layout(scenario)
+    lay = EffectorLayout.from_robot(_robot(scenario, robot))
     feet = lay.plane_names()
     events = sorted([e for e in scenario.timeline
                      if isinstance(e, Contact) and e.effector in feet],
@@ -325,7 +327,8 @@ def log_decrement(w: np.ndarray):
 
 # -- Fig. 6: reach --------------------------------------------------------------------------
 def reach_metrics(scenario, logs: dict, *, upright_tilt_deg: float = 30.0,
-                  fell_at_s: float | None = None, fall_onset_s: float = 1.0) -> dict:
+                  fell_at_s: float | None = None, fall_onset_s: float = 1.0,
+                  robot=None) -> dict:
     """How far each velocity-driven free effector went (paper Fig. 6).
 
     For each effector with ``!Velocity`` events and never in contact: the largest
@@ -353,7 +356,7 @@ def reach_metrics(scenario, logs: dict, *, upright_tilt_deg: float = 30.0,
         n_up = min(n_up, int(np.searchsorted(t, fell_at_s - fall_onset_s)))
     state = logs.get("contact_state")
     reach, reach_d = {}, {}
-    lay = _layout(scenario)
+    lay = EffectorLayout.from_robot(_robot(scenario, robot))
     for eff in dict.fromkeys(e.effector for e in vel):
         k = lay.index(eff)
         if state is not None and np.any(state[:, k] > 0.5):
@@ -377,11 +380,14 @@ def reach_metrics(scenario, logs: dict, *, upright_tilt_deg: float = 30.0,
 
 
 def experiment_metrics(scenario, logs: dict, *, fell_at_s: float | None = None) -> dict:
-    """All the experiment metrics that apply to this scenario's timeline."""
+    """All the experiment metrics that apply to this scenario's timeline (the robot
+    file read once)."""
+    robot = _robot(scenario)
     out = {}
-    for f in (push_metrics, contact_switch_metrics, damping_metrics):
-        out.update(f(scenario, logs))
-    out.update(reach_metrics(scenario, logs, fell_at_s=fell_at_s))
+    out.update(push_metrics(scenario, logs, robot=robot))
+    out.update(contact_switch_metrics(scenario, logs, robot=robot))
+    out.update(damping_metrics(scenario, logs))
+    out.update(reach_metrics(scenario, logs, fell_at_s=fell_at_s, robot=robot))
     return out
 
 

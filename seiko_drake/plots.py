@@ -128,7 +128,7 @@ def _feet_tangential_plot(out, scenario, logs, lay: EffectorLayout, events, plt)
     feet = [slot for slot in lay if slot.is_plane]
     fig, axes = plt.subplots(len(feet), 1, figsize=(9, 5), sharex=True, squeeze=False)
     for ax, slot in zip(axes[:, 0], feet):
-        j = slot.offset + 3
+        j = slot.force.start     # f_x, sole frame
         ax.plot(t, logs["lambda_d"][:, j], label="lambda_d f_x")
         ax.plot(t, logs["lambda_read"][:, j], label="measured f_x", alpha=0.8)
         ax.set_ylabel(f"{slot.name} f_x, sole frame [N]")

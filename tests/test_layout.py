@@ -28,6 +28,8 @@ def test_any_layout_and_its_errors():
     np.testing.assert_array_equal(lay.axes([True, False, True]),
                                   [1, 1, 1] + [0] * 6 + [1, 1, 1])
     assert [lay.slot(k).wrench for k in range(3)] == [slice(0, 3), slice(3, 9), slice(9, 12)]
+    # the force rows [f_x f_y f_z]: after a plane contact's torque, a point contact's all
+    assert [lay.slot(k).force for k in range(3)] == [slice(0, 3), slice(6, 9), slice(9, 12)]
     with pytest.raises(ConfigError, match="known: \\['a', 'b', 'c'\\]"):
         lay.index("d")
     with pytest.raises(ConfigError, match="kind 'line'"):
