@@ -95,8 +95,8 @@ def _true_rates(name: str, *, enable: bool) -> dict:
 @pytest.mark.slow
 def test_g1_contact_switch(tmp_path_factory):
     """Right foot off (30 N/s), lifted 3 cm, put back, right hand on a side wall: no fall,
-    both switches, and the TRUE transfer rate of the removal <= 60 N/s (measured 47 / 54
-    N/s; the estimate agrees to ~1 N)."""
+    both switches, and the TRUE transfer rate of the removal <= 60 N/s (measured 42 / 50
+    N/s; the estimate agrees within 1 N/s)."""
     m = _run("contact_switch", tmp_path_factory)
     assert m["fell"] is False
     switched = [(s["effector"], s["enabled"]) for s in m["contact_switches"]]
@@ -106,12 +106,16 @@ def test_g1_contact_switch(tmp_path_factory):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="re-enable overshoot: 115 / 150 N/s true "
-                   "(docs/robots.md#g1-results)")
 def test_g1_contact_switch_reload_rate_within_60_n_per_s(tmp_path_factory):
-    _run("contact_switch", tmp_path_factory)
+    """After the re-enable the TRUE transfer rate of both feet <= 60 N/s (measured 36 /
+    37 N/s with the scenario's posture_weight 1; 111 / 146 N/s at the default 10, whose
+    fast posture return swung the reloaded foot: docs/decisions.md#g1-contact-switch-
+    posture-weight); the estimated rates of both switches, which the metrics report, too
+    (measured 42 / 50 N/s, the removal's)."""
+    m = _run("contact_switch", tmp_path_factory)
     rates = _true_rates("contact_switch", enable=True)
     assert rates["left_foot"] <= 60.0 and rates["right_foot"] <= 60.0
+    assert max(m["max_vertical_force_rate_n_per_s"].values()) <= 60.0
 
 
 @pytest.mark.slow

@@ -25,6 +25,15 @@ pipeline:
     hand_normal_max: 60.0
     foot_force_rate: 30.0
     foot_torque_rate: 1.2
+    # The posture term (9c) pulls the joints back at w_p / ((w_p + 1000) dt) per second
+    # (1000: joint_rate_weight): 4.95 /s (0.2 s) at the default 10, within one period of
+    # G1's ~0.5 s sway. At the re-enable the CoM, 23 mm forward over the left sole in
+    # single support, then came back at up to 38 mm/s in 0.5 s and the sway it excited
+    # swung the reloaded foot +-30 N: 111 / 146 N/s measured (true, left / right; the
+    # same 110 / 145 without the Controller). At 1 (0.5 /s, 2 s) the return is
+    # quasi-static: 36 / 37 N/s, removal 42 / 50 N/s
+    # (docs/decisions.md#g1-contact-switch-posture-weight).
+    posture_weight: 1.0
 timeline:
   - !Contact {effector: right_foot, time_s: 2.5, enable: false}
   - !Velocity {effector: right_foot, start_s: 10.0, end_s: 11.5, twist: [0, 0, 0, 0, 0, 0.02]}
