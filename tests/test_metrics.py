@@ -106,3 +106,26 @@ def test_reach_stops_counting_when_the_robot_tips_over():
     # A run that fell at 9 s: only the reach up to 1 s before the fall counts.
     m = metrics.reach_metrics(sc, L, fell_at_s=9.0)
     assert m["hand_reach_m"] == pytest.approx(0.04 * (8.0 - DT - 2.0), abs=1e-6)
+
+
+def test_experiment_metrics_reads_the_robot_file_once(monkeypatch):
+    """experiment_metrics reads the robot file once (the contact switch's timeline has
+    two metric families that need the layout: contact switch and reach)."""
+    import seiko_drake.robot as robot_module
+    import seiko_drake.scenario as scenario_module
+    sc = load_scenario(DIAGRAMS / "contact_switch.yaml")
+    L = _logs(36.0)
+    L["contact_state"][:, :2] = 1.0
+    calls = []
+    real = robot_module.load_robot_description
+
+    def counting(path=None):
+        calls.append(path)
+        return real(path)
+
+    for module in (robot_module, scenario_module):
+        monkeypatch.setattr(module, "load_robot_description", counting)
+    m = metrics.experiment_metrics(sc, L)
+    assert len(calls) == 1
+    assert m["transfer_windows"] == metrics.contact_switch_metrics(sc, L)["transfer_windows"]
+    assert len(calls) == 2      # a family called alone reads it itself
