@@ -1,49 +1,64 @@
-"""Per-tick cost of the SEIKO Retargeting and Controller, fast path vs reference path.
+"""Per-tick cost of the SEIKO Retargeting and Controller, replayed and in the closed loop,
+optionally side by side with a baseline commit.
 
-1. Records a closed-loop sequence on the simulated Talos (both feet in contact, the left
+1. Records a closed-loop sequence on the simulated robot (both feet in contact, the left
    hand moving forward then up, the right hand forward; SEIKO Controller on): at every
-   500 Hz tick the state and inputs of both systems.
-2. Replays the recorded ticks through
-   - the fast path: closed-form equilibrium derivative + daqp + the compiled kernels
-     (the defaults), and
-   - the reference path: Drake AutoDiffXd derivative + MathematicalProgram/Clarabel and
-     the numpy model formulas (``WholeBodyModel(compiled=False)``),
-   alternating in blocks of 50 consecutive ticks (``--block``), and prints median / p95 /
-   max of the whole tick and of its phases (model update + derivative, QP assembly,
-   solve, integration), the ratio, and the largest difference between the two paths'
-   next states (they must agree).
-3. Times 10 s of the wall push (diagrams/wall_push.yaml, no recording) for the closed
-   loop's real-time factor and the cores' medians inside the loop.
+   500 Hz tick the state and inputs of both systems (``--seconds``, default 3 s).
+2. Runs each code version in its own fresh process (a "worker"), ``--repeat`` times,
+   alternating versions in ABBA order (baseline, new, new, baseline, ...) so that the
+   machine's load falls on both alike. A worker
+   - replays the recorded ticks through its fast Retargeting and Controller (the
+     defaults), each in blocks of ``--block`` consecutive ticks in turn, after
+     ``--warmup`` untimed ticks; and
+   - runs ``--wall-push-seconds`` of diagrams/wall_push.yaml (no recording) and times
+     every SEIKO step inside the closed loop and the loop's real-time factor.
+3. Prints p50 / p95 / p99 / max of the replay and the in-loop ticks of each version
+   (each a JSON key), the baseline / new ratios, the largest difference between the two
+   versions' next states on the same recorded ticks, and (``--reference``, on by
+   default) the agreement of the fast path with the slow reference path (Drake AutoDiffXd
+   derivative, Clarabel, the numpy model formulas).
 
-    python examples/benchmark_tick.py [--seconds 3] [--block 50] [--wall-push-seconds 10]
-                                      [--json FILE]
+The baseline is a commit (``--baseline-ref REV``: extracted with ``git archive`` into
+``/tmp/seiko-drake-baseline-<sha>``, kept for reuse, and run with this venv's Python) or
+a JSON this script wrote earlier (``--baseline-json FILE``, its ``new`` statistics).
+
+    python examples/benchmark_tick.py --baseline-ref a73c57e --json out.json
 
 Speed is measured here, never asserted in tests.
 """
 import argparse
+import dataclasses
 import json
+import os
 import platform
+import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import TrajectorySource
-from pydrake.trajectories import PiecewisePolynomial
 
-from seiko_drake.controller import ControllerConfig, SeikoControllerCore
-from seiko_drake.model import WholeBodyModel
-from seiko_drake.pipeline import add_seiko_pipeline
-from seiko_drake.qp import kClarabelReferenceOptions
-from seiko_drake.retargeting import RetargetingConfig, SeikoRetargetingCore
-from seiko_drake.station import RobotStation
-
+ROOT = Path(__file__).resolve().parents[1]
 PHASES = ("model", "assembly", "solve", "integration")
+SYSTEMS = ("retargeting", "controller")
+# The recorded tick: (Retargeting state, its command, Controller state, its input).
+PARTS = ("rs", "rc", "cs", "ci")
+QUANTILES = (("p50", 50.0), ("p95", 95.0), ("p99", 99.0))
 
 
+# ---- recording (current code) ---------------------------------------------------------
 def record(seconds: float):
-    """Closed-loop run; returns per-tick (state, command) of both systems and the rtf."""
+    """Closed-loop run with the current code; returns the per-tick (state, command) of
+    both systems."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    from seiko_drake.controller import ControllerConfig
+    from seiko_drake.pipeline import add_seiko_pipeline
+    from seiko_drake.station import RobotStation
     station = RobotStation()
     builder = DiagramBuilder()
     st = builder.AddSystem(station.diagram)
@@ -58,171 +73,379 @@ def record(seconds: float):
     sim = Simulator(builder.Build())
     root = sim.get_mutable_context()
     rt, ctrl = p.retargeting, p.controller
-    start = ControllerConfig().start_time_s
-    sim.AdvanceTo(start + 0.01)   # past the Controller's reset
+    sim.AdvanceTo(ControllerConfig().start_time_s + 0.01)   # past the Controller's reset
     ticks = []
-    dt = rt.core.dt
     t = sim.get_context().get_time()
-    wall0 = time.perf_counter()
-    n = int(round(seconds / dt))
-    for k in range(n):
+    for _ in range(int(round(seconds / rt.core.dt))):
         rc = rt.GetMyContextFromRoot(root)
         cc = ctrl.GetMyContextFromRoot(root)
         ticks.append((rt.state_of(rc), rt._command(rc), ctrl.state_of(cc), ctrl._input(cc)))
-        t += dt
+        t += rt.core.dt
         sim.AdvanceTo(t)
-    wall = time.perf_counter() - wall0
-    # The recording itself reads every port each tick; time a plain run for the rtf.
-    sim2 = Simulator(sim.get_system())
-    sim2.AdvanceTo(start + 0.01)
-    w0 = time.perf_counter()
-    sim2.AdvanceTo(start + 0.01 + seconds)
-    rtf = seconds / (time.perf_counter() - w0)
-    return ticks, rtf, wall
+    return ticks
 
 
-def replay(ticks, fast_rt, ref_rt, fast_c, ref_c, block: int = 50):
-    """Replays the ticks through the four paths, alternating in blocks of ``block``
-    consecutive ticks (each path runs a block, then the next path the same block).
+def save_ticks(ticks, path: Path) -> None:
+    """The ticks as one npz: ``<part>.<field>`` stacked over the ticks."""
+    arrays = {}
+    for i, part in enumerate(PARTS):
+        for f in dataclasses.fields(ticks[0][i]):
+            arrays[f"{part}.{f.name}"] = np.stack([getattr(t[i], f.name) for t in ticks])
+    np.savez(path, **arrays)
 
-    Block-wise rather than tick-by-tick: a real 500 Hz loop runs one path tick after
-    tick, while alternating with the reference path every tick (AutoDiffXd, Clarabel)
-    evicts the fast path's data from the CPU caches between its ticks (measured: the
-    fast Retargeting 1.03 ms interleaved per tick vs 0.94 ms alone, the Controller
-    0.67 vs 0.50-0.59 ms). block=1 gives the tick-by-tick interleaving."""
-    names = ("retargeting", "reference_retargeting", "controller", "reference_controller")
-    out = {name: {"total": [], **{ph: [] for ph in PHASES}} for name in names}
-    diff_rt, diff_c = 0.0, 0.0
-    failures = {name: 0 for name in out}
-    paths = (("retargeting", fast_rt, 0), ("reference_retargeting", ref_rt, 0),
-             ("controller", fast_c, 2), ("reference_controller", ref_c, 2))
+
+def load_ticks(path: Path, classes, templates=None) -> list:
+    """The ticks of :func:`save_ticks` as this version's dataclasses (same field names).
+
+    ``templates``: one instance per part (or a callable of the first tick's parts, for
+    templates built from them); each field is reshaped and cast to its template's shape
+    and dtype (versions store e.g. the contact targets as (ne, 12) or flat)."""
+    data = np.load(path)
+    n = next(iter(data.values())).shape[0]
+    columns = []
+    for part, cls in zip(PARTS, classes):
+        names = [f.name for f in dataclasses.fields(cls)]
+        missing = [k for k in names if f"{part}.{k}" not in data]
+        if missing:
+            raise SystemExit(f"{path}: {cls.__name__} fields {missing} not recorded")
+        columns.append((cls, {k: data[f"{part}.{k}"] for k in names}))
+    if callable(templates):
+        templates = templates([{k: v[0] for k, v in cols.items()} for _, cols in columns])
+    if templates is not None:
+        for (cls, cols), tpl in zip(columns, templates):
+            for k, v in cols.items():
+                ref = np.asarray(getattr(tpl, k))
+                cols[k] = v.reshape((n,) + ref.shape).astype(ref.dtype, copy=False)
+    return [tuple(cls(**{k: v[i].copy() for k, v in cols.items()}) for cls, cols in columns)
+            for i in range(n)]
+
+
+# ---- worker (runs one code version: whatever ``import seiko_drake`` finds) -------------
+def replay(ticks, cores, block: int, warmup: int):
+    """Replays the ticks through the fast cores, each a block of ``block`` ticks in turn.
+    Returns {system: {"total"/phase: seconds}}, the next states and the failed solves."""
+    out = {name: {"total": [], **{ph: [] for ph in PHASES}} for name in SYSTEMS}
+    nxt = {"retargeting.q": [], "retargeting.lam": [], "controller.o": [],
+           "controller.lam": []}
+    failures = {name: 0 for name in SYSTEMS}
+    for tick in ticks[:warmup]:                       # untimed (caches, solver warm start)
+        cores[0].step(tick[0], tick[1])
+        cores[1].step(tick[2], tick[3])
     for start in range(0, len(ticks), block):
         chunk = ticks[start:start + block]
-        results = {}
-        for name, core, i in paths:
-            res = []
+        for name, core, i, fields in (("retargeting", cores[0], 0, ("q", "lam")),
+                                      ("controller", cores[1], 2, ("o", "lam"))):
             for tick in chunk:
                 t0 = time.perf_counter()
-                nxt, info = core.step(tick[i], tick[i + 1])
+                s, info = core.step(tick[i], tick[i + 1])
                 out[name]["total"].append(time.perf_counter() - t0)
                 failures[name] += not info.success
                 for ph in PHASES:
                     out[name][ph].append(core.timing[ph])
-                res.append((nxt, info.success))
-            results[name] = res
-        # Compared where both paths solved (a failed tick holds its state; counted).
-        for (a, ok_a), (b, ok_b) in zip(results["retargeting"],
-                                        results["reference_retargeting"]):
-            if ok_a and ok_b:
-                diff_rt = max(diff_rt, np.max(np.abs(a.q - b.q)),
-                              np.max(np.abs(a.lam - b.lam)) * 1e-3)
-        for (a, ok_a), (b, ok_b) in zip(results["controller"],
-                                        results["reference_controller"]):
-            if ok_a and ok_b:
-                diff_c = max(diff_c, np.max(np.abs(a.o - b.o)),
-                             np.max(np.abs(a.lam - b.lam)) * 1e-3)
-    return out, diff_rt, diff_c, failures
+                for f in fields:
+                    nxt[f"{name}.{f}"].append(np.array(getattr(s, f)))
+    return out, {k: np.stack(v) for k, v in nxt.items()}, failures
 
 
-def wall_push(seconds: float) -> dict:
-    """The closed loop on diagrams/wall_push.yaml (no recording): real-time factor and
-    the SEIKO cores' per-tick medians inside the loop (StepTimer)."""
-    from pathlib import Path
-
+def in_loop(root: Path, seconds: float) -> tuple[dict, float]:
+    """Every SEIKO step of ``seconds`` of the wall push (no recording), timed by wrapping
+    the cores' step at class level; returns ({system: seconds}, real-time factor)."""
+    from seiko_drake.controller import SeikoControllerCore
+    from seiko_drake.retargeting import SeikoRetargetingCore
     from seiko_drake.run import run_scenario
     from seiko_drake.scenario import load_scenario
-    path = Path(__file__).resolve().parents[1] / "diagrams" / "wall_push.yaml"
-    m = run_scenario(load_scenario(path), progress=False, duration_s=seconds, replay=False)
-    return {"realtime_factor": m["realtime_factor"],
-            "retargeting_ms_median": m["retargeting_ms_median"],
-            "controller_ms_median": m["controller_ms_median"]}
+    samples: dict = {name: [] for name in SYSTEMS}
+    for name, cls in zip(SYSTEMS, (SeikoRetargetingCore, SeikoControllerCore)):
+        def timed(self, *args, _inner=cls.step, _out=samples[name]):
+            t0 = time.perf_counter()
+            try:
+                return _inner(self, *args)
+            finally:
+                _out.append(time.perf_counter() - t0)
+        cls.step = timed
+    scenario = load_scenario(root / "diagrams" / "wall_push.yaml")
+    w0 = time.perf_counter()
+    m = run_scenario(scenario, progress=False, duration_s=seconds, replay=False)
+    rtf = float(m.get("realtime_factor") or seconds / (time.perf_counter() - w0))
+    return samples, rtf
 
 
-def _stats(x):
-    x = 1e3 * np.asarray(x)
-    return np.median(x), np.percentile(x, 95), np.max(x)
+def _import_models_of(root: Path) -> None:
+    """``seiko_drake.models`` is the checkout's models/ (pyproject's package-dir); the
+    venv's editable finder would map it to the installed tree's instead."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location(
+        "seiko_drake.models", root / "models" / "__init__.py",
+        submodule_search_locations=[str(root / "models")])
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["seiko_drake.models"] = module
+    spec.loader.exec_module(module)
 
 
-def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--seconds", type=float, default=3.0, help="recorded seconds")
-    parser.add_argument("--json", metavar="FILE")
-    parser.add_argument("--wall-push-seconds", type=float, default=10.0,
-                        help="simulated seconds of the wall push timed for the real-time "
-                             "factor (0 = skip)")
-    parser.add_argument("--block", type=int, default=50,
-                        help="ticks per path before switching to the next path (1 = "
-                             "interleave tick by tick)")
-    args = parser.parse_args(argv)
+def worker(args) -> None:
+    """One version's replay and in-loop run; writes ``<out>.json`` and ``<out>.npz``."""
+    import seiko_drake
+    _import_models_of(Path(args.root).resolve())
+    from seiko_drake.controller import ControllerInput, ControllerState, SeikoControllerCore
+    from seiko_drake.retargeting import (
+        RetargetingCommand, RetargetingState, SeikoRetargetingCore,
+    )
+    root = Path(args.root).resolve()
+    if not Path(seiko_drake.__file__).resolve().is_relative_to(root):
+        raise SystemExit(f"worker for {root} imported {seiko_drake.__file__}")
+    cores = (SeikoRetargetingCore(), SeikoControllerCore())
 
-    ticks, rtf, _ = record(args.seconds)
-    fast_rt = SeikoRetargetingCore()
-    # The reference path: AutoDiffXd derivative, Clarabel through MathematicalProgram,
-    # and the numpy model formulas (compiled=False) instead of the numba kernels.
+    def templates(first):
+        inp = ControllerInput(**{k: np.asarray(v).copy() for k, v in first[3].items()})
+        return (cores[0].initial_state(), RetargetingCommand.zero(),
+                cores[1].initial_state(inp), inp)
+    ticks = load_ticks(Path(args.worker), (RetargetingState, RetargetingCommand,
+                                           ControllerState, ControllerInput), templates)
+    out, nxt, failures = replay(ticks, cores, args.block, args.warmup)
+    loop, rtf = in_loop(root, args.wall_push_seconds) if args.wall_push_seconds > 0 \
+        else ({name: [] for name in SYSTEMS}, None)
+    arrays = {f"replay.{name}.{ph}": np.asarray(v) for name, d in out.items()
+              for ph, v in d.items()}
+    arrays.update({f"in_loop.{name}": np.asarray(v) for name, v in loop.items()})
+    arrays.update({f"next.{k}": v for k, v in nxt.items()})
+    np.savez(args.out + ".npz", **arrays)
+    Path(args.out + ".json").write_text(json.dumps(
+        {"failed_solves": failures, "realtime_factor_wall_push": rtf,
+         "module": seiko_drake.__file__}))
+
+
+# ---- statistics and the main process ---------------------------------------------------
+def stats_ms(x) -> dict:
+    """p50 / p95 / p99 / max (ms) of samples in seconds (None when there are none)."""
+    x = 1e3 * np.asarray(x, dtype=float)
+    if x.size == 0:
+        return {k: None for k, _ in QUANTILES} | {"max": None, "count": 0}
+    return {k: float(np.percentile(x, q)) for k, q in QUANTILES} | {
+        "max": float(x.max()), "count": int(x.size)}
+
+
+def version_stats(runs: list) -> dict:
+    """The pooled statistics of a version's worker runs (each (json, npz))."""
+    res: dict = {"runs": len(runs), "rtf_wall_push": [r[0]["realtime_factor_wall_push"]
+                                                       for r in runs]}
+    for name in SYSTEMS:
+        res[f"replay_{name}_ms"] = stats_ms(np.concatenate(
+            [r[1][f"replay.{name}.total"] for r in runs]))
+        res[f"replay_{name}_ms_p50_per_run"] = [
+            stats_ms(r[1][f"replay.{name}.total"])["p50"] for r in runs]
+        res[f"replay_{name}_phases_ms_p50"] = {ph: stats_ms(np.concatenate(
+            [r[1][f"replay.{name}.{ph}"] for r in runs]))["p50"] for ph in PHASES}
+        res[f"in_loop_{name}_ms"] = stats_ms(np.concatenate(
+            [r[1][f"in_loop.{name}"] for r in runs]))
+        res[f"in_loop_{name}_ms_p50_per_run"] = [
+            stats_ms(r[1][f"in_loop.{name}"])["p50"] for r in runs]
+        res[f"failed_solves_{name}"] = sum(r[0]["failed_solves"][name] for r in runs)
+    return res
+
+
+def baseline_checkout(rev: str) -> Path:
+    """``rev`` extracted (git archive) to /tmp/seiko-drake-baseline-<sha>, reused."""
+    sha = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--verify", rev + "^{commit}"],
+                         check=True, capture_output=True, text=True).stdout.strip()
+    path = Path(tempfile.gettempdir()) / f"seiko-drake-baseline-{sha[:12]}"
+    if not (path / "seiko_drake").is_dir():
+        tmp = Path(tempfile.mkdtemp(prefix=path.name + "."))
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", sha],
+                                 check=True, capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(tmp)], input=archive, check=True)
+        tmp.rename(path)
+    return path
+
+
+def run_worker(root: Path, ticks: Path, out: str, args) -> tuple:
+    env = dict(os.environ, PYTHONPATH=str(root))
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", str(ticks),
+           "--root", str(root), "--out", out, "--block", str(args.block),
+           "--warmup", str(args.warmup), "--wall-push-seconds", str(args.wall_push_seconds)]
+    subprocess.run(cmd, check=True, env=env, cwd=str(root))
+    return json.loads(Path(out + ".json").read_text()), dict(np.load(out + ".npz"))
+
+
+def state_difference(new_runs, base_runs) -> dict:
+    """Largest relative difference of the next states of the two versions (same ticks)."""
+    out = {}
+    for key in ("retargeting.q", "retargeting.lam", "controller.o", "controller.lam"):
+        a, b = new_runs[0][1][f"next.{key}"], base_runs[0][1][f"next.{key}"]
+        out[key] = float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300))
+    return out
+
+
+def reference_check(ticks) -> dict:
+    """The fast path against the reference path (AutoDiffXd, Clarabel, numpy model) of
+    the current code on the recorded ticks: the largest next-state difference."""
+    from seiko_drake.controller import ControllerConfig, SeikoControllerCore
+    from seiko_drake.model import WholeBodyModel
+    from seiko_drake.qp import kClarabelReferenceOptions
+    from seiko_drake.retargeting import RetargetingConfig, SeikoRetargetingCore
+    fast = (SeikoRetargetingCore(), SeikoControllerCore())
     ref_rt = SeikoRetargetingCore(model=WholeBodyModel(compiled=False),
                                   config=RetargetingConfig(solver="clarabel",
                                                            derivative="autodiff"))
     ref_rt.qp.SetSolverOptions("clarabel", {**kClarabelReferenceOptions,
                                             "tol_gap_abs": 1e-14, "tol_gap_rel": 1e-14})
-    fast_c = SeikoControllerCore()
     ref_c = SeikoControllerCore(model=WholeBodyModel(compiled=False),
                                 config=ControllerConfig(solver="clarabel",
                                                         derivative="autodiff"))
     # kClarabelReferenceOptions (1e-12) stall on most Controller ticks (Clarabel
-    # "InsufficientProgress", the tick then holds its state and the comparison below would
-    # be against a held state); at 1e-10 it solves them (measured 249/250) and agrees with
-    # daqp to ~5e-11.
+    # "InsufficientProgress", the tick then holds its state); at 1e-10 it solves them
+    # and agrees with daqp to ~5e-11.
     ref_c.qp.SetSolverOptions("clarabel", {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10,
                                            "tol_feas": 1e-10, "tol_ktratio": 1e-8})
-    out, diff_rt, diff_c, failures = replay(ticks, fast_rt, ref_rt, fast_c, ref_c, args.block)
+    diff = {"retargeting": 0.0, "controller": 0.0}
+    failures = {"reference_retargeting": 0, "reference_controller": 0}
+    times = {"reference_retargeting": [], "reference_controller": []}
+    for tick in ticks:
+        for name, f, r, i, a in (("retargeting", fast[0], ref_rt, 0, "q"),
+                                 ("controller", fast[1], ref_c, 2, "o")):
+            s_f, ok_f = f.step(tick[i], tick[i + 1])
+            t0 = time.perf_counter()
+            s_r, ok_r = r.step(tick[i], tick[i + 1])
+            times["reference_" + name].append(time.perf_counter() - t0)
+            failures["reference_" + name] += not ok_r.success
+            if ok_f.success and ok_r.success:
+                diff[name] = max(diff[name], np.max(np.abs(getattr(s_f, a) - getattr(s_r, a))),
+                                 np.max(np.abs(s_f.lam - s_r.lam)) * 1e-3)
+    return {"max_state_difference": diff, "failed_solves": failures,
+            "ms_p50": {k: stats_ms(v)["p50"] for k, v in times.items()}}
 
-    print(f"{len(ticks)} recorded ticks; machine: {platform.processor() or platform.machine()}, "
-          f"Python {sys.version.split()[0]}")
-    print(f"{'system':24s} {'phase':12s} {'median ms':>10s} {'p95 ms':>8s} {'max ms':>8s}")
-    for name, data in out.items():
-        for ph in ("total",) + PHASES:
-            med, p95, mx = _stats(data[ph])
-            print(f"{name:24s} {ph:12s} {med:10.3f} {p95:8.3f} {mx:8.3f}")
-    r_rt = np.median(out["reference_retargeting"]["total"]) / np.median(out["retargeting"]["total"])
-    r_c = np.median(out["reference_controller"]["total"]) / np.median(out["controller"]["total"])
-    print(f"reference / fast: retargeting {r_rt:.1f}x, controller {r_c:.1f}x")
-    print(f"max |fast - reference| of the next state (ticks both solved): "
-          f"retargeting {diff_rt:.2e}, "
-          f"controller {diff_c:.2e} (q/offset in rad or m; wrenches in kN)")
-    # A failed solve holds the state (the phases after the solve are not timed), so a
-    # path that fails often is both faster and not comparable on those ticks.
-    print("failed solves (state held): " + ", ".join(
-        f"{name} {n}/{len(ticks)}" for name, n in failures.items()))
-    print(f"closed-loop realtime factor of the recorded scenario: {rtf:.2f}")
-    wp = wall_push(args.wall_push_seconds) if args.wall_push_seconds > 0 else None
-    if wp is not None:
-        med = {k: "n/a" if wp[k] is None else f"{wp[k]:.3f} ms"
-               for k in ("retargeting_ms_median", "controller_ms_median")}
-        print(f"wall push ({args.wall_push_seconds:g} s, no recording): realtime factor "
-              f"{wp['realtime_factor']:.2f}, in-loop medians retargeting "
-              f"{med['retargeting_ms_median']}, controller {med['controller_ms_median']}")
-    result = {
-        "retargeting_ms_median": _stats(out["retargeting"]["total"])[0],
-        "retargeting_ms_p95": _stats(out["retargeting"]["total"])[1],
-        "controller_ms_median": _stats(out["controller"]["total"])[0],
-        "controller_ms_p95": _stats(out["controller"]["total"])[1],
-        "reference_retargeting_ms_median": _stats(out["reference_retargeting"]["total"])[0],
-        "reference_controller_ms_median": _stats(out["reference_controller"]["total"])[0],
-        "realtime_factor_wall_push": None if wp is None else wp["realtime_factor"],
-        "wall_push_in_loop_ms_median": wp,
-        "realtime_factor_recorded_scenario": rtf,
-        "max_state_difference_retargeting": diff_rt,
-        "max_state_difference_controller": diff_c,
-        "failed_solves": failures,
-        "phases_ms_median": {name: {ph: _stats(d[ph])[0] for ph in PHASES}
-                             for name, d in out.items()},
-        "ticks": len(ticks),
-        "block": args.block,
-    }
+
+def machine() -> dict:
+    """The machine the numbers come from (they mean nothing without it)."""
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": model, "cores": os.cpu_count(), "python": sys.version.split()[0],
+            "date_utc": time.strftime("%Y-%m-%d %H:%M", time.gmtime()),
+            "loadavg_start": list(os.getloadavg())}
+
+
+def print_table(new: dict, base: dict | None) -> dict:
+    """The side-by-side table; returns the baseline / new ratios."""
+    ratios: dict = {}
+    print(f"{'per tick (ms)':34s} {'p50':>7s} {'p95':>7s} {'p99':>7s} {'max':>7s}")
+    for where in ("replay", "in_loop"):
+        for name in SYSTEMS:
+            key = f"{where}_{name}_ms"
+            for label, v in (("baseline", base), ("new", new)):
+                if v is None or v.get(key, {}).get("p50") is None:
+                    continue
+                s = v[key]
+                print(f"{where + ' ' + name + ' ' + label:34s} " + " ".join(
+                    f"{s[k]:7.3f}" for k in ("p50", "p95", "p99", "max")))
+            if base is not None and base.get(key, {}).get("p50") and new[key]["p50"]:
+                ratios[key] = {k: base[key][k] / new[key][k]
+                               for k in ("p50", "p95", "p99", "max")}
+                print(f"{'  ratio baseline / new':34s} " + " ".join(
+                    f"{ratios[key][k]:6.2f}x" for k in ("p50", "p95", "p99", "max")))
+    return ratios
+
+
+def flat_keys(new: dict) -> dict:
+    """The new version's statistics as flat JSON keys (one key per number)."""
+    out = {}
+    for where in ("replay", "in_loop"):
+        for name in SYSTEMS:
+            for k, v in new[f"{where}_{name}_ms"].items():
+                out[f"{where}_{name}_ms_{k}"] = v
+    out["retargeting_ms_median"] = new["replay_retargeting_ms"]["p50"]
+    out["retargeting_ms_p95"] = new["replay_retargeting_ms"]["p95"]
+    out["controller_ms_median"] = new["replay_controller_ms"]["p50"]
+    out["controller_ms_p95"] = new["replay_controller_ms"]["p95"]
+    rtf = [r for r in new["rtf_wall_push"] if r is not None]
+    out["realtime_factor_wall_push"] = float(np.median(rtf)) if rtf else None
+    return out
+
+
+def parse(argv):
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--seconds", type=float, default=3.0, help="recorded seconds")
+    parser.add_argument("--json", metavar="FILE")
+    parser.add_argument("--wall-push-seconds", type=float, default=10.0,
+                        help="simulated seconds of the wall push per worker (0 = skip)")
+    parser.add_argument("--block", type=int, default=50,
+                        help="ticks per system before switching to the other")
+    parser.add_argument("--warmup", type=int, default=50, help="untimed ticks first")
+    parser.add_argument("--repeat", type=int, default=2, help="worker runs per version")
+    base = parser.add_mutually_exclusive_group()
+    base.add_argument("--baseline-ref", metavar="REV", help="a commit to compare against")
+    base.add_argument("--baseline-json", metavar="FILE",
+                      help="a JSON of an earlier run of this script (its 'new' numbers)")
+    parser.add_argument("--no-reference", dest="reference", action="store_false",
+                        help="skip the fast-vs-reference path check")
+    parser.add_argument("--ticks", metavar="NPZ", help="reuse recorded ticks")
+    parser.add_argument("--worker", metavar="NPZ", help=argparse.SUPPRESS)
+    parser.add_argument("--root", help=argparse.SUPPRESS)
+    parser.add_argument("--out", help=argparse.SUPPRESS)
+    return parser.parse_args(argv)
+
+
+def run_versions(args, ticks_path: Path, tmp: Path) -> tuple:
+    """The worker runs in ABBA order; returns (new runs, baseline runs or None)."""
+    base_root = baseline_checkout(args.baseline_ref) if args.baseline_ref else None
+    versions = [("new", ROOT)] + ([("baseline", base_root)] if base_root else [])
+    runs: dict = {name: [] for name, _ in versions}
+    for rep in range(args.repeat):
+        for name, root in (versions if rep % 2 else versions[::-1]):
+            print(f"run {rep + 1}/{args.repeat}: {name} ({root})", flush=True)
+            runs[name].append(run_worker(root, ticks_path, str(tmp / f"{name}{rep}"), args))
+    return runs["new"], runs.get("baseline")
+
+
+def main(argv=None):
+    args = parse(argv)
+    if args.worker:
+        return worker(args)
+    info = {"machine": machine(), "argv": sys.argv[1:] if argv is None else list(argv)}
+    with tempfile.TemporaryDirectory(prefix="benchmark_tick.") as tmp_dir:
+        tmp = Path(tmp_dir)
+        ticks_path = Path(args.ticks) if args.ticks else tmp / "ticks.npz"
+        ticks = None
+        if not args.ticks:
+            ticks = record(args.seconds)
+            save_ticks(ticks, ticks_path)
+        new_runs, base_runs = run_versions(args, ticks_path, tmp)
+        new = version_stats(new_runs)
+        base = version_stats(base_runs) if base_runs else None
+        if args.baseline_json:
+            base = json.loads(Path(args.baseline_json).read_text())["new"]
+        if args.reference:
+            if ticks is None:
+                from seiko_drake.controller import ControllerInput, ControllerState
+                from seiko_drake.retargeting import RetargetingCommand, RetargetingState
+                ticks = load_ticks(ticks_path, (RetargetingState, RetargetingCommand,
+                                                ControllerState, ControllerInput))
+            info["reference"] = reference_check(ticks)
+        n_ticks = int(new_runs[0][1]["replay.retargeting.total"].size)
+    info["machine"]["loadavg_end"] = list(os.getloadavg())
+    print(f"{n_ticks} recorded ticks x {args.repeat} runs; {info['machine']}")
+    ratios = print_table(new, base)
+    result = {**info, **flat_keys(new), "new": new, "baseline": base, "ratios": ratios,
+              "baseline_ref": args.baseline_ref, "ticks": n_ticks, "block": args.block}
+    if base_runs:
+        result["max_relative_state_difference_vs_baseline"] = state_difference(new_runs,
+                                                                               base_runs)
+        print("max relative next-state difference new vs baseline:",
+              result["max_relative_state_difference_vs_baseline"])
+    if args.reference:
+        ref = info["reference"]
+        print(f"fast vs reference path, max next-state difference: "
+              f"{ref['max_state_difference']} (rad or m; wrenches in kN); failed "
+              f"reference solves {ref['failed_solves']}")
+    print("real-time factor of the wall push per run: new", new["rtf_wall_push"],
+          "baseline", None if base is None else base.get("rtf_wall_push"))
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(result, f, indent=2)
+        Path(args.json).write_text(json.dumps(result, indent=2))
     return result
 
 
