@@ -26,6 +26,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from seiko_drake.diagram import BuiltScenario, StepTimer, build_scenario, graphviz
+from seiko_drake.gc_policy import release_heap, settle_heap
 from seiko_drake.logs import LOG_DESCRIPTIONS, SENSOR_LOGS, collect_logs
 from seiko_drake.plots import write_plots
 from seiko_drake.run_metrics import run_metrics
@@ -140,11 +141,15 @@ def run_scenario(scenario: Scenario, *, meshcat=None, record_dir: str | Path | N
 
     simulator = Simulator(built.diagram)
     simulator.Initialize()
+    settle_heap()   # warm-up done: later GC passes skip the long-lived heap (gc_policy)
     if meshcat is not None and record_dir is not None:
         meshcat.StartRecording(frames_per_second=1.0 / scenario.publish_period_s,
                                set_visualizations_while_recording=True)
     bar = _progress_bar(scenario, duration) if progress else None
-    outcome = _simulate(built, simulator, duration, bar)
+    try:
+        outcome = _simulate(built, simulator, duration, bar)
+    finally:
+        release_heap()
     if bar is not None:
         bar.close()
 

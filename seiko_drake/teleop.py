@@ -37,6 +37,7 @@ from pydrake.systems.analysis import Simulator
 
 from seiko_drake.diagram import BuiltScenario, build_scenario
 from seiko_drake.errors import ConfigError
+from seiko_drake.gc_policy import release_heap, settle_heap
 from seiko_drake.layout import EffectorLayout
 from seiko_drake.scenario import Scenario, dump_scenario
 from seiko_drake.systems.operator import MeshcatOperator, OperatorCommand
@@ -369,6 +370,7 @@ class TeleopSession:
         self.layout = lay = self.built.layout
         self.simulator = Simulator(self.built.diagram)
         self.simulator.Initialize()
+        settle_heap()   # warm-up done: later GC passes skip the long-lived heap
         root = self.simulator.get_mutable_context()
         self._op_ctx = self.operator.GetMyMutableContextFromRoot(root)
         st = self.built.station
@@ -529,6 +531,7 @@ class TeleopSession:
         """The last AdvanceTo, to the final tick itself (as run_scenario's to its
         duration)."""
         self._clock_stop()
+        release_heap()
         if self.simulator.get_context().get_time() > self.time + 1e-9:
             return     # interrupted inside a chunk (Ctrl-C): the logs run past the record
         if self.error is None:

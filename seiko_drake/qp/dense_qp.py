@@ -16,7 +16,7 @@ from typing import Mapping
 import numpy as np
 
 from seiko_drake.errors import ConfigError, InputError
-from seiko_drake.qp import checks
+from seiko_drake.qp import checks, kernels
 from seiko_drake.qp.diagnostics import QpResult
 from seiko_drake.qp.problem import QpData
 from seiko_drake.qp.strategies import CheckSolverName, MakeStrategy
@@ -85,6 +85,7 @@ class DenseQp(QpData):
                 f"DenseQp: violation_tol must be > 0 or None, got {violation_tol!r}"
             )
         self._violation_tol = violation_tol
+        kernels.warm_up()   # compiled (or loaded from the cache) here, not in a tick
         self._BuildProgram(var_name)
         self._strategies: dict[str, typing.Any] = {}
         self._options_by_solver: dict[str, dict] = {}
@@ -204,7 +205,11 @@ class DenseQp(QpData):
         t0 = time.perf_counter()
         strategy = self._GetStrategy(solver if solver is not None else self._default_solver)
         np.copyto(self._b_eq_lower, self._b_eq)
-        bad = checks.FindBadInput(self)
+        # The compiled checks (seiko_drake.qp.kernels); the numpy ones (checks) name the
+        # problem when the fast check fails.
+        bad = None if kernels.inputs_ok(self._H, self._g, float(self.c), self._A_all,
+                                        self._bl_all, self._bu_all) \
+            else checks.FindBadInput(self)
         if bad is not None:
             strategy.ResetWarmStart()
             return QpResult(None, bad[0], False, 0, time.perf_counter() - t0,
@@ -215,12 +220,17 @@ class DenseQp(QpData):
             strategy.ResetWarmStart()
         objective = violation = _kInf
         if x is not None:
-            violation, problem = checks.CheckAccuracy(self, x, self._violation_tol)
+            x = np.require(x, dtype=float, requirements=("C", "W"))
+            violation = kernels.max_violation(self._A_all, x, self._bl_all, self._bu_all,
+                                              self._y)
+            tol, problem = self._violation_tol, ""
+            if tol is not None and violation > tol:
+                violation, problem = checks.CheckAccuracy(self, x, tol)
             if problem:
                 x, status, message, violation = None, "inaccurate", problem, _kInf
                 strategy.ResetWarmStart()
             else:
-                objective = self.Objective(x)
+                objective = kernels.objective(self._H, self._g, float(self.c), x)
         success = x is not None
         return QpResult(x, status, success, iterations, time.perf_counter() - t0,
                         objective, violation, strategy.name, message)
