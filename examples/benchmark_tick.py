@@ -1,18 +1,23 @@
 """Per-tick cost of the SEIKO Retargeting and Controller, replayed and in the closed loop,
 optionally side by side with a baseline commit.
 
-1. Records a closed-loop sequence on the simulated robot (both feet in contact, the left
-   hand moving forward then up, the right hand forward; SEIKO Controller on): at every
-   500 Hz tick the state and inputs of both systems (``--seconds``, default 3 s).
+1. Records the closed loop of the wall push (diagrams/wall_push.yaml, ``--scenario``;
+   double support, the left hand reaches the wall, its contact is enabled at 5 s and
+   the push starts at 6 s) with the current code: at every 500 Hz tick from the
+   Controller's start to ``--seconds`` (default 10 s) the state and inputs of both
+   systems.
 2. Runs each code version in its own fresh process (a "worker"), ``--repeat`` times,
    alternating versions in ABBA order (baseline, new, new, baseline, ...) so that the
    machine's load falls on both alike. A worker
    - replays the recorded ticks through its fast Retargeting and Controller (the
      defaults), each in blocks of ``--block`` consecutive ticks in turn, after
      ``--warmup`` untimed ticks; and
-   - runs ``--wall-push-seconds`` of diagrams/wall_push.yaml (no recording) and times
-     every SEIKO step inside the closed loop and the loop's real-time factor.
-3. Prints p50 / p95 / p99 / max of the replay and the in-loop ticks of each version
+   - runs ``--wall-push-seconds`` (default 10 s, the recorded span) of the wall push
+     (no recording) and times every SEIKO step inside the closed loop and the loop's
+     real-time factor: the same ticks as the replay, computed inside the loop.
+3. Prints p50 / p95 / p99 / max of the replay and the in-loop ticks of each version, in
+   wall time and in the thread's CPU time (``*_cpu_*``: without the preemption by the
+   machine's other jobs)
    (each a JSON key), the baseline / new ratios, the largest difference between the two
    versions' next states on the same recorded ticks, and (``--reference``, on by
    default) the agreement of the fast path with the slow reference path (Drake AutoDiffXd
@@ -48,39 +53,29 @@ QUANTILES = (("p50", 50.0), ("p95", 95.0), ("p99", 99.0))
 
 
 # ---- recording (current code) ---------------------------------------------------------
-def record(seconds: float):
-    """Closed-loop run with the current code; returns the per-tick (state, command) of
-    both systems."""
+def record(seconds: float, scenario_path: Path):
+    """The scenario's closed loop with the current code, from just after the
+    Controller's start to ``seconds``; returns the per-tick (state, command) of both
+    systems (the replay then runs the same ticks as the in-loop measurement)."""
     from pydrake.systems.analysis import Simulator
-    from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import TrajectorySource
-    from pydrake.trajectories import PiecewisePolynomial
 
-    from seiko_drake.controller import ControllerConfig
-    from seiko_drake.pipeline import add_seiko_pipeline
-    from seiko_drake.station import RobotStation
-    station = RobotStation()
-    builder = DiagramBuilder()
-    st = builder.AddSystem(station.diagram)
-    p = add_seiko_pipeline(builder, st)
-    v = np.zeros((24, 4))
-    v[12 + 3, 1] = 0.05          # left hand forward from 1.0 s
-    v[12 + 5, 2] = 0.05          # then up
-    v[18 + 3, 1:3] = 0.03        # right hand forward
-    times = [0.0, 1.0, 1.0 + seconds / 2, 99.0]
-    src = builder.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, v)))
-    builder.Connect(src.get_output_port(), p.retargeting.GetInputPort("velocity_command"))
-    sim = Simulator(builder.Build())
+    from seiko_drake.diagram import build_scenario
+    from seiko_drake.scenario import load_scenario
+    scenario = load_scenario(scenario_path)
+    built = build_scenario(scenario)
+    sim = Simulator(built.diagram)
+    sim.Initialize()
     root = sim.get_mutable_context()
-    rt, ctrl = p.retargeting, p.controller
-    sim.AdvanceTo(ControllerConfig().start_time_s + 0.01)   # past the Controller's reset
+    rt, ctrl = built.pipeline.retargeting, built.pipeline.controller
+    dt = scenario.pipeline.period_s
+    t = scenario.pipeline.controller.start_time_s + 0.01   # past the Controller's reset
+    sim.AdvanceTo(t)
     ticks = []
-    t = sim.get_context().get_time()
-    for _ in range(int(round(seconds / rt.core.dt))):
+    while t < seconds - 1e-9:
         rc = rt.GetMyContextFromRoot(root)
         cc = ctrl.GetMyContextFromRoot(root)
         ticks.append((rt.state_of(rc), rt._command(rc), ctrl.state_of(cc), ctrl._input(cc)))
-        t += rt.core.dt
+        t += dt
         sim.AdvanceTo(t)
     return ticks
 
@@ -124,7 +119,7 @@ def load_ticks(path: Path, classes, templates=None) -> list:
 def replay(ticks, cores, block: int, warmup: int):
     """Replays the ticks through the fast cores, each a block of ``block`` ticks in turn.
     Returns {system: {"total"/phase: seconds}}, the next states and the failed solves."""
-    out = {name: {"total": [], **{ph: [] for ph in PHASES}} for name in SYSTEMS}
+    out = {name: {"total": [], "cpu": [], **{ph: [] for ph in PHASES}} for name in SYSTEMS}
     nxt = {"retargeting.q": [], "retargeting.lam": [], "controller.o": [],
            "controller.lam": []}
     failures = {name: 0 for name in SYSTEMS}
@@ -136,9 +131,10 @@ def replay(ticks, cores, block: int, warmup: int):
         for name, core, i, fields in (("retargeting", cores[0], 0, ("q", "lam")),
                                       ("controller", cores[1], 2, ("o", "lam"))):
             for tick in chunk:
-                t0 = time.perf_counter()
+                c0, t0 = time.thread_time(), time.perf_counter()
                 s, info = core.step(tick[i], tick[i + 1])
                 out[name]["total"].append(time.perf_counter() - t0)
+                out[name]["cpu"].append(time.thread_time() - c0)
                 failures[name] += not info.success
                 for ph in PHASES:
                     out[name][ph].append(core.timing[ph])
@@ -154,14 +150,16 @@ def in_loop(root: Path, seconds: float) -> tuple[dict, float]:
     from seiko_drake.retargeting import SeikoRetargetingCore
     from seiko_drake.run import run_scenario
     from seiko_drake.scenario import load_scenario
-    samples: dict = {name: [] for name in SYSTEMS}
+    samples: dict = {key: [] for name in SYSTEMS for key in (name, name + "_cpu")}
     for name, cls in zip(SYSTEMS, (SeikoRetargetingCore, SeikoControllerCore)):
-        def timed(self, *args, _inner=cls.step, _out=samples[name]):
-            t0 = time.perf_counter()
+        def timed(self, *args, _inner=cls.step, _out=samples[name],
+                  _cpu=samples[name + "_cpu"]):
+            c0, t0 = time.thread_time(), time.perf_counter()
             try:
                 return _inner(self, *args)
             finally:
                 _out.append(time.perf_counter() - t0)
+                _cpu.append(time.thread_time() - c0)
         cls.step = timed
     scenario = load_scenario(root / "diagrams" / "wall_push.yaml")
     w0 = time.perf_counter()
@@ -203,7 +201,7 @@ def worker(args) -> None:
                                            ControllerState, ControllerInput), templates)
     out, nxt, failures = replay(ticks, cores, args.block, args.warmup)
     loop, rtf = in_loop(root, args.wall_push_seconds) if args.wall_push_seconds > 0 \
-        else ({name: [] for name in SYSTEMS}, None)
+        else ({key: [] for name in SYSTEMS for key in (name, name + "_cpu")}, None)
     arrays = {f"replay.{name}.{ph}": np.asarray(v) for name, d in out.items()
               for ph, v in d.items()}
     arrays.update({f"in_loop.{name}": np.asarray(v) for name, v in loop.items()})
@@ -237,6 +235,12 @@ def version_stats(runs: list) -> dict:
             [r[1][f"replay.{name}.{ph}"] for r in runs]))["p50"] for ph in PHASES}
         res[f"in_loop_{name}_ms"] = stats_ms(np.concatenate(
             [r[1][f"in_loop.{name}"] for r in runs]))
+        # CPU time of the thread (time.thread_time): what the machine's other jobs do not
+        # add (preemption), on a shared machine the steadier measure.
+        res[f"replay_{name}_cpu_ms"] = stats_ms(np.concatenate(
+            [r[1][f"replay.{name}.cpu"] for r in runs]))
+        res[f"in_loop_{name}_cpu_ms"] = stats_ms(np.concatenate(
+            [r[1][f"in_loop.{name}_cpu"] for r in runs]))
         res[f"in_loop_{name}_ms_p50_per_run"] = [
             stats_ms(r[1][f"in_loop.{name}"])["p50"] for r in runs]
         res[f"failed_solves_{name}"] = sum(r[0]["failed_solves"][name] for r in runs)
@@ -333,9 +337,10 @@ def print_table(new: dict, base: dict | None) -> dict:
     """The side-by-side table; returns the baseline / new ratios."""
     ratios: dict = {}
     print(f"{'per tick (ms)':34s} {'p50':>7s} {'p95':>7s} {'p99':>7s} {'max':>7s}")
-    for where in ("replay", "in_loop"):
+    for where in ("replay", "in_loop", "replay_cpu", "in_loop_cpu"):
         for name in SYSTEMS:
-            key = f"{where}_{name}_ms"
+            w, cpu = where.split("_cpu")[0], "_cpu" if where.endswith("_cpu") else ""
+            key = f"{w}_{name}{cpu}_ms"
             for label, v in (("baseline", base), ("new", new)):
                 if v is None or v.get(key, {}).get("p50") is None:
                     continue
@@ -355,8 +360,9 @@ def flat_keys(new: dict) -> dict:
     out = {}
     for where in ("replay", "in_loop"):
         for name in SYSTEMS:
-            for k, v in new[f"{where}_{name}_ms"].items():
-                out[f"{where}_{name}_ms_{k}"] = v
+            for cpu in ("", "_cpu"):
+                for k, v in new[f"{where}_{name}{cpu}_ms"].items():
+                    out[f"{where}_{name}{cpu}_ms_{k}"] = v
     out["retargeting_ms_median"] = new["replay_retargeting_ms"]["p50"]
     out["retargeting_ms_p95"] = new["replay_retargeting_ms"]["p95"]
     out["controller_ms_median"] = new["replay_controller_ms"]["p50"]
@@ -369,7 +375,10 @@ def flat_keys(new: dict) -> dict:
 def parse(argv):
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--seconds", type=float, default=3.0, help="recorded seconds")
+    parser.add_argument("--seconds", type=float, default=10.0,
+                        help="recorded seconds of the scenario (from its start)")
+    parser.add_argument("--scenario", default=str(ROOT / "diagrams" / "wall_push.yaml"),
+                        help="the scenario recorded for the replay")
     parser.add_argument("--json", metavar="FILE")
     parser.add_argument("--wall-push-seconds", type=float, default=10.0,
                         help="simulated seconds of the wall push per worker (0 = skip)")
@@ -412,7 +421,7 @@ def main(argv=None):
         ticks_path = Path(args.ticks) if args.ticks else tmp / "ticks.npz"
         ticks = None
         if not args.ticks:
-            ticks = record(args.seconds)
+            ticks = record(args.seconds, Path(args.scenario))
             save_ticks(ticks, ticks_path)
         new_runs, base_runs = run_versions(args, ticks_path, tmp)
         new = version_stats(new_runs)
@@ -437,8 +446,13 @@ def main(argv=None):
                                                                                base_runs)
         print("max relative next-state difference new vs baseline:",
               result["max_relative_state_difference_vs_baseline"])
+    result["failed_solves"] = {name: new[f"failed_solves_{name}"] for name in SYSTEMS}
     if args.reference:
         ref = info["reference"]
+        result["failed_solves"].update(ref["failed_solves"])
+        for name in SYSTEMS:
+            result[f"max_state_difference_{name}"] = ref["max_state_difference"][name]
+            result[f"reference_{name}_ms_median"] = ref["ms_p50"]["reference_" + name]
         print(f"fast vs reference path, max next-state difference: "
               f"{ref['max_state_difference']} (rad or m; wrenches in kN); failed "
               f"reference solves {ref['failed_solves']}")
