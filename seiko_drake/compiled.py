@@ -655,6 +655,57 @@ def effector_poses(X, Y_eff, eff_root):
     return R_E, p_E
 
 
+
+# ------------------------------------------------------- packed (one returned array)
+# numba boxes every array a kernel returns into a new Python object (~2-3 us each:
+# post_fk's 8 arrays cost ~20 us of a ~25 us call, measured); these variants run the
+# same kernel and return ONE flat array, which WholeBodyModel slices into views
+# (bit-identical values: the same arithmetic, copied).
+@njit(cache=True)
+def _pack(out, k, a):
+    f = a.ravel()
+    for i in range(f.size):
+        out[k + i] = f[i]
+    return k + f.size
+
+
+@njit(cache=True)
+def post_fk_packed(X, Y_ext, eff_root, mem, m_r):
+    """:func:`post_fk` as one flat array: [R, p, com, R_E, p_E, A, B, mc_sub], each
+    C-order (WholeBodyModel.set_configuration unpacks it)."""
+    R, p, com, R_E, p_E, A, B, mc_sub = post_fk(X, Y_ext, eff_root, mem, m_r)
+    out = np.empty(R.size + p.size + com.size + R_E.size + p_E.size + A.size + B.size
+                   + mc_sub.size)
+    k = _pack(out, 0, R)
+    k = _pack(out, k, p)
+    k = _pack(out, k, com)
+    k = _pack(out, k, R_E)
+    k = _pack(out, k, p_E)
+    k = _pack(out, k, A)
+    k = _pack(out, k, B)
+    _pack(out, k, mc_sub)
+    return out
+
+
+@njit(cache=True)
+def effector_poses_packed(X, Y_eff, eff_root):
+    """:func:`effector_poses` as one flat array [R_WE (ne*9), p_WE (ne*3)]."""
+    R_E, p_E = effector_poses(X, Y_eff, eff_root)
+    out = np.empty(R_E.size + p_E.size)
+    _pack(out, _pack(out, 0, R_E), p_E)
+    return out
+
+
+def unpack(flat: np.ndarray, shapes) -> list:
+    """Views of ``flat`` with the given shapes, in order (the packed kernels' layout)."""
+    out, k = [], 0
+    for shape in shapes:
+        size = math.prod(shape)
+        out.append(flat[k:k + size].reshape(shape))
+        k += size
+    return out
+
+
 _warm = False
 
 

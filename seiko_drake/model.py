@@ -158,11 +158,19 @@ class WholeBodyModel:
         self._q: np.ndarray = None  # type: ignore[assignment]
         self._q_in: bytes | None = None
         self._kernel_arrays()
+        ne = len(self.robot.effectors)
+        # The layout of compiled.post_fk_packed: R, p, com, R_E, p_E, A, B, mc_sub.
+        self._fk_shapes = ((self._nb, 3, 3), (self._nb, 3), (self._nb, 3), (ne, 3, 3),
+                           (ne, 3), (self.nv, 3), (self.nv, 3), (self.nv, 3))
         self.default_q = self.default_configuration()
         self.set_configuration(self.default_q)
         if self.compiled:
             # Compile or load every model kernel now, never inside a control tick.
             compiled_kernels.warm_up()
+            if self._k_fk:
+                compiled_kernels.effector_poses_packed(
+                    self._body_poses(self._q, self._pose_context), self._k_Y_eff,
+                    self._k_eff_root)
             self.gravity_vector()
             self.contact_jacobians()
             self.centroidal_momentum_matrix()
@@ -207,16 +215,27 @@ class WholeBodyModel:
         self._k_parent = c(self._parent, dtype=np.int64)
 
     def _body_poses(self, q: np.ndarray, ctx) -> np.ndarray:
-        """X_WB (nb, 3, 4) of the mobilized bodies at q (set on ``ctx`` too): the compiled
-        kernel (~3 us, matches Drake to ~1e-15, tests/test_compiled.py), or Drake's
-        EvalBodyPoseInWorld body by body (~35 us: one Python call per body)."""
-        plant = self.plant
-        plant.SetPositions(ctx, q)
+        """X_WB (nb, 3, 4) of the mobilized bodies at q: the compiled kernel (~3 us,
+        matches Drake to ~1e-15, tests/test_compiled.py), or Drake's EvalBodyPoseInWorld
+        body by body on ``ctx`` (~35 us: one Python call per body).
+
+        The compiled path leaves ``ctx`` alone (a pybind SetPositions is ~10-20 us, more
+        than the kinematics): the model's own context is brought to q only when a Drake
+        evaluation needs it (:meth:`_synced_context`)."""
         if self.compiled and self._k_fk:
             return compiled_kernels.forward_kinematics(q, self._k_q_joint, self._k_parent,
                                                        self._k_T, self._k_U, self._k_axis)
+        plant = self.plant
+        plant.SetPositions(ctx, q)
         return np.array([plant.EvalBodyPoseInWorld(ctx, b).GetAsMatrix34()
                          for b in self._mob_bodies])
+
+    def _synced_context(self):
+        """The model's Drake context at the current q (set here if the compiled
+        kinematics skipped it)."""
+        if self._q is not None:
+            self.plant.SetPositions(self._context, self._q)
+        return self._context
 
     def _build_indices(self):
         plant, robot = self.plant, self.robot
@@ -625,8 +644,8 @@ class WholeBodyModel:
         self._cmm: np.ndarray | None = None
         if self.compiled:
             (self._R, self._p, self._com, self._R_E, self._p_E, self._A, self._B,
-             self._mc_sub) = compiled_kernels.post_fk(
-                X, self._Y_ext, self._k_eff_root, self._mem, self._m_r)
+             self._mc_sub) = compiled_kernels.unpack(compiled_kernels.post_fk_packed(
+                 X, self._Y_ext, self._k_eff_root, self._mem, self._m_r), self._fk_shapes)
             return
         R = X[:, :, :3]
         p = X[:, :, 3]
@@ -684,8 +703,9 @@ class WholeBodyModel:
             return self._R_E.copy(), self._p_E.copy()
         q = self._unit_quaternion(self._vec(q, self.nq, "q"))
         if self.compiled and self._k_fk:
-            return compiled_kernels.effector_poses(
-                self._body_poses(q, self._pose_context), self._k_Y_eff, self._k_eff_root)
+            return tuple(compiled_kernels.unpack(compiled_kernels.effector_poses_packed(
+                self._body_poses(q, self._pose_context), self._k_Y_eff, self._k_eff_root),
+                self._fk_shapes[3:5]))
         plant, ctx = self.plant, self._pose_context
         plant.SetPositions(ctx, q)
         X = np.array([plant.EvalBodyPoseInWorld(ctx, b).GetAsMatrix34()
@@ -969,8 +989,9 @@ class WholeBodyModel:
         self._maybe_set(q)
         N = np.empty((self.nq, self.nv))
         eye = np.eye(self.nv)
+        ctx = self._synced_context()
         for i in range(self.nv):
-            N[:, i] = self.plant.MapVelocityToQDot(self._context, eye[i])
+            N[:, i] = self.plant.MapVelocityToQDot(ctx, eye[i])
         return N
 
     def equilibrium_derivative_autodiff(self, contacts: Sequence[str], lambda_,
