@@ -392,6 +392,8 @@ def parse(argv):
                       help="a JSON of an earlier run of this script (its 'new' numbers)")
     parser.add_argument("--no-reference", dest="reference", action="store_false",
                         help="skip the fast-vs-reference path check")
+    parser.add_argument("--reference-every", type=int, default=10, metavar="K",
+                        help="the reference check on every K-th tick (~12 ms per tick)")
     parser.add_argument("--ticks", metavar="NPZ", help="reuse recorded ticks")
     parser.add_argument("--worker", metavar="NPZ", help=argparse.SUPPRESS)
     parser.add_argument("--root", help=argparse.SUPPRESS)
@@ -434,7 +436,7 @@ def main(argv=None):
                 from seiko_drake.retargeting import RetargetingCommand, RetargetingState
                 ticks = load_ticks(ticks_path, (RetargetingState, RetargetingCommand,
                                                 ControllerState, ControllerInput))
-            info["reference"] = reference_check(ticks)
+            info["reference"] = reference_check(ticks[::max(1, args.reference_every)])
         n_ticks = int(new_runs[0][1]["replay.retargeting.total"].size)
     info["machine"]["loadavg_end"] = list(os.getloadavg())
     print(f"{n_ticks} recorded ticks x {args.repeat} runs; {info['machine']}")

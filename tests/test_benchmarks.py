@@ -31,6 +31,7 @@ def test_benchmark_tick_runs_and_paths_agree(tmp_path, bench):
     out = tmp_path / "bench.json"
     # 0.2 s of the wall push after the Controller's start (0.51 s): 100 ticks.
     bench.main(["--seconds", "0.71", "--wall-push-seconds", "0.8", "--repeat", "1",
+                "--reference-every", "1",
                 "--json", str(out)])
     r = json.loads(out.read_text())
     assert r["ticks"] == 100
