@@ -11,8 +11,8 @@ the loops below do the same in one call each. The numpy functions of
 Rounding: :func:`max_violation` and :func:`objective` sum in loop order where numpy's
 ``matmul`` uses BLAS, so the reported violation and objective (diagnostics only; the
 solution ``x`` is not touched) agree with the numpy ones to rounding: over 12 s of the
-wall push, objectives within 3.2e-12 relative (4.7e-10 absolute), violations within
-7.4e-15 absolute, every control signal bit-identical.
+wall push and 6 s of the contact switch, objectives within 3.2e-12 relative (4.7e-10
+absolute), violations within 1.5e-14 absolute, every control signal bit-identical.
 """
 import math
 
