@@ -83,3 +83,45 @@ def test_solve_reports_the_numpy_message_and_feasible_violation():
     qp.lb[3] = qp.ub[3] + 1.0
     res = qp.Solve()
     assert not res.success and res.status == "infeasible" and "lb[3]" in res.message
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_warm_duals_agree_with_numpy(seed):
+    from seiko_drake.qp.strategies import WarmDualsReference
+    rng = np.random.default_rng(300 + seed)
+    m = 40
+    prev = rng.standard_normal(m) * (rng.random(m) < 0.6)
+    bu, bl = rng.standard_normal(m) + 1.0, rng.standard_normal(m) - 1.0
+    bu[rng.random(m) < 0.3], bl[rng.random(m) < 0.3] = 1e30, -1e30
+    bu[0], prev[0] = math.inf, 2.0        # a positive multiplier on an infinite bound
+    bl[1], prev[1] = -1e31, -3.0
+    out = np.full(m, np.nan)
+    kernels.warm_duals(prev, bu, bl, 1e30, out)
+    ref = WarmDualsReference(prev, bu, bl, 1e30)
+    np.testing.assert_array_equal(out, ref)
+    assert out[0] == 0.0 and out[1] == 0.0
+
+
+def test_least_squares_stack_cost_equals_per_term_sums():
+    """LeastSquaresStack.AccumulateInto (reused W M buffer, strided diagonal) gives the
+    cost of one AddLeastSquaresTerm / AddRegularization per term."""
+    from seiko_drake.qp import LeastSquaresStack
+    rng = np.random.default_rng(5)
+    n = 9
+    ls, a, b = LeastSquaresStack(n, 20), DenseQp(n), DenseQp(n)
+    for _ in range(2):                         # twice: the buffers are reused
+        ls.Clear()
+        b.ClearCost()
+        A1, t1, w1 = rng.standard_normal((4, n)), rng.standard_normal(4), rng.random(4)
+        A2, t2 = rng.standard_normal((3, 5)), rng.standard_normal(3)
+        d, td = rng.random(n), rng.standard_normal(n)
+        ls.Add(A1, t1, w1)
+        ls.Add(A2, t2, 2.0, cols=slice(2, 7))
+        ls.AddDiagonal(slice(0, n), td, d)
+        ls.AccumulateInto(a)
+        b.AddLeastSquaresTerm(A1, t1, w1)
+        b.AddLeastSquaresTerm(A2, t2, 2.0, cols=slice(2, 7))
+        b.AddLeastSquaresTerm(np.diag(np.sqrt(d)), np.sqrt(d) * td)
+        np.testing.assert_allclose(a.H, b.H, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(a.g, b.g, rtol=1e-12, atol=1e-12)
+        assert a.c == pytest.approx(b.c, rel=1e-12)

@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["inputs_ok", "max_violation", "objective", "warm_up"]
+__all__ = ["inputs_ok", "max_violation", "objective", "warm_duals", "warm_up"]
 
 
 @njit(cache=True)
@@ -89,6 +89,18 @@ def objective(H, g, c, x):
     return acc + c
 
 
+@njit(cache=True)
+def warm_duals(prev, bu, bl, inf, out):
+    """out = prev with the multipliers that would ask an infinite bound to be active
+    zeroed (prev > 0 where bu >= inf, prev < 0 where bl <= -inf): the dual start of
+    the daqp strategy (strategies._DaqpStrategy.Solve, its numpy twin)."""
+    for i in range(prev.shape[0]):
+        v = prev[i]
+        if (v > 0.0 and bu[i] >= inf) or (v < 0.0 and bl[i] <= -inf):
+            v = 0.0
+        out[i] = v
+
+
 def warm_up() -> None:
     """Compiles (or loads from numba's cache) the kernels on dummy data, so that it never
     happens inside a tick."""
@@ -97,3 +109,4 @@ def warm_up() -> None:
     inputs_ok(H, g, 0.0, A, b, b)
     max_violation(A, g, b, b, np.empty(3))
     objective(H, g, 0.0, g)
+    warm_duals(b, b, b, 1e30, np.empty(3))

@@ -119,6 +119,7 @@ class LeastSquaresStack:
         n = int(num_vars)
         self._n = n
         self._M = np.zeros((int(max_rows), n))
+        self._WM = np.empty((int(max_rows), n))   # W M, reused every tick
         self._b = np.zeros(int(max_rows))
         self._w = np.zeros(int(max_rows))
         self._rows = 0
@@ -165,10 +166,14 @@ class LeastSquaresStack:
         """Sets the cost of ``qp`` (H, g, c) to the collected terms."""
         r = self._rows
         M, b, w = self._M[:r], self._b[:r], self._w[:r]
-        WM = M * w[:, None]
+        WM = np.multiply(M, w[:, None], out=self._WM[:r])
         H = qp.H
         np.matmul(M.T, WM, out=H)
-        H[self._diag] += self._d
+        if H.flags.c_contiguous:
+            diag = H.reshape(-1)[::self._n + 1]     # a strided view of H's diagonal
+            diag += self._d                          # (same sums as the indexed add)
+        else:
+            H[self._diag] += self._d
         g = qp.g
         np.matmul(b, WM, out=g)
         g += self._dt

@@ -15,13 +15,14 @@ from typing import TYPE_CHECKING, Mapping
 import numpy as np
 
 from seiko_drake.errors import ConfigError
+from seiko_drake.qp import kernels
 
 if TYPE_CHECKING:  # pragma: no cover
     from seiko_drake.qp.dense_qp import DenseQp
 
 __all__ = [
     "kSolverNames", "kClarabelReferenceOptions", "kDaqpEquality", "CheckSolverName",
-    "MakeStrategy",
+    "MakeStrategy", "WarmDualsReference",
 ]
 
 #: Solve strategies accepted by :class:`DenseQp` (the ``solver`` config string).
@@ -96,12 +97,10 @@ class _DaqpStrategy:
         bu, bl = qp._bu_all, qp._bl_all
         dual_start = None
         if self._lam is not None and self._lam_ws is not None:
-            # Do not ask for a bound to be active that has since become infinite.
-            lam = self._lam_ws
-            np.copyto(lam, self._lam)
-            lam[(lam > 0.0) & (bu >= _kDaqpInf)] = 0.0
-            lam[(lam < 0.0) & (bl <= -_kDaqpInf)] = 0.0
-            dual_start = lam
+            # Do not ask for a bound to be active that has since become infinite
+            # (compiled; numpy twin: :func:`WarmDualsReference`).
+            kernels.warm_duals(self._lam, bu, bl, _kDaqpInf, self._lam_ws)
+            dual_start = self._lam_ws
         x, _, flag, info = self._daqp.solve(
             qp._H, qp._g, qp._A_all, bu, bl, qp._sense, dual_start=dual_start,
             **self._options,
@@ -200,6 +199,17 @@ class _DrakeStrategy:
             SolutionResult.kInvalidInput: "invalid_input",
         }.get(sr, "solver_error")
         return None, status, iterations, f"{self.name}: {sr.name}"
+
+
+def WarmDualsReference(prev: np.ndarray, bu: np.ndarray, bl: np.ndarray,
+                       inf: float = _kDaqpInf) -> np.ndarray:
+    """The daqp dual start from the previous multipliers (numpy; the definition that
+    kernels.warm_duals is tested against): a multiplier that would make a bound
+    active that has since become infinite is zeroed."""
+    lam = prev.copy()
+    lam[(lam > 0.0) & (bu >= inf)] = 0.0
+    lam[(lam < 0.0) & (bl <= -inf)] = 0.0
+    return lam
 
 
 def CheckSolverName(name) -> str:
