@@ -8,7 +8,8 @@ optionally side by side with a baseline commit.
    systems.
 2. Runs each code version in its own fresh process (a "worker"), ``--repeat`` times,
    alternating versions in ABBA order (baseline, new, new, baseline, ...) so that the
-   machine's load falls on both alike. A worker
+   machine's load falls on both alike (``--concurrent``: both versions' workers at the
+   same time instead, for a machine whose load changes faster than a run). A worker
    - replays the recorded ticks through its fast Retargeting and Controller (the
      defaults), each in blocks of ``--block`` consecutive ticks in turn, after
      ``--warmup`` untimed ticks; and
@@ -261,12 +262,17 @@ def baseline_checkout(rev: str) -> Path:
     return path
 
 
-def run_worker(root: Path, ticks: Path, out: str, args) -> tuple:
+def start_worker(root: Path, ticks: Path, out: str, args) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(root))
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", str(ticks),
            "--root", str(root), "--out", out, "--block", str(args.block),
            "--warmup", str(args.warmup), "--wall-push-seconds", str(args.wall_push_seconds)]
-    subprocess.run(cmd, check=True, env=env, cwd=str(root))
+    return subprocess.Popen(cmd, env=env, cwd=str(root))
+
+
+def collect_worker(proc: subprocess.Popen, out: str) -> tuple:
+    if proc.wait() != 0:
+        raise SystemExit(f"worker {out} failed (exit code {proc.returncode})")
     return json.loads(Path(out + ".json").read_text()), dict(np.load(out + ".npz"))
 
 
@@ -386,6 +392,9 @@ def parse(argv):
                         help="ticks per system before switching to the other")
     parser.add_argument("--warmup", type=int, default=50, help="untimed ticks first")
     parser.add_argument("--repeat", type=int, default=2, help="worker runs per version")
+    parser.add_argument("--concurrent", action="store_true",
+                        help="run the two versions' workers at the same time (on a "
+                             "shared machine: the same external load on both)")
     base = parser.add_mutually_exclusive_group()
     base.add_argument("--baseline-ref", metavar="REV", help="a commit to compare against")
     base.add_argument("--baseline-json", metavar="FILE",
@@ -407,9 +416,21 @@ def run_versions(args, ticks_path: Path, tmp: Path) -> tuple:
     versions = [("new", ROOT)] + ([("baseline", base_root)] if base_root else [])
     runs: dict = {name: [] for name, _ in versions}
     for rep in range(args.repeat):
-        for name, root in (versions if rep % 2 else versions[::-1]):
+        order = versions if rep % 2 else versions[::-1]
+        if args.concurrent:
+            # Both versions at once (one per core): the machine's other load falls on
+            # both at the same moments; they share the two cores alike.
+            print(f"run {rep + 1}/{args.repeat}: " + " and ".join(n for n, _ in order)
+                  + " concurrently", flush=True)
+            procs = [(name, start_worker(root, ticks_path, str(tmp / f"{name}{rep}"), args))
+                     for name, root in order]
+            for name, proc in procs:
+                runs[name].append(collect_worker(proc, str(tmp / f"{name}{rep}")))
+            continue
+        for name, root in order:
             print(f"run {rep + 1}/{args.repeat}: {name} ({root})", flush=True)
-            runs[name].append(run_worker(root, ticks_path, str(tmp / f"{name}{rep}"), args))
+            out = str(tmp / f"{name}{rep}")
+            runs[name].append(collect_worker(start_worker(root, ticks_path, out, args), out))
     return runs["new"], runs.get("baseline")
 
 
