@@ -121,8 +121,11 @@ def _add_timeline(builder, scenario: Scenario, station: RobotStation, st,
 def _add_pipeline(builder, scenario: Scenario, station: RobotStation, st, timeline,
                   loggers: _Loggers):
     """The SEIKO pipeline, fed by the timeline, with its signals logged."""
+    from seiko_drake.model import WholeBodyModel
     from seiko_drake.pipeline import add_seiko_pipeline
+    from seiko_drake.surfaces import ContactSurfaces
     cfg = scenario.pipeline
+    X_WM = station.model_world_in_scene(WholeBodyModel(station.robot))
     pipeline = add_seiko_pipeline(
         builder, st, robot=station.robot,
         retargeting=copy.deepcopy(cfg.retargeting),
@@ -131,7 +134,8 @@ def _add_pipeline(builder, scenario: Scenario, station: RobotStation, st, timeli
         admittance=copy.deepcopy(cfg.admittance),
         use_admittance=cfg.use_admittance,
         initial_contacts=tuple(cfg.initial_contacts),
-        period_s=cfg.period_s, lookahead_s=cfg.lookahead_s)
+        period_s=cfg.period_s, lookahead_s=cfg.lookahead_s,
+        surfaces=ContactSurfaces(scenario.station.props, X_WM))
     rt, ctrl = pipeline.retargeting, pipeline.controller
     timers = {"retargeting": StepTimer(rt.core), "controller": StepTimer(ctrl.core)}
     log = loggers.log
@@ -145,7 +149,7 @@ def _add_pipeline(builder, scenario: Scenario, station: RobotStation, st, timeli
                         timeline.get_input_port_contact_state())
         builder.Connect(pipeline.wrench_filter.get_output_port_lambda_filtered(),
                         timeline.get_input_port_lambda_measured())
-    for name in ("q_d", "lambda_d", "tau_d", "contact_state"):
+    for name in ("q_d", "lambda_d", "tau_d", "contact_state", "contact_frames"):
         log(name, rt.GetOutputPort(name))
     log("retargeting_diagnostics", rt.GetOutputPort("diagnostics"))
     log("lambda_flex", ctrl.GetOutputPort("lambda_flex"))

@@ -472,6 +472,37 @@ class WholeBodyModel:
                               "the moving sole frame (use effector_pose)")
         return self._R_WC[e].copy()
 
+    def robot_contact_frame(self, name: str) -> np.ndarray:
+        """The robot file's default contact frame of a point contact (contact_rpy)."""
+        spec = self.effector(name)
+        if spec.type == "plane":
+            raise ConfigError(f"effector {name!r} is a plane contact: no contact_rpy")
+        return RotationMatrix(RollPitchYaw(spec.contact_rpy)).matrix()
+
+    def set_contact_frame(self, name: str, R_WC) -> None:
+        """Sets R_WC, the contact frame of a point contact (z = the normal into the robot),
+        e.g. the one the Retargeting chose from the touched surface at enabling
+        (docs/decisions.md#contact-frames-from-surfaces). The contact Jacobians and
+        every cached layout follow; a no-op when R_WC is (bitwise) the current frame."""
+        e = self._eid(name)
+        if self._eff_is_plane[e]:
+            raise ConfigError(f"effector {name!r} is a plane contact; its contact frame is "
+                              "the moving sole frame")
+        R = np.asarray(R_WC, dtype=float).reshape(3, 3)
+        if not np.isfinite(R).all() or not np.allclose(R.T @ R, np.eye(3), atol=1e-6) \
+                or np.linalg.det(R) < 0.0:
+            raise ConfigError(f"effector {name!r}: contact frame is not a rotation: {R!r}")
+        if np.array_equal(R, self._R_WC[e]):
+            return
+        self._R_WC[e] = R
+        self._k_R_WC[e] = R
+        self._JC: np.ndarray | None = None   # the contact Jacobians follow the frame
+        for lay in self._layouts.values():
+            for i, p_eff in enumerate(lay.point_eff):
+                if p_eff == e:
+                    cols = lay.slices[lay.point[i]]
+                    lay.point_map[3 * i:3 * i + 3, cols] = R
+
     def contact_layout(self, contacts: Sequence[str]) -> ContactLayout:
         """Resolves (and caches) an ordered list of enabled contacts."""
         try:
@@ -620,7 +651,7 @@ class WholeBodyModel:
         X = self._body_poses(q, self._context)
         # Per-configuration caches, computed on first use.
         self._JW: np.ndarray | None = None  # frame Jacobians of all effectors, (ne, 6, nv)
-        self._JC: np.ndarray | None = None  # contact Jacobians, in effector order (m, nv)
+        self._JC = None  # contact Jacobians, in effector order (m, nv)
         self._g: np.ndarray | None = None
         self._cmm: np.ndarray | None = None
         if self.compiled:

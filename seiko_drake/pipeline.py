@@ -44,14 +44,17 @@ def add_seiko_pipeline(builder, station_system, *, robot=None,
                        admittance: AdmittanceConfig | None = None,
                        use_admittance: bool = True,
                        initial_contacts=None, period_s: float = PERIOD_S,
-                       lookahead_s: float = LOOKAHEAD_S) -> SeikoPipeline:
+                       lookahead_s: float = LOOKAHEAD_S, surfaces=None) -> SeikoPipeline:
     """Adds and connects the SEIKO systems; ``station_system`` is the RobotStation diagram
     added to ``builder``. Command inputs of the Retargeting are left for the caller;
     ``initial_contacts`` defaults to the robot's plane contacts (its soles);
-    ``period_s`` and ``lookahead_s`` are handed to every system (seiko_drake.timing)."""
+    ``period_s`` and ``lookahead_s`` are handed to every system (seiko_drake.timing);
+    ``surfaces`` (seiko_drake.surfaces.ContactSurfaces): where the point contacts' frames
+    come from at enabling, handed from the Retargeting to the Controller and the ReadModel
+    on ``contact_frames`` (None: the robot file's contact_rpy)."""
     rt = builder.AddSystem(SeikoRetargeting(model=WholeBodyModel(robot), config=retargeting,
                                             initial_contacts=initial_contacts, dt=period_s,
-                                            lookahead_s=lookahead_s))
+                                            lookahead_s=lookahead_s, surfaces=surfaces))
     rt.set_name("seiko_retargeting")
     ctrl = builder.AddSystem(SeikoController(model=WholeBodyModel(robot), config=controller,
                                              dt=period_s, lookahead_s=lookahead_s))
@@ -67,6 +70,8 @@ def add_seiko_pipeline(builder, station_system, *, robot=None,
     builder.Connect(st.GetOutputPort("joint_position"), read.get_input_port_joint_position())
     builder.Connect(rt.get_output_port_q_d(), read.get_input_port_q_d())
     builder.Connect(rt.get_output_port_contact_state(), read.get_input_port_contact_state())
+    builder.Connect(rt.get_output_port_contact_frames(), read.get_input_port_contact_frames())
+    builder.Connect(rt.get_output_port_contact_frames(), ctrl.get_input_port_contact_frames())
     for e in layout.names:
         # Only the effectors with an F/T sensor (wrench_source ft) read one; the others'
         # wrenches come from the joint torques (docs/robots.md#wrench-source).

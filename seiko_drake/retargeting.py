@@ -49,6 +49,7 @@ from seiko_drake.qp import (
 )
 from seiko_drake.state import Field, StateCodec
 from seiko_drake.static_solve import solve_static_equilibrium
+from seiko_drake.surfaces import ContactSurfaces
 from seiko_drake.terms import QpAssembly, assemble
 from seiko_drake.timing import LOOKAHEAD_S, PERIOD_S
 
@@ -172,6 +173,8 @@ class RetargetingState:
     pushing: np.ndarray          # (ne,) bool: pushing mode
     f_min: np.ndarray            # (ne,) current minimum normal force (raised progressively)
     contact_target: np.ndarray   # (ne, 12) pose stored at enabling: R (9, row-major), p (3)
+    contact_frame: np.ndarray    # (ne, 9) R_MC of a point contact, chosen at enabling from
+    #                              the touched surface (seiko_drake.surfaces); planes: I
     push_target: np.ndarray      # (m,) lambda target while pushing
     push_filter: np.ndarray      # (ne, PushForceFilter.state_size)
     command: np.ndarray          # (ne, CommandProcessor.state_size)
@@ -193,6 +196,7 @@ def _state_fields(m: WholeBodyModel, layout: EffectorLayout) -> list[Field]:
             Field("tau", m.n), Field("enabled", ne, flag=True),
             Field("disabling", ne, flag=True), Field("pushing", ne, flag=True),
             Field("f_min", ne), Field("contact_target", 12 * ne, (ne, 12)),
+            Field("contact_frame", 9 * ne, (ne, 9)),
             Field("push_target", nw), Field("push_filter", ps * ne, (ne, ps)),
             Field("command", cs * ne, (ne, cs)), Field("posture_target", m.n),
             Field("ramp", 1), Field("projection", 1), Field("stall_time", ne),
@@ -241,10 +245,12 @@ class SeikoRetargetingCore:
 
     def __init__(self, model: WholeBodyModel | None = None,
                  config: RetargetingConfig | None = None, *, dt: float = PERIOD_S,
-                 lookahead_s: float = LOOKAHEAD_S):
+                 lookahead_s: float = LOOKAHEAD_S, surfaces: ContactSurfaces | None = None):
         """``dt`` and ``lookahead_s``: the pipeline's period and look-ahead
-        (PipelineConfig.period_s / lookahead_s)."""
+        (PipelineConfig.period_s / lookahead_s). ``surfaces``: where a point contact's
+        frame comes from when it is enabled (None: the robot file's contact_rpy)."""
         self.model = model if model is not None else WholeBodyModel()
+        self.surfaces = surfaces
         self.config = config if config is not None else RetargetingConfig()
         self.config.validate(dt)
         self.dt, self.lookahead_s = float(dt), float(lookahead_s)
@@ -341,6 +347,7 @@ class SeikoRetargetingCore:
         support = lay.plane_names()[0] if support is None else support
         ids = [lay.index(e) for e in contacts]
         q = m.default_configuration(support, theta)
+        frames = self._initial_frames(q, ids)
         cone = {e: self._cone(lay.slot(k), self.nominal_f_min[k]) for e, k in zip(contacts, ids)}
         weights = np.concatenate([self.enabled_scale[k] * self.base_weights[k] for k in ids])
         sol = solve_static_equilibrium(m, q, list(contacts), cone_params=cone,
@@ -364,10 +371,42 @@ class SeikoRetargetingCore:
             enabled=enabled, disabling=np.zeros(lay.count, dtype=bool),
             pushing=np.zeros(lay.count, dtype=bool),
             f_min=np.where(enabled, self.nominal_f_min, 0.0),
-            contact_target=targets, push_target=np.zeros(self.m), push_filter=push_filter,
+            contact_target=targets, contact_frame=frames,
+            push_target=np.zeros(self.m), push_filter=push_filter,
             command=command, posture_target=q[m.q_index].copy(), ramp=np.zeros(1),
             projection=np.zeros(1), stall_time=np.zeros(lay.count),
             diagnostics=InitialQpDiagnostics())
+
+    def _initial_frames(self, q: np.ndarray, ids: Sequence[int]) -> np.ndarray:
+        """The contact_frame rows at the start: the initial point contacts' frames from
+        the surfaces they touch, set on the model; the others the robot file's."""
+        m = self.model
+        frames = np.tile(np.eye(3).ravel(), (self.layout.count, 1))
+        m.set_configuration(q)
+        for slot in self.layout:
+            if slot.is_plane:
+                continue
+            R = m.robot_contact_frame(slot.name)
+            if slot.index in ids:
+                R = self.contact_frame_at_enabling(slot.name)
+            m.set_contact_frame(slot.name, R)
+            frames[slot.index] = R.ravel()
+        return frames
+
+    def contact_frame_at_enabling(self, name: str) -> np.ndarray:
+        """R_MC of point contact ``name`` enabled at the model's current configuration:
+        from the touched surface (seiko_drake.surfaces), else the robot file's."""
+        R_default = self.model.robot_contact_frame(name)
+        if self.surfaces is None:
+            return R_default
+        return self.surfaces.point_frame(R_default, self.model.effector_pose(name)[1])
+
+    def set_model_frames(self, s: RetargetingState) -> None:
+        """The model's point-contact frames from the state (no-op when unchanged)."""
+        for slot in self.layout:
+            if not slot.is_plane:
+                self.model.set_contact_frame(slot.name,
+                                             s.contact_frame[slot.index].reshape(3, 3))
 
     def zero_command(self) -> RetargetingCommand:
         return RetargetingCommand.zero(self.layout.count)
@@ -395,6 +434,7 @@ class SeikoRetargetingCore:
         _check_command(cmd)
         s_in, s = s, s.copy()
         self.model.set_configuration(s.q)   # cached: the previous tick ended at this q
+        self.set_model_frames(s)
         # The solve counters live in the state (a LeafSystem's context), not here.
         if s.diagnostics[6] > 0:
             self.diagnostics.SetFromVector(s.diagnostics)
@@ -439,6 +479,10 @@ class SeikoRetargetingCore:
                 R, p = m.effector_pose(slot.name)
                 s.enabled[k], s.disabling[k], s.pushing[k], s.f_min[k] = True, False, False, 0.0
                 s.contact_target[k] = pose_row(R, p)
+                if not slot.is_plane:
+                    R_C = self.contact_frame_at_enabling(slot.name)
+                    s.contact_frame[k] = R_C.ravel()
+                    m.set_contact_frame(slot.name, R_C)
                 s.lam[sl] = 0.0
             elif want == 1.0 and s.disabling[k]:
                 # An enable request during a removal cancels the removal; the contact

@@ -393,6 +393,8 @@ class SeikoViews(LeafSystem):
             self._cs = self.DeclareVectorInputPort("contact_state", 3 * lay.count)
             self._read = [self.DeclareVectorInputPort(f"wrench_{s.name}", s.size)
                           for s in lay]
+            # The Retargeting's contact_frames (optional: else contact_rotations).
+            self._frames_in = self.DeclareVectorInputPort("contact_frames", 9 * lay.count)
         else:
             self._read = [self.DeclareVectorInputPort(f"wrench_{s.name}", 6) for s in lay]
         self.DeclarePeriodicPublishEvent(period, 0.0, self._publish)
@@ -413,6 +415,9 @@ class SeikoViews(LeafSystem):
 
     def get_input_port_contact_state(self):
         return self._pipeline_port("_cs")
+
+    def get_input_port_contact_frames(self):
+        return self._pipeline_port("_frames_in")
 
     def get_input_port_wrench(self, effector: str):
         """The measured wrench of ``effector``: the ReadModel's contact-frame one with the
@@ -461,6 +466,10 @@ class SeikoViews(LeafSystem):
         if self._pipeline:
             lambda_d = np.asarray(self._lambda_d.Eval(context))
             enabled = np.asarray(self._cs.Eval(context))[:lay.count] > 0.5
+            if self._frames_in.HasValue(context):
+                F = np.asarray(self._frames_in.Eval(context)).reshape(lay.count, 3, 3)
+                self._R_WC.update({s.name: F[k] for k, s in enumerate(lay)
+                                   if not s.is_plane})
         for k, slot in enumerate(lay):
             mpn = prm.meters_per_newton if slot.is_plane else prm.point_meters_per_newton
             min_len = prm.min_force_n * mpn
@@ -544,6 +553,8 @@ def add_views(builder, built_station_system, station: RobotStation, meshcat, *,
         rt, read = pipeline.retargeting, pipeline.read_model
         builder.Connect(rt.GetOutputPort("lambda_d"), views.GetInputPort("lambda_d"))
         builder.Connect(rt.GetOutputPort("contact_state"), views.GetInputPort("contact_state"))
+        builder.Connect(rt.GetOutputPort("contact_frames"),
+                        views.get_input_port_contact_frames())
         for s in views.layout:
             builder.Connect(read.GetOutputPort(f"wrench_{s.name}"),
                             views.get_input_port_wrench(s.name))

@@ -200,3 +200,45 @@ def surface_under(props: list, x: float, y: float) -> tuple[float, str]:
             if z is not None and z > best:
                 best, what = z, f"props[{i}] ({type(prop).__name__})"
     return best, what
+
+
+def _closest_on_shape(shape, o: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(closest point, outward normal) on a box or cylinder (frame G) to the point o
+    (G): the normal is along o - closest outside, the least-penetrated face's inside."""
+    if isinstance(shape, Box):
+        half = np.array([shape.width(), shape.depth(), shape.height()]) / 2
+        c = np.clip(o, -half, half)
+        if np.any(c != o):
+            return c, (o - c) / np.linalg.norm(o - c)
+        i = int(np.argmax(np.abs(o) - half))
+        n = np.zeros(3)
+        n[i] = 1.0 if o[i] >= 0.0 else -1.0
+        c = o.copy()
+        c[i] = n[i] * half[i]
+        return c, n
+    r, h = shape.radius(), shape.length() / 2
+    rho = math.hypot(o[0], o[1])
+    s = min(1.0, r / rho) if rho > 0.0 else 0.0
+    c = np.array([o[0] * s, o[1] * s, min(h, max(-h, o[2]))])
+    if np.any(c != o):
+        return c, (o - c) / np.linalg.norm(o - c)
+    radial = np.array([o[0], o[1], 0.0]) / max(rho, 1e-12)   # inside: out radially
+    return np.array([r * radial[0], r * radial[1], o[2]]), radial
+
+
+def nearest_surface(props: list, p_W) -> tuple[float, np.ndarray, str]:
+    """(distance, outward unit normal n_W, what) of the surface nearest to the point
+    p_W: a face of a prop's box, a cylinder's side or caps, or the ground (z = 0, normal
+    +z, "ground"); ``what`` names the prop as ``props[i] (Type)``. A point inside a
+    prop is at distance 0 with the normal of its least-penetrated face."""
+    p = np.asarray(p_W, dtype=float)
+    best = (abs(float(p[2])), np.array([0.0, 0.0, 1.0]), "ground")
+    for i, prop in enumerate(props):
+        for _, shape, X_WG in prop_boxes(prop):
+            o = X_WG.inverse().multiply(p)
+            c, n_G = _closest_on_shape(shape, o)
+            d = float(np.linalg.norm(o - c))
+            if d < best[0]:
+                n_W = X_WG.rotation().multiply(n_G)
+                best = (d, n_W, f"props[{i}] ({type(prop).__name__})")
+    return best

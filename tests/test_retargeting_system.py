@@ -23,7 +23,7 @@ def test_structure(dut):
     outputs = {dut.get_output_port(i).get_name(): dut.get_output_port(i).size()
                for i in range(dut.num_output_ports())}
     assert outputs == {"q_d": 32, "theta_d": n, "theta_d_rate": n, "lambda_d": 18,
-                       "lambda_d_rate": 18, "tau_d": n, "contact_state": 12,
+                       "lambda_d_rate": 18, "tau_d": n, "contact_state": 12, "contact_frames": 36,
                        "desired_state": 2 * n, "diagnostics": len(dut.diagnostics_names)}
     attr = dut.GetUniquePeriodicDiscreteUpdateAttribute()
     assert attr.period_sec() == pytest.approx(0.002) and attr.offset_sec() == 0.0

@@ -9,6 +9,7 @@ from seiko_drake.controller import (
 )
 from seiko_drake.model import WholeBodyModel
 from seiko_drake.qp import kDiagnosticsNames, kDiagnosticsSize
+from seiko_drake.surfaces import apply_contact_frames
 from seiko_drake.timing import LOOKAHEAD_S, PERIOD_S
 
 DIAGNOSTICS_NAMES = tuple(f"qp_{name}" for name in kDiagnosticsNames) + (
@@ -30,6 +31,7 @@ class SeikoController(LeafSystem):
         - lambda_filtered
         - lambda_read_rate
         - joint_torque
+        - contact_frames (optional)
         output_ports:
         - desired_state
         - lambda_flex
@@ -42,7 +44,8 @@ class SeikoController(LeafSystem):
     Inputs: the Retargeting's q_d (nq), theta_d_rate (n), lambda_d and lambda_d_rate (m,
     the stacked wrench of the effector layout), contact_state (3 ne); the complementary
     filter's lambda_filtered and lambda_read_rate (m, eq. (13)); the measured joint
-    torques (n).
+    torques (n); the Retargeting's contact_frames (9 ne, set on this model's point
+    contacts every tick; unconnected: the robot file's contact_rpy).
 
     Control law (docs/algorithm.md#controller): feedback (10) -> effort rates; adaptive
     torque limits (12); QP (11) on the flexible model (eq. (5), + S K S^T); offset rate
@@ -78,7 +81,7 @@ class SeikoController(LeafSystem):
         self._ports = {name: self.DeclareVectorInputPort(name, size) for name, size in (
             ("q_d", nq), ("theta_d_rate", n), ("lambda_d", nw), ("lambda_d_rate", nw),
             ("contact_state", 3 * ne), ("lambda_filtered", nw), ("lambda_read_rate", nw),
-            ("joint_torque", n))}
+            ("joint_torque", n), ("contact_frames", 9 * ne))}
         sl = self._codec.slices
         state_only = {self.xd_ticket()}
         self._out: dict[str, OutputPort] = {}
@@ -157,8 +160,16 @@ class SeikoController(LeafSystem):
     def _x(self, context):
         return context.get_discrete_state(self._state_index).get_value()
 
+    def get_input_port_contact_frames(self):
+        """The Retargeting's contact_frames (9 ne; unconnected: the robot file's)."""
+        return self._ports["contact_frames"]
+
     def _input(self, context) -> ControllerInput:
-        p = {name: port.Eval(context) for name, port in self._ports.items()}
+        p = {name: port.Eval(context) for name, port in self._ports.items()
+             if name != "contact_frames"}
+        frames = self._ports["contact_frames"]
+        if frames.HasValue(context):
+            apply_contact_frames(self._core.model, self.layout, frames.Eval(context))
         return ControllerInput(
             q_d=p["q_d"], theta_d_rate=p["theta_d_rate"], lambda_d=p["lambda_d"],
             lambda_d_rate=p["lambda_d_rate"],

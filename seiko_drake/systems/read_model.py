@@ -23,6 +23,7 @@ from seiko_drake import se3
 from seiko_drake.errors import ConfigError
 from seiko_drake.layout import EffectorLayout
 from seiko_drake.model import WholeBodyModel
+from seiko_drake.surfaces import apply_contact_frames
 from seiko_drake.wrench_estimator import JointTorqueWrenchEstimator
 
 
@@ -41,6 +42,7 @@ class ReadModel(LeafSystem):
         - wrench_left_hand
         - wrench_right_hand
         - joint_torque
+        - contact_frames (optional)
         output_ports:
         - wrench_left_foot
         - wrench_right_foot
@@ -55,7 +57,8 @@ class ReadModel(LeafSystem):
     above: four F/T effectors). Inputs: measured joint angles (n), the Retargeting's q_d
     (nq) and contact_state (3 ne), the raw 6-D F/T readings of the effectors whose
     wrench_source is ``ft``, the measured joint torques (n, read only for the
-    ``joint_torques`` effectors). Outputs: plane
+    ``joint_torques`` effectors), the Retargeting's contact_frames (9 ne: the point
+    contacts' frames chosen at enabling; unconnected: the robot file's). Outputs: plane
     contacts [torque; force] in the sole frame (6), point-contact forces in their contact
     frames (3), and the same in world orientation (``_W``; planes: torque about the sole
     origin). Stateless.
@@ -84,7 +87,8 @@ class ReadModel(LeafSystem):
         estimated = [src == "joint_torques" for src in self.sources]
         self._estimator = None
         self._tau_port = self.DeclareVectorInputPort("joint_torque", m.n)
-        inputs = [self._q_port, self._qd_port, self._cs_port,
+        self._frames_port = self.DeclareVectorInputPort("contact_frames", 9 * lay.count)
+        inputs = [self._q_port, self._qd_port, self._cs_port, self._frames_port,
                   *[p for p in self._raw if p is not None]]
         if any(estimated):
             self._estimator = JointTorqueWrenchEstimator(m, lay, estimated)
@@ -126,6 +130,9 @@ class ReadModel(LeafSystem):
 
     def get_input_port_contact_state(self):
         return self._cs_port
+
+    def get_input_port_contact_frames(self):
+        return self._frames_port
 
     def get_input_port_wrench(self, effector: str):
         """The raw F/T reading input of ``effector`` (only for wrench_source ``ft``)."""
@@ -205,7 +212,19 @@ class ReadModel(LeafSystem):
         assert self._estimator is not None
         return self._estimator.estimate(q_read, self._tau_port.Eval(ctx), enabled, known)
 
+    def _update_frames(self, ctx) -> None:
+        """The point contacts' R_WC from the contact_frames input (and on the model, for
+        the joint-torque estimator)."""
+        if not self._frames_port.HasValue(ctx):
+            return
+        F = self._frames_port.Eval(ctx).reshape(self.layout.count, 9)
+        for k, slot in enumerate(self.layout):
+            if not slot.is_plane:
+                self._R_WC[k] = F[k].reshape(3, 3).copy()
+        apply_contact_frames(self._model, self.layout, F)
+
     def _calc_all(self, ctx, value) -> None:
+        self._update_frames(ctx)
         theta = self._q_port.Eval(ctx)
         q_d = self._qd_port.Eval(ctx)
         enabled = self._cs_port.Eval(ctx)[:self.layout.count] > 0.5

@@ -52,6 +52,7 @@ class SeikoRetargeting(LeafSystem):
         - lambda_d_rate
         - tau_d
         - contact_state
+        - contact_frames
         - desired_state
         - diagnostics
 
@@ -70,7 +71,9 @@ class SeikoRetargeting(LeafSystem):
     hardware): ``q_d`` (nq, Drake order), ``theta_d`` and ``theta_d_rate`` (n),
     ``lambda_d`` and ``lambda_d_rate`` (m, the stacked wrench of the layout, feet in the
     sole frame, hands in their contact frames), ``tau_d`` (n), ``contact_state`` (3 ne:
-    enabled, disabling, pushing per effector), ``desired_state`` (2n: the look-ahead
+    enabled, disabling, pushing per effector), ``contact_frames`` (9 ne: per effector
+    R_MC row-major, a point contact's frame chosen at enabling from the touched surface,
+    seiko_drake.surfaces; identity for plane contacts), ``desired_state`` (2n: the look-ahead
     joint command theta_d + lookahead_s theta_d_rate and its rate, the open-loop servo
     command) and ``diagnostics`` (:func:`diagnostics_names`).
 
@@ -81,9 +84,10 @@ class SeikoRetargeting(LeafSystem):
     def __init__(self, *, model: WholeBodyModel | None = None,
                  config: RetargetingConfig | None = None,
                  initial_contacts=None, initial_theta=None, dt: float = PERIOD_S,
-                 lookahead_s: float = LOOKAHEAD_S):
+                 lookahead_s: float = LOOKAHEAD_S, surfaces=None):
         super().__init__()
-        self._core = SeikoRetargetingCore(model, config, dt=dt, lookahead_s=lookahead_s)
+        self._core = SeikoRetargetingCore(model, config, dt=dt, lookahead_s=lookahead_s,
+                                          surfaces=surfaces)
         core = self._core
         m = core.model
         self.layout = lay = core.layout
@@ -129,6 +133,7 @@ class SeikoRetargeting(LeafSystem):
         out("tau_d", m.n, lambda x: x[sl["tau"]])
         out("contact_state", 3 * ne, lambda x: np.concatenate(
             [x[sl["enabled"]], x[sl["disabling"]], x[sl["pushing"]]]))
+        out("contact_frames", 9 * ne, lambda x: x[sl["contact_frame"]])
         out("desired_state", 2 * m.n, lambda x: np.concatenate(
             [x[sl["q"]][q_index] + look * x[sl["u"]][vJ], x[sl["u"]][vJ]]))
         out("diagnostics", len(self._diagnostics_names), self._diagnostics)
@@ -185,6 +190,9 @@ class SeikoRetargeting(LeafSystem):
 
     def get_output_port_contact_state(self):
         return self._out["contact_state"]
+
+    def get_output_port_contact_frames(self):
+        return self._out["contact_frames"]
 
     def get_output_port_desired_state(self):
         return self._out["desired_state"]
