@@ -135,7 +135,9 @@ def _add_pipeline(builder, scenario: Scenario, station: RobotStation, st, timeli
         use_admittance=cfg.use_admittance,
         initial_contacts=tuple(cfg.initial_contacts),
         period_s=cfg.period_s, lookahead_s=cfg.lookahead_s,
-        surfaces=ContactSurfaces(scenario.station.props, X_WM))
+        surfaces=ContactSurfaces(scenario.station.props, X_WM),
+        initial_theta=station.start_posture if scenario.station.start is not None else None,
+        support_rotation=station.support_R_MS)
     rt, ctrl = pipeline.retargeting, pipeline.controller
     timers = {"retargeting": StepTimer(rt.core), "controller": StepTimer(ctrl.core)}
     log = loggers.log

@@ -609,9 +609,11 @@ class WholeBodyModel:
         q[4:7] = rng.normal(size=3)
         return q
 
-    def default_configuration(self, support: str = "left_foot", theta=None) -> np.ndarray:
+    def default_configuration(self, support: str = "left_foot", theta=None,
+                              R_WS=None) -> np.ndarray:
         """Default posture (or ``theta``), base placed so that the ``support`` effector
-        frame is at the world origin with identity orientation (docs/algorithm.md#start-up)."""
+        frame is at the world origin with identity orientation, or the orientation
+        ``R_WS`` (a start on a slope, seiko_drake.start) (docs/algorithm.md#start-up)."""
         e = self._eid(support)
         theta = self.robot.default_posture if theta is None else \
             self._vec(theta, self.n, "theta")
@@ -625,8 +627,13 @@ class WholeBodyModel:
             self.set_configuration(previous)
         # Base at identity gives X_WE = X_BE; the base pose X_WB = X_BE^-1 puts E at
         # the world origin with identity orientation: R = R_WE^T, p = -R_WE^T p_WE.
-        q[0:4] = se3.rotation_to_quat(R_WE.T)
-        q[4:7] = -R_WE.T @ p_WE
+        if R_WS is None:
+            q[0:4] = se3.rotation_to_quat(R_WE.T)
+            q[4:7] = -R_WE.T @ p_WE
+            return q
+        R_WB = np.asarray(R_WS, dtype=float) @ R_WE.T      # X_WB = X_WS X_BS^-1
+        q[0:4] = se3.rotation_to_quat(R_WB)
+        q[4:7] = -R_WB @ p_WE
         return q
 
     # ------------------------------------------------------------------ kinematics

@@ -44,17 +44,22 @@ def add_seiko_pipeline(builder, station_system, *, robot=None,
                        admittance: AdmittanceConfig | None = None,
                        use_admittance: bool = True,
                        initial_contacts=None, period_s: float = PERIOD_S,
-                       lookahead_s: float = LOOKAHEAD_S, surfaces=None) -> SeikoPipeline:
+                       lookahead_s: float = LOOKAHEAD_S, surfaces=None,
+                       initial_theta=None, support_rotation=None) -> SeikoPipeline:
     """Adds and connects the SEIKO systems; ``station_system`` is the RobotStation diagram
     added to ``builder``. Command inputs of the Retargeting are left for the caller;
     ``initial_contacts`` defaults to the robot's plane contacts (its soles);
     ``period_s`` and ``lookahead_s`` are handed to every system (seiko_drake.timing);
     ``surfaces`` (seiko_drake.surfaces.ContactSurfaces): where the point contacts' frames
     come from at enabling, handed from the Retargeting to the Controller and the ReadModel
-    on ``contact_frames`` (None: the robot file's contact_rpy)."""
+    on ``contact_frames`` (None: the robot file's contact_rpy); ``initial_theta`` and
+    ``support_rotation``: the start posture and the support sole's R_MS
+    (RobotStation.start_posture / support_R_MS; None: the default posture, level)."""
     rt = builder.AddSystem(SeikoRetargeting(model=WholeBodyModel(robot), config=retargeting,
                                             initial_contacts=initial_contacts, dt=period_s,
-                                            lookahead_s=lookahead_s, surfaces=surfaces))
+                                            lookahead_s=lookahead_s, surfaces=surfaces,
+                                            initial_theta=initial_theta,
+                                            support_rotation=support_rotation))
     rt.set_name("seiko_retargeting")
     ctrl = builder.AddSystem(SeikoController(model=WholeBodyModel(robot), config=controller,
                                              dt=period_s, lookahead_s=lookahead_s))

@@ -337,16 +337,17 @@ class SeikoRetargetingCore:
 
     # ---- initialisation ---------------------------------------------------------------
     def initial_state(self, theta=None, contacts: Sequence[str] | None = None,
-                      support: str | None = None) -> RetargetingState:
+                      support: str | None = None, R_WS=None) -> RetargetingState:
         """Static-ID start: base placed at the support sole, wrenches distributed.
 
         ``contacts`` defaults to the plane contacts (the soles), ``support`` (where the
-        Retargeting's world origin is) to the first of them."""
+        Retargeting's world origin is) to the first of them; ``R_WS``: that sole's
+        orientation in the world (None: identity; a start on a slope, seiko_drake.start)."""
         m, c, lay = self.model, self.config, self.layout
         contacts = lay.plane_names() if contacts is None else tuple(contacts)
         support = lay.plane_names()[0] if support is None else support
         ids = [lay.index(e) for e in contacts]
-        q = m.default_configuration(support, theta)
+        q = m.default_configuration(support, theta, R_WS)
         frames = self._initial_frames(q, ids)
         cone = {e: self._cone(lay.slot(k), self.nominal_f_min[k]) for e, k in zip(contacts, ids)}
         weights = np.concatenate([self.enabled_scale[k] * self.base_weights[k] for k in ids])

@@ -36,13 +36,15 @@ from seiko_drake.faults import (
 )
 from seiko_drake.robot import RobotDescription, load_robot_description
 from seiko_drake.sensors import SensorConfig, RobotSensors
+from seiko_drake.start import (
+    START_TOLERANCE_M, StartPose, place_start, start_posture, support_rotation,
+)
 from seiko_drake.urdf_adapter import add_robot_to_plant
 from seiko_drake.world import (
     Handrail, SideWall, Slope, Stairs, Table, Wall, add_world, surface_under,
 )
 
-#: A sole corner this far (m) above or below the surface it starts on is "on" it.
-_START_TOLERANCE_M = 1e-3
+_START_TOLERANCE_M = START_TOLERANCE_M
 
 PropConfig = typing.Union[Wall, SideWall, Stairs, Slope, Table, Handrail]
 
@@ -89,6 +91,9 @@ class StationConfig:
     # sole is an error; True: the robot is raised so that its soles stand on the (flat,
     # common) surface under them, e.g. a stairs' step or a table top.
     start_on_props: bool = False
+    # A start pose (posture, base orientation and height) instead of the default posture
+    # with level soles (seiko_drake.start, docs/scenarios.md#the-start).
+    start: typing.Optional[StartPose] = None
     # Injected sensor and servo faults (seiko_drake.faults, docs/scenarios.md#faults).
     faults: typing.List[Fault] = dataclasses.field(default_factory=list)
 
@@ -120,6 +125,12 @@ class StationConfig:
             if load.at not in ("hand", "wrist"):
                 raise ConfigError(f"model_errors.hand_loads[{i}].at = {load.at!r}: expected "
                                   "'hand' or 'wrist'")
+        if self.start is not None:
+            if self.start_on_props:
+                raise ConfigError("station.start and station.start_on_props: a start pose "
+                                  "settles on the props itself (base_height_m: null); drop "
+                                  "start_on_props")
+            self.start.validate(robot)
         self.sensors.validate()
         validate_faults(self.faults, robot.effector_names, robot.joint_names)
 
@@ -307,9 +318,14 @@ class RobotStation:
             self.hand_load_bodies.append((load, body))
 
     def _set_default_pose(self):
-        """Default posture, soles flat on the ground, their midpoint at the world origin."""
+        """Default posture, soles flat on the ground, their midpoint at the world origin
+        (or the scenario's start pose, seiko_drake.start)."""
         plant, robot = self.plant, self.robot
-        for name, angle in zip(robot.joint_names, robot.default_posture):
+        start = self.config.start
+        #: The start joint angles, and R_MS of the Retargeting's world (None: identity).
+        self.start_posture = start_posture(robot, start)
+        self.support_R_MS: np.ndarray | None = None
+        for name, angle in zip(robot.joint_names, self.start_posture):
             plant.GetJointByName(name, self.instance).set_default_angle(angle)
         ctx = plant.CreateDefaultContext()
         base = plant.GetBodyByName(robot.base_body, self.instance)
@@ -317,6 +333,13 @@ class RobotStation:
         # The plane contacts (soles) in the base frame: the first one sets the orientation.
         X_BS = [plant.GetBodyByName(e.frame).EvalPoseInWorld(ctx)
                 for e in robot.effectors if e.type == "plane"]
+        if start is not None:
+            soles = [e.name for e in robot.effectors if e.type == "plane"]
+            X_WB = place_start(self.config.props, robot, start, X_BS, soles)
+            plant.SetDefaultFloatingBaseBodyPose(base, X_WB)
+            self.X_WB_default = X_WB
+            self.support_R_MS = support_rotation(X_WB.rotation().multiply(X_BS[0].rotation()))
+            return
         R_WB = X_BS[0].rotation().inverse()
         p_mid_B = sum(X.translation() for X in X_BS) / len(X_BS)
         X_WB = RigidTransform(R_WB, -R_WB.multiply(p_mid_B))
@@ -347,15 +370,15 @@ class RobotStation:
             if top - low > _START_TOLERANCE_M:
                 raise ConfigError(
                     f"station.start_on_props: {where} is not on a flat surface ({what}: "
-                    f"{low:.3f} to {top:.3f} m under its corners); a start on a slope or "
-                    "a step edge is not supported (the Retargeting's world is the support "
-                    "sole's frame, gravity along its -z)")
+                    f"{low:.3f} to {top:.3f} m under its corners); with level soles; "
+                    "for a start on a slope give a start pose (station.start: the posture "
+                    "and base_rpy_deg that lay the soles on it)")
             heights.append((top, what, name))
         if max(heights)[0] - min(heights)[0] > _START_TOLERANCE_M:
             raise ConfigError(
                 "station.start_on_props: the soles are over surfaces of different heights "
                 f"({', '.join(f'{n} {z:.3f} m on {w}' for z, w, n in heights)}); a start "
-                "with one foot up needs a start posture, not supported")
+                "with one foot up needs a start pose (station.start.posture)")
         return float(heights[0][0])
 
     def model_world_in_scene(self, model) -> np.ndarray:
@@ -363,7 +386,7 @@ class RobotStation:
         a WholeBodyModel of the robot, whose origin is its first plane contact's frame at
         the start (WholeBodyModel.default_configuration)."""
         support = [e.name for e in self.robot.effectors if e.type == "plane"][0]
-        q = model.default_configuration(support)
+        q = model.default_configuration(support, self.start_posture, self.support_R_MS)
         X_MB = RigidTransform(Quaternion(q[0:4] / np.linalg.norm(q[0:4])), q[4:7])
         return self.X_WB_default.multiply(X_MB.inverse()).GetAsMatrix4()
 
@@ -389,4 +412,4 @@ class RobotStation:
         return float(math.acos(max(-1.0, min(1.0, z[2]))))
 
     def default_desired_state(self) -> np.ndarray:
-        return np.concatenate([self.robot.default_posture, np.zeros(self.robot.n)])
+        return np.concatenate([self.start_posture, np.zeros(self.robot.n)])

@@ -84,7 +84,7 @@ class SeikoRetargeting(LeafSystem):
     def __init__(self, *, model: WholeBodyModel | None = None,
                  config: RetargetingConfig | None = None,
                  initial_contacts=None, initial_theta=None, dt: float = PERIOD_S,
-                 lookahead_s: float = LOOKAHEAD_S, surfaces=None):
+                 lookahead_s: float = LOOKAHEAD_S, surfaces=None, support_rotation=None):
         super().__init__()
         self._core = SeikoRetargetingCore(model, config, dt=dt, lookahead_s=lookahead_s,
                                           surfaces=surfaces)
@@ -99,7 +99,7 @@ class SeikoRetargeting(LeafSystem):
         self._no_request = np.full(ne, -1.0)
         for default in (self._zero_twists, self._zero_flags, self._no_request):
             default.flags.writeable = False
-        s0 = core.initial_state(initial_theta, initial_contacts)
+        s0 = core.initial_state(initial_theta, initial_contacts, R_WS=support_rotation)
         self._codec = core.codec
         self._state_index = self.DeclareDiscreteState(BasicVector(self._codec.pack(s0)))
         self.DeclarePeriodicDiscreteUpdateEvent(core.dt, 0.0, self._update)
