@@ -110,7 +110,7 @@ def _add_timeline(builder, scenario: Scenario, station: RobotStation, st,
         timeline = builder.AddSystem(CommandTimeline(
             scenario.timeline, body_indices=body_indices_for(scenario.timeline, station.plant),
             layout=EffectorLayout.from_robot(station.robot), model=model, X_WM=X_WM,
-            dt=scenario.pipeline.period_s))
+            dt=scenario.pipeline.period_s, props=scenario.station.props))
         timeline.set_name("timeline")
     if timeline.has_external_pushes:
         builder.Connect(timeline.get_output_port_applied_spatial_force(),

@@ -18,8 +18,9 @@ import numpy as np
 from pydrake.math import RollPitchYaw
 
 from seiko_drake import se3
+from seiko_drake.world import nearest_surface, surface_under
 
-__all__ = ["pose_from_list", "move_target", "move_duration", "move_pose_at"]
+__all__ = ["pose_from_list", "move_target", "move_duration", "move_pose_at", "surface_pose"]
 
 #: Entries of one latched !MoveTo in the timeline's state: t_latch, R0 (9), p0 (3) and
 #: the settling offset (3).
@@ -42,13 +43,35 @@ def pose_from_list(values) -> np.ndarray:
     return X
 
 
-def move_target(ev, X_M0: np.ndarray, X_WM: np.ndarray) -> np.ndarray:
+def surface_pose(props: list, x: float, y: float, height: float,
+                 R_W0: np.ndarray) -> np.ndarray:
+    """The 4x4 pose (frame W) on the surface under (x, y) (world.surface_under), ``height``
+    above it along its outward normal n (world.nearest_surface), z along n, x the start
+    orientation's x projected onto the surface (the heading kept)."""
+    z_s, _ = surface_under(props, x, y)
+    n = nearest_surface(props, [x, y, z_s + 1e-6])[1]
+    x_axis = R_W0[:, 0] - (R_W0[:, 0] @ n) * n
+    if np.linalg.norm(x_axis) < 1e-9:       # started pointing along the normal
+        x_axis = np.cross(R_W0[:, 1], n)
+    x_axis /= np.linalg.norm(x_axis)
+    X = np.eye(4)
+    X[:3, :3] = np.column_stack([x_axis, np.cross(n, x_axis), n])
+    X[:3, 3] = np.array([x, y, z_s]) + height * n
+    return X
+
+
+def move_target(ev, X_M0: np.ndarray, X_WM: np.ndarray, props=None) -> np.ndarray:
     """The target pose (frame M) of a MoveTo event that started at X_M0.
 
     ``frame: world``: ``pose`` is absolute in W (without rpy the start orientation is
     kept); ``offset`` translates along W's axes and rotates about them (rpy, left
     multiplication). ``frame: current``: ``pose`` or ``offset`` is relative to the
-    effector's start frame (X_M0 X_offset)."""
+    effector's start frame (X_M0 X_offset). ``onto_surface``: :func:`surface_pose` of
+    ``props`` (the scene)."""
+    if getattr(ev, "onto_surface", False):
+        X_W0 = X_WM @ X_M0
+        x, y, h = ev.pose
+        return np.linalg.inv(X_WM) @ surface_pose(props or [], x, y, h, X_W0[:3, :3])
     values = ev.pose if ev.pose else ev.offset
     X_rel = pose_from_list(values)
     if ev.frame == "current":

@@ -93,7 +93,10 @@ class MoveTo:
     MoveTo starts or its next Contact event takes effect. Exactly one of ``pose`` /
     ``offset`` ([x y z] or [x y z roll pitch yaw], m and rad); ``frame``: ``world`` (the
     scene world of the props; ``offset`` along its axes) or ``current`` (relative to the
-    effector's frame at the start)."""
+    effector's frame at the start). ``onto_surface``: ``pose`` [x, y, h] places the
+    effector onto the surface under (x, y) (a prop's top or the ground), h above it
+    along its normal, its z axis along that normal and its heading kept (a sole laid
+    flat on a step or a slope; seiko_drake.sequencing.surface_pose)."""
     effector: str = "right_foot"
     start_s: float = 0.0
     pose: typing.List[float] = dataclasses.field(default_factory=list)
@@ -101,6 +104,7 @@ class MoveTo:
     frame: str = "world"
     max_speed: float = 0.05
     max_angular_speed: float = 0.3
+    onto_surface: bool = False
 
 
 @dataclasses.dataclass
@@ -238,6 +242,10 @@ def _validate_move(tag, ev) -> None:
                           f"yaw] (finite), got {v!r}")
     if ev.frame not in ("world", "current"):
         raise ConfigError(f"{tag}.frame must be 'world' or 'current', got {ev.frame!r}")
+    if ev.onto_surface and not (ev.pose and len(ev.pose) == 3 and ev.frame == "world"):
+        raise ConfigError(f"{tag}.onto_surface needs pose: [x, y, height above the surface] "
+                          f"in frame: world, got pose {ev.pose!r}, offset {ev.offset!r}, "
+                          f"frame {ev.frame!r}")
     for field in ("max_speed", "max_angular_speed"):
         v = getattr(ev, field)
         if not (_finite(v) and v > 0):
@@ -379,7 +387,7 @@ class CommandTimeline(CommandSourcePorts, LeafSystem):
 
     def __init__(self, events, *, body_indices: dict | None = None,
                  layout: EffectorLayout | None = None, model=None, X_WM=None,
-                 dt: float = PERIOD_S):
+                 dt: float = PERIOD_S, props=None):
         super().__init__()
         self.layout = lay = default_layout() if layout is None else layout
         ne = lay.count
@@ -403,6 +411,8 @@ class CommandTimeline(CommandSourcePorts, LeafSystem):
         self._model = model
         self._dt = float(dt)
         self._X_WM = np.eye(4) if X_WM is None else np.asarray(X_WM, dtype=float)
+        self._props = list(props or [])    # the scene, for onto_surface targets
+        self._targets: dict = {}
         self._declare_inputs(lay)
         self._declare_state(dt)
         time_only = {self.time_ticket()}
@@ -507,7 +517,7 @@ class CommandTimeline(CommandSourcePorts, LeafSystem):
             t_latch, X_0, off = unpack_move_state(
                 x[MOVE_STATE_SIZE * i:MOVE_STATE_SIZE * (i + 1)])
             if t_latch >= 0.0 and (e.effector not in out or t_latch >= out[e.effector][1]):
-                out[e.effector] = (e, t_latch, X_0, move_target(e, X_0, self._X_WM), off, i)
+                out[e.effector] = (e, t_latch, X_0, self._move_target(i, e, X_0), off, i)
         return out
 
     def pose_command_at(self, t: float, x=None) -> tuple[np.ndarray, np.ndarray]:
@@ -526,6 +536,15 @@ class CommandTimeline(CommandSourcePorts, LeafSystem):
             poses[k] = pose_to_vector(X)
             active[k] = 1.0
         return poses.reshape(7 * ne), active
+
+    def _move_target(self, i: int, e, X_0: np.ndarray) -> np.ndarray:
+        """MoveTo i's target from its latched start pose (cached: the props' geometry
+        of an onto_surface target is not recomputed every tick)."""
+        key = (i, X_0.tobytes())
+        X = self._targets.get(key)
+        if X is None:
+            X = self._targets[key] = move_target(e, X_0, self._X_WM, self._props)
+        return X
 
     def move_targets(self, x) -> dict:
         """effector -> target pose (4x4, model world) of its latest latched MoveTo."""

@@ -135,3 +135,39 @@ def test_retargeting_controller_and_read_model_agree(left_wall_run):
     # The planned one too (lambda_d's hand rows, z = the normal).
     lam = p.retargeting.get_output_port_lambda_d().Eval(rt_ctx)
     assert lam[lay.slot(k).normal] > 3.0
+
+
+def test_a_sole_moved_onto_a_slope_lies_in_its_frame():
+    """!MoveTo onto_surface: the target sole frame is the slope's (z = its normal, the
+    heading kept), h above it along the normal."""
+    from seiko_drake.sequencing import move_target, pose_from_list
+    from seiko_drake.timeline import MoveTo
+    a = math.radians(15.0)
+    slope = Slope(x_start=0.2, angle_deg=15.0, length=1.0)
+    X_WM = pose_from_list([0.0, 0.085, 0.0])
+    X_M0 = pose_from_list([0.0, -0.17, 0.0, 0.0, 0.0, 0.1])     # yawed 0.1 rad
+    X = X_WM @ move_target(MoveTo(pose=[0.33, -0.085, 0.05], onto_surface=True),
+                           X_M0, X_WM, [slope])
+    n = np.array([-math.sin(a), 0.0, math.cos(a)])
+    np.testing.assert_allclose(X[:3, 2], n, atol=1e-12)
+    on = np.array([0.33, -0.085, 0.13 * math.tan(a)])
+    np.testing.assert_allclose(X[:3, 3], on + 0.05 * n, atol=1e-12)
+    heading = X[:3, 0]
+    assert math.atan2(heading[1], heading[0]) == pytest.approx(0.1, abs=0.01)
+    # On the ground beside the slope: level, at the height asked.
+    X = X_WM @ move_target(MoveTo(pose=[-0.5, 0.0, 0.02], onto_surface=True),
+                           X_M0, X_WM, [slope])
+    np.testing.assert_allclose(X[:3, 2], [0.0, 0.0, 1.0], atol=1e-12)
+    assert X[2, 3] == pytest.approx(0.02)
+
+
+@pytest.mark.parametrize("event", [
+    dict(pose=[0.3, 0.0, 0.0], frame="current"),
+    dict(offset=[0.3, 0.0, 0.0]),
+    dict(pose=[0.3, 0.0, 0.0, 0.0, 0.0, 0.0]),
+])
+def test_onto_surface_needs_a_world_position(event):
+    from seiko_drake.errors import ConfigError
+    from seiko_drake.timeline import MoveTo, validate_timeline
+    with pytest.raises(ConfigError, match=r"timeline\[0\] \(!MoveTo\)\.onto_surface needs"):
+        validate_timeline([MoveTo(onto_surface=True, **event)])
