@@ -137,7 +137,8 @@ def contact_switch_metrics(scenario, logs: dict, *, slope_window_s: float = 0.5,
                            lift_threshold_n: float = 5.0) -> dict:
     """Vertical force rates while a foot's load is transferred (paper Fig. 4).
 
-    Transfer windows: for each foot ``!Contact`` event, from its time until the
+    Transfer windows: for each foot ``!Contact`` event, from its time (a conditional
+    enable's, ``when:``, from when it took effect) until the
     Retargeting finished the transfer: for a disable, the sample at which the foot left
     the contact set; for an enable, the first sample after which lambda_d of that foot
     changes by less than ``settle_rate_n_per_s``. In those windows the measured normal
@@ -166,6 +167,12 @@ def contact_switch_metrics(scenario, logs: dict, *, slope_window_s: float = 0.5,
         i0 = int(np.searchsorted(t, e.time_s))
         if i0 >= len(t):
             continue
+        if e.enable and getattr(e, "when", None) is not None:
+            # A conditional enable: its transfer starts when it fired, not at time_s.
+            on = np.flatnonzero(enabled[i0:, k])
+            if not len(on):
+                continue
+            i0 += int(on[0])
         if not e.enable:
             i1 = _disable_window_end(t, enabled[:, k], i0)
         else:
