@@ -3,13 +3,15 @@
 # rail's top, normal +z, docs/decisions.md#contact-frames-from-surfaces). Each foot in turn:
 # released (its load ramps to the other foot and the hand at <= 45 N/s), lifted 13 cm,
 # moved forward over the step (!MoveTo onto_surface: 3 cm above its top, sole level),
-# lowered 3 mm into it, and enabled once its measured normal force reaches 30 N. Between
+# lowered 3 mm into it, and enabled once it is there and its measured normal force reaches
+# 30 N (each MoveTo waits for the previous one: after_previous_m). Between
 # the steps the hand is released and put back on the rail 30 cm further forward.
-# Ends with both feet on the second step (t = 106 s). docs/results.md#stairs.
+# Meant to end with both feet on the second step at ~120 s: docs/results.md#stairs-slope-and-handrail-issue-20
+# says what was run.
 #   seiko-drake run diagrams/stairs_handrail.yaml [--no-controller]
 name: stairs_handrail
 description: Two 10 cm steps climbed, right hand on a handrail, ending with both feet on top.
-duration_s: 106.0
+duration_s: 125.0
 station:
   props:
     # The toes are at x = 0.10: the first riser 10 cm in front of them.
@@ -24,42 +26,53 @@ pipeline:
   retargeting:
     foot_force_rate: 45.0     # measured transfer <= 60 N/s (diagrams/contact_switch.yaml)
 timeline:
-  # -- right foot onto step 1 (its centre at x = 0.35, top z = 0.10); released after the
-  # Retargeting's 2 s start-up ramp (diagrams/slope_step.yaml)
-  - !Contact {effector: right_foot, time_s: 3, enable: false}
-  - !MoveTo {effector: right_foot, start_s: 3, offset: [0.0, 0.0, 0.13], max_speed: 0.06}
-  - !MoveTo {effector: right_foot, start_s: 16, pose: [0.35, -0.085, 0.03],
-             onto_surface: true, max_speed: 0.06}
-  - !MoveTo {effector: right_foot, start_s: 23, pose: [0.35, -0.085, -0.003],
-             onto_surface: true, max_speed: 0.02}
-  - !Contact {effector: right_foot, time_s: 23, enable: true, when: {normal_force_n: 30.0}}
-  # -- left foot onto step 1
-  - !Contact {effector: left_foot, time_s: 26, enable: false}
-  - !MoveTo {effector: left_foot, start_s: 26, offset: [0.0, 0.0, 0.13], max_speed: 0.06}
-  - !MoveTo {effector: left_foot, start_s: 39, pose: [0.35, 0.085, 0.03],
-             onto_surface: true, max_speed: 0.06}
-  - !MoveTo {effector: left_foot, start_s: 46, pose: [0.35, 0.085, -0.003],
-             onto_surface: true, max_speed: 0.02}
-  - !Contact {effector: left_foot, time_s: 46, enable: true, when: {normal_force_n: 30.0}}
-  # -- the hand 30 cm further along the rail
-  - !Contact {effector: right_hand, time_s: 49, enable: false}
-  - !MoveTo {effector: right_hand, start_s: 49, offset: [0.0, 0.0, 0.03], max_speed: 0.05}
-  - !MoveTo {effector: right_hand, start_s: 51, offset: [0.30, 0.0, 0.0], max_speed: 0.06}
-  - !MoveTo {effector: right_hand, start_s: 57, offset: [0.0, 0.0, -0.035], max_speed: 0.02}
-  - !Contact {effector: right_hand, time_s: 57, enable: true, when: {normal_force_n: 5.0}}
-  # -- right foot onto step 2 (centre x = 0.65, top z = 0.20)
-  - !Contact {effector: right_foot, time_s: 60, enable: false}
-  - !MoveTo {effector: right_foot, start_s: 60, offset: [0.0, 0.0, 0.13], max_speed: 0.06}
-  - !MoveTo {effector: right_foot, start_s: 73, pose: [0.65, -0.085, 0.03],
-             onto_surface: true, max_speed: 0.06}
-  - !MoveTo {effector: right_foot, start_s: 79.5, pose: [0.65, -0.085, -0.003],
-             onto_surface: true, max_speed: 0.02}
-  - !Contact {effector: right_foot, time_s: 79.5, enable: true, when: {normal_force_n: 30.0}}
+  # Each foot: released (time-based), then lift -> over the step -> down, each MoveTo
+  # waiting for the previous one (after_previous_m), enabled when it is at its target
+  # (2 cm) and pressing (30 N measured). The release takes ~9 s for ~420 N and ~18 s for
+  # the whole weight at 45 N/s: the next foot's release is timed after that.
+  # -- right foot onto step 1 (its centre at x = 0.35); released after the Retargeting's
+  # 2 s start-up ramp (diagrams/slope_step.yaml)
+  - !Contact {effector: right_foot, time_s: 3.0, enable: false}
+  - !MoveTo {effector: right_foot, start_s: 3.0, offset: [0.0, 0.0, 0.13], max_speed: 0.06}
+  - !MoveTo {effector: right_foot, start_s: 3.0, pose: [0.35, -0.085, 0.03], onto_surface: true,
+             max_speed: 0.06, after_previous_m: 0.005}
+  - !MoveTo {effector: right_foot, start_s: 3.0, pose: [0.35, -0.085, -0.003], onto_surface: true,
+             max_speed: 0.02, after_previous_m: 0.005}
+  - !Contact {effector: right_foot, time_s: 3.0, enable: true,
+              when: {near_target_m: 0.02, normal_force_n: 30.0}}
+  # -- left foot onto step 1 (the right foot enabled at ~24 s)
+  - !Contact {effector: left_foot, time_s: 27.0, enable: false}
+  - !MoveTo {effector: left_foot, start_s: 27.0, offset: [0.0, 0.0, 0.13], max_speed: 0.06}
+  - !MoveTo {effector: left_foot, start_s: 27.0, pose: [0.35, 0.085, 0.03], onto_surface: true,
+             max_speed: 0.06, after_previous_m: 0.005}
+  - !MoveTo {effector: left_foot, start_s: 27.0, pose: [0.35, 0.085, -0.003], onto_surface: true,
+             max_speed: 0.02, after_previous_m: 0.005}
+  - !Contact {effector: left_foot, time_s: 27.0, enable: true,
+              when: {near_target_m: 0.02, normal_force_n: 30.0}}
+  # -- the hand 30 cm further along the rail (the left foot enabled at ~55 s)
+  - !Contact {effector: right_hand, time_s: 58.0, enable: false}
+  - !MoveTo {effector: right_hand, start_s: 58.0, offset: [0.0, 0.0, 0.03], max_speed: 0.05}
+  - !MoveTo {effector: right_hand, start_s: 58.0, offset: [0.30, 0.0, 0.0], max_speed: 0.06,
+             after_previous_m: 0.005}
+  - !MoveTo {effector: right_hand, start_s: 58.0, offset: [0.0, 0.0, -0.035], max_speed: 0.02,
+             after_previous_m: 0.005}
+  - !Contact {effector: right_hand, time_s: 58.0, enable: true,
+              when: {near_target_m: 0.02, normal_force_n: 5.0}}
+  # -- right foot onto step 2 (centre x = 0.65)
+  - !Contact {effector: right_foot, time_s: 68.0, enable: false}
+  - !MoveTo {effector: right_foot, start_s: 68.0, offset: [0.0, 0.0, 0.13], max_speed: 0.06}
+  - !MoveTo {effector: right_foot, start_s: 68.0, pose: [0.65, -0.085, 0.03], onto_surface: true,
+             max_speed: 0.06, after_previous_m: 0.005}
+  - !MoveTo {effector: right_foot, start_s: 68.0, pose: [0.65, -0.085, -0.003], onto_surface: true,
+             max_speed: 0.02, after_previous_m: 0.005}
+  - !Contact {effector: right_foot, time_s: 68.0, enable: true,
+              when: {near_target_m: 0.02, normal_force_n: 30.0}}
   # -- left foot onto step 2
-  - !Contact {effector: left_foot, time_s: 82, enable: false}
-  - !MoveTo {effector: left_foot, start_s: 82, offset: [0.0, 0.0, 0.13], max_speed: 0.06}
-  - !MoveTo {effector: left_foot, start_s: 95, pose: [0.65, 0.085, 0.03],
-             onto_surface: true, max_speed: 0.06}
-  - !MoveTo {effector: left_foot, start_s: 101, pose: [0.65, 0.085, -0.003],
-             onto_surface: true, max_speed: 0.02}
-  - !Contact {effector: left_foot, time_s: 101, enable: true, when: {normal_force_n: 30.0}}
+  - !Contact {effector: left_foot, time_s: 91.0, enable: false}
+  - !MoveTo {effector: left_foot, start_s: 91.0, offset: [0.0, 0.0, 0.13], max_speed: 0.06}
+  - !MoveTo {effector: left_foot, start_s: 91.0, pose: [0.65, 0.085, 0.03], onto_surface: true,
+             max_speed: 0.06, after_previous_m: 0.005}
+  - !MoveTo {effector: left_foot, start_s: 91.0, pose: [0.65, 0.085, -0.003], onto_surface: true,
+             max_speed: 0.02, after_previous_m: 0.005}
+  - !Contact {effector: left_foot, time_s: 91.0, enable: true,
+              when: {near_target_m: 0.02, normal_force_n: 30.0}}

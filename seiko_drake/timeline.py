@@ -96,7 +96,10 @@ class MoveTo:
     effector's frame at the start). ``onto_surface``: ``pose`` [x, y, h] places the
     effector onto the surface under (x, y) (a prop's top or the ground), h above it
     along its normal, its z axis along that normal and its heading kept (a sole laid
-    flat on a step or a slope; seiko_drake.sequencing.surface_pose)."""
+    flat on a step or a slope; seiko_drake.sequencing.surface_pose).
+    ``after_previous_m``: it also waits until the effector's previous MoveTo (in file
+    order) has ended its line and the effector is within this distance (m) of that
+    target (a lift, then a move over a step, then a lowering)."""
     effector: str = "right_foot"
     start_s: float = 0.0
     pose: typing.List[float] = dataclasses.field(default_factory=list)
@@ -105,6 +108,7 @@ class MoveTo:
     max_speed: float = 0.05
     max_angular_speed: float = 0.3
     onto_surface: bool = False
+    after_previous_m: typing.Optional[float] = None
 
 
 @dataclasses.dataclass
@@ -186,6 +190,10 @@ def validate_timeline(events, *, where: str = "timeline",
             _validate_when(tag, ev, events[:i] + events[i + 1:])
         elif isinstance(ev, MoveTo):
             _validate_move(tag, ev)
+            if ev.after_previous_m is not None and not any(
+                    isinstance(p, MoveTo) and p.effector == ev.effector for p in events[:i]):
+                fail("after_previous_m", f"needs an earlier !MoveTo of {ev.effector}",
+                     ev.after_previous_m)
         elif isinstance(ev, Push):
             if not _finite(ev.force_rate_n_per_s):
                 fail("force_rate_n_per_s", "must be a finite number", ev.force_rate_n_per_s)
@@ -250,6 +258,9 @@ def _validate_move(tag, ev) -> None:
         v = getattr(ev, field)
         if not (_finite(v) and v > 0):
             raise ConfigError(f"{tag}.{field} must be > 0, got {v!r}")
+    if ev.after_previous_m is not None and not (_finite(ev.after_previous_m)
+                                                and ev.after_previous_m > 0):
+        raise ConfigError(f"{tag}.after_previous_m must be > 0, got {ev.after_previous_m!r}")
 
 
 def _vector(tag, field, v, size):
@@ -596,7 +607,8 @@ class CommandTimeline(CommandSourcePorts, LeafSystem):
         for i, e in enumerate(self._move):
             sl = slice(MOVE_STATE_SIZE * i, MOVE_STATE_SIZE * (i + 1))
             if x[sl.start] < 0.0 and t >= e.start_s - _EPS \
-                    and cs[self.layout.index(e.effector)] < 0.5:
+                    and cs[self.layout.index(e.effector)] < 0.5 \
+                    and self._previous_done(i, e, x, q, t):
                 R, p = m.effector_pose(e.effector, q)
                 X_0 = np.eye(4)
                 X_0[:3, :3], X_0[:3, 3] = R, p
@@ -606,6 +618,25 @@ class CommandTimeline(CommandSourcePorts, LeafSystem):
             if x[base + j] < 0.0 and t >= e.time_s - _EPS and self._holds(ctx, e, x, q):
                 x[base + j] = t
         discrete_state.set_value(self._state_index, x)
+
+    def _previous_done(self, i: int, e: MoveTo, x, q, t: float) -> bool:
+        """MoveTo i's ``after_previous_m``: the effector's previous MoveTo has ended its
+        line and the effector (q_d) is within that distance of its target."""
+        if e.after_previous_m is None:
+            return True
+        prev = [j for j in range(i) if self._move[j].effector == e.effector]
+        if not prev:
+            return True
+        j = prev[-1]
+        t_latch, X_0, _ = unpack_move_state(x[MOVE_STATE_SIZE * j:MOVE_STATE_SIZE * (j + 1)])
+        if t_latch < 0.0:
+            return False
+        pe = self._move[j]
+        X_1 = self._move_target(j, pe, X_0)
+        if t < t_latch + move_duration(pe, X_0, X_1) - _EPS:
+            return False
+        _, p = self._model.effector_pose(e.effector, q)
+        return bool(np.linalg.norm(p - X_1[:3, 3]) <= e.after_previous_m)
 
     def _settle(self, x, q, t: float) -> None:
         """The settling integral of every active MoveTo whose line has ended."""

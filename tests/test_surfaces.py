@@ -171,3 +171,16 @@ def test_onto_surface_needs_a_world_position(event):
     from seiko_drake.timeline import MoveTo, validate_timeline
     with pytest.raises(ConfigError, match=r"timeline\[0\] \(!MoveTo\)\.onto_surface needs"):
         validate_timeline([MoveTo(onto_surface=True, **event)])
+
+
+def test_after_previous_needs_an_earlier_move_of_the_effector():
+    from seiko_drake.errors import ConfigError
+    from seiko_drake.timeline import MoveTo, validate_timeline
+    later = MoveTo(effector="right_foot", offset=[0.1, 0.0, 0.0], after_previous_m=0.005)
+    validate_timeline([MoveTo(effector="right_foot", offset=[0.0, 0.0, 0.1]), later])
+    with pytest.raises(ConfigError, match=r"timeline\[1\] \(!MoveTo\)\.after_previous_m "
+                                          r"needs an earlier !MoveTo of right_foot"):
+        validate_timeline([MoveTo(effector="left_foot", offset=[0.0, 0.0, 0.1]), later])
+    with pytest.raises(ConfigError, match=r"after_previous_m must be > 0"):
+        validate_timeline([MoveTo(offset=[0.0, 0.0, 0.1]),
+                           MoveTo(offset=[0.1, 0.0, 0.0], after_previous_m=-1.0)])
