@@ -1,7 +1,7 @@
 # diagrams/stairs_handrail.yaml with 20 cm steps (paper Sec. VI: the robot fell on 20 cm
 # stairs when the arm torque limits were exceeded during a contact switch). The same
-# sequence; each foot is lifted 23 cm at 0.1 m/s (3 cm above the next step's top) before it moves
-# forward. Where it fails, with and without the Controller: docs/results.md#stairs.
+# sequence; each foot is lifted 23 cm at 0.1 m/s (3 cm above the next top) before it moves
+# forward. Where it fails, with and without the Controller: docs/results.md#stairs-slope-and-handrail-issue-20.
 #   seiko-drake run diagrams/stairs_20cm.yaml [--no-controller]
 name: stairs_20cm
 description: Two 20 cm steps climbed, right hand on a handrail, ending with both feet on top.

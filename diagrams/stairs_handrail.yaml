@@ -6,8 +6,8 @@
 # lowered 3 mm into it, and enabled once it is there and its measured normal force reaches
 # 30 N (each MoveTo waits for the previous one: after_previous_m). Between
 # the steps the hand is released and put back on the rail 30 cm further forward.
-# Meant to end with both feet on the second step at ~120 s: docs/results.md#stairs-slope-and-handrail-issue-20
-# says what was run.
+# Meant to end with both feet on the second step at ~120 s; what was run:
+# docs/results.md#stairs-slope-and-handrail-issue-20.
 #   seiko-drake run diagrams/stairs_handrail.yaml [--no-controller]
 name: stairs_handrail
 description: Two 10 cm steps climbed, right hand on a handrail, ending with both feet on top.
