@@ -1,8 +1,8 @@
 # Paper abstract / Fig. 1 / video: stair climbing with a handrail. Two 10 cm steps, 30 cm
 # deep; the right ball hand rests on a handrail (a point contact whose frame comes from the
 # rail's top, normal +z, docs/decisions.md#contact-frames-from-surfaces). Each foot in turn:
-# released (its load ramps to the other foot and the hand at <= 45 N/s), lifted 13 cm,
-# moved forward over the step (!MoveTo onto_surface: 3 cm above its top, sole level),
+# released (its load ramps to the other foot and the hand at <= 45 N/s), lifted 18 cm,
+# moved forward over the step (!MoveTo onto_surface: 8 cm above its top, sole level),
 # lowered 3 mm into it, and enabled once it is there and its measured normal force reaches
 # 30 N (each MoveTo waits for the previous one: after_previous_m). Between
 # the steps the hand is released and put back on the rail 30 cm further forward.
@@ -11,7 +11,7 @@
 #   seiko-drake run diagrams/stairs_handrail.yaml [--no-controller]
 name: stairs_handrail
 description: Two 10 cm steps climbed, right hand on a handrail, ending with both feet on top.
-duration_s: 125.0
+duration_s: 128.0
 station:
   props:
     # The toes are at x = 0.10: the first riser 10 cm in front of them.
@@ -33,46 +33,46 @@ timeline:
   # -- right foot onto step 1 (its centre at x = 0.35); released after the Retargeting's
   # 2 s start-up ramp (diagrams/slope_step.yaml)
   - !Contact {effector: right_foot, time_s: 3.0, enable: false}
-  - !MoveTo {effector: right_foot, start_s: 3.0, offset: [0.0, 0.0, 0.13], max_speed: 0.06}
-  - !MoveTo {effector: right_foot, start_s: 3.0, pose: [0.35, -0.085, 0.03], onto_surface: true,
+  - !MoveTo {effector: right_foot, start_s: 3.0, offset: [0.0, 0.0, 0.18], max_speed: 0.06}
+  - !MoveTo {effector: right_foot, start_s: 3.0, pose: [0.35, -0.085, 0.08], onto_surface: true,
              max_speed: 0.06, after_previous_m: 0.005}
   - !MoveTo {effector: right_foot, start_s: 3.0, pose: [0.35, -0.085, -0.003], onto_surface: true,
              max_speed: 0.02, after_previous_m: 0.005}
   - !Contact {effector: right_foot, time_s: 3.0, enable: true,
               when: {near_target_m: 0.02, normal_force_n: 30.0}}
-  # -- left foot onto step 1 (the right foot enabled at ~24 s)
-  - !Contact {effector: left_foot, time_s: 27.0, enable: false}
-  - !MoveTo {effector: left_foot, start_s: 27.0, offset: [0.0, 0.0, 0.13], max_speed: 0.06}
-  - !MoveTo {effector: left_foot, start_s: 27.0, pose: [0.35, 0.085, 0.03], onto_surface: true,
+  # -- left foot onto step 1 (the right foot enabled at ~27 s)
+  - !Contact {effector: left_foot, time_s: 30.0, enable: false}
+  - !MoveTo {effector: left_foot, start_s: 30.0, offset: [0.0, 0.0, 0.18], max_speed: 0.06}
+  - !MoveTo {effector: left_foot, start_s: 30.0, pose: [0.35, 0.085, 0.08], onto_surface: true,
              max_speed: 0.06, after_previous_m: 0.005}
-  - !MoveTo {effector: left_foot, start_s: 27.0, pose: [0.35, 0.085, -0.003], onto_surface: true,
+  - !MoveTo {effector: left_foot, start_s: 30.0, pose: [0.35, 0.085, -0.003], onto_surface: true,
              max_speed: 0.02, after_previous_m: 0.005}
-  - !Contact {effector: left_foot, time_s: 27.0, enable: true,
+  - !Contact {effector: left_foot, time_s: 30.0, enable: true,
               when: {near_target_m: 0.02, normal_force_n: 30.0}}
-  # -- the hand 30 cm further along the rail (the left foot enabled at ~55 s)
-  - !Contact {effector: right_hand, time_s: 58.0, enable: false}
-  - !MoveTo {effector: right_hand, start_s: 58.0, offset: [0.0, 0.0, 0.03], max_speed: 0.05}
-  - !MoveTo {effector: right_hand, start_s: 58.0, offset: [0.30, 0.0, 0.0], max_speed: 0.06,
+  # -- the hand 30 cm further along the rail (the left foot enabled at ~58 s)
+  - !Contact {effector: right_hand, time_s: 61.0, enable: false}
+  - !MoveTo {effector: right_hand, start_s: 61.0, offset: [0.0, 0.0, 0.03], max_speed: 0.05}
+  - !MoveTo {effector: right_hand, start_s: 61.0, offset: [0.30, 0.0, 0.0], max_speed: 0.06,
              after_previous_m: 0.005}
-  - !MoveTo {effector: right_hand, start_s: 58.0, offset: [0.0, 0.0, -0.035], max_speed: 0.02,
+  - !MoveTo {effector: right_hand, start_s: 61.0, offset: [0.0, 0.0, -0.035], max_speed: 0.02,
              after_previous_m: 0.005}
-  - !Contact {effector: right_hand, time_s: 58.0, enable: true,
+  - !Contact {effector: right_hand, time_s: 61.0, enable: true,
               when: {near_target_m: 0.02, normal_force_n: 5.0}}
   # -- right foot onto step 2 (centre x = 0.65)
-  - !Contact {effector: right_foot, time_s: 68.0, enable: false}
-  - !MoveTo {effector: right_foot, start_s: 68.0, offset: [0.0, 0.0, 0.13], max_speed: 0.06}
-  - !MoveTo {effector: right_foot, start_s: 68.0, pose: [0.65, -0.085, 0.03], onto_surface: true,
+  - !Contact {effector: right_foot, time_s: 71.0, enable: false}
+  - !MoveTo {effector: right_foot, start_s: 71.0, offset: [0.0, 0.0, 0.18], max_speed: 0.06}
+  - !MoveTo {effector: right_foot, start_s: 71.0, pose: [0.65, -0.085, 0.08], onto_surface: true,
              max_speed: 0.06, after_previous_m: 0.005}
-  - !MoveTo {effector: right_foot, start_s: 68.0, pose: [0.65, -0.085, -0.003], onto_surface: true,
+  - !MoveTo {effector: right_foot, start_s: 71.0, pose: [0.65, -0.085, -0.003], onto_surface: true,
              max_speed: 0.02, after_previous_m: 0.005}
-  - !Contact {effector: right_foot, time_s: 68.0, enable: true,
+  - !Contact {effector: right_foot, time_s: 71.0, enable: true,
               when: {near_target_m: 0.02, normal_force_n: 30.0}}
   # -- left foot onto step 2
-  - !Contact {effector: left_foot, time_s: 91.0, enable: false}
-  - !MoveTo {effector: left_foot, start_s: 91.0, offset: [0.0, 0.0, 0.13], max_speed: 0.06}
-  - !MoveTo {effector: left_foot, start_s: 91.0, pose: [0.65, 0.085, 0.03], onto_surface: true,
+  - !Contact {effector: left_foot, time_s: 94.0, enable: false}
+  - !MoveTo {effector: left_foot, start_s: 94.0, offset: [0.0, 0.0, 0.18], max_speed: 0.06}
+  - !MoveTo {effector: left_foot, start_s: 94.0, pose: [0.65, 0.085, 0.08], onto_surface: true,
              max_speed: 0.06, after_previous_m: 0.005}
-  - !MoveTo {effector: left_foot, start_s: 91.0, pose: [0.65, 0.085, -0.003], onto_surface: true,
+  - !MoveTo {effector: left_foot, start_s: 94.0, pose: [0.65, 0.085, -0.003], onto_surface: true,
              max_speed: 0.02, after_previous_m: 0.005}
-  - !Contact {effector: left_foot, time_s: 91.0, enable: true,
+  - !Contact {effector: left_foot, time_s: 94.0, enable: true,
               when: {near_target_m: 0.02, normal_force_n: 30.0}}
