@@ -110,7 +110,7 @@ def _add_timeline(builder, scenario: Scenario, station: RobotStation, st,
         timeline = builder.AddSystem(CommandTimeline(
             scenario.timeline, body_indices=body_indices_for(scenario.timeline, station.plant),
             layout=EffectorLayout.from_robot(station.robot), model=model, X_WM=X_WM,
-            dt=scenario.pipeline.period_s))
+            dt=scenario.pipeline.period_s, props=scenario.station.props))
         timeline.set_name("timeline")
     if timeline.has_external_pushes:
         builder.Connect(timeline.get_output_port_applied_spatial_force(),
@@ -121,8 +121,11 @@ def _add_timeline(builder, scenario: Scenario, station: RobotStation, st,
 def _add_pipeline(builder, scenario: Scenario, station: RobotStation, st, timeline,
                   loggers: _Loggers):
     """The SEIKO pipeline, fed by the timeline, with its signals logged."""
+    from seiko_drake.model import WholeBodyModel
     from seiko_drake.pipeline import add_seiko_pipeline
+    from seiko_drake.surfaces import ContactSurfaces
     cfg = scenario.pipeline
+    X_WM = station.model_world_in_scene(WholeBodyModel(station.robot))
     pipeline = add_seiko_pipeline(
         builder, st, robot=station.robot,
         retargeting=copy.deepcopy(cfg.retargeting),
@@ -131,7 +134,10 @@ def _add_pipeline(builder, scenario: Scenario, station: RobotStation, st, timeli
         admittance=copy.deepcopy(cfg.admittance),
         use_admittance=cfg.use_admittance,
         initial_contacts=tuple(cfg.initial_contacts),
-        period_s=cfg.period_s, lookahead_s=cfg.lookahead_s)
+        period_s=cfg.period_s, lookahead_s=cfg.lookahead_s,
+        surfaces=ContactSurfaces(scenario.station.props, X_WM),
+        initial_theta=station.start_posture if scenario.station.start is not None else None,
+        support_rotation=station.support_R_MS)
     rt, ctrl = pipeline.retargeting, pipeline.controller
     timers = {"retargeting": StepTimer(rt.core), "controller": StepTimer(ctrl.core)}
     log = loggers.log
@@ -145,7 +151,7 @@ def _add_pipeline(builder, scenario: Scenario, station: RobotStation, st, timeli
                         timeline.get_input_port_contact_state())
         builder.Connect(pipeline.wrench_filter.get_output_port_lambda_filtered(),
                         timeline.get_input_port_lambda_measured())
-    for name in ("q_d", "lambda_d", "tau_d", "contact_state"):
+    for name in ("q_d", "lambda_d", "tau_d", "contact_state", "contact_frames"):
         log(name, rt.GetOutputPort(name))
     log("retargeting_diagnostics", rt.GetOutputPort("diagnostics"))
     log("lambda_flex", ctrl.GetOutputPort("lambda_flex"))
