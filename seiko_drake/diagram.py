@@ -129,15 +129,19 @@ def _add_pipeline(builder, scenario: Scenario, station: RobotStation, st, timeli
         controller=copy.deepcopy(cfg.controller),
         wrench_filter=copy.deepcopy(cfg.wrench_filter),
         admittance=copy.deepcopy(cfg.admittance),
-        use_admittance=cfg.use_admittance,
+        use_admittance=cfg.use_admittance, health=copy.deepcopy(cfg.health),
         initial_contacts=tuple(cfg.initial_contacts),
         period_s=cfg.period_s, lookahead_s=cfg.lookahead_s)
     rt, ctrl = pipeline.retargeting, pipeline.controller
     timers = {"retargeting": StepTimer(rt.core), "controller": StepTimer(ctrl.core)}
     log = loggers.log
     if timeline is not None:
+        mon = pipeline.health
         for name in _TIMELINE_COMMANDS:
-            builder.Connect(timeline.GetOutputPort(name), rt.GetInputPort(name))
+            # Through the health monitor's guards where it has the command.
+            dst = rt.GetInputPort(name) if mon is None or name == "pose_command" \
+                else mon.GetInputPort(name)
+            builder.Connect(timeline.GetOutputPort(name), dst)
             log(name, timeline.GetOutputPort(name))
         builder.Connect(rt.get_output_port_lambda_d(), timeline.get_input_port_lambda_d())
         builder.Connect(rt.get_output_port_q_d(), timeline.get_input_port_q_d())
@@ -150,7 +154,12 @@ def _add_pipeline(builder, scenario: Scenario, station: RobotStation, st, timeli
     log("retargeting_diagnostics", rt.GetOutputPort("diagnostics"))
     log("lambda_flex", ctrl.GetOutputPort("lambda_flex"))
     log("controller_diagnostics", ctrl.GetOutputPort("diagnostics"))
-    log("servo_command", ctrl.GetOutputPort("desired_state"))
+    # What the servos are sent (after the health monitor's fade, when it is there).
+    servo = ctrl.GetOutputPort("desired_state") if pipeline.health is None \
+        else pipeline.health.get_output_port_desired_state()
+    log("servo_command", servo)
+    if pipeline.health is not None:
+        log("health_status", pipeline.health.get_output_port_status())
     log("lambda_filtered", pipeline.wrench_filter.GetOutputPort("lambda_filtered"))
     for e in rt.layout.names:
         log(f"lambda_read_{e}", pipeline.read_model.GetOutputPort(f"wrench_{e}"))

@@ -13,14 +13,18 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
+
 from pydrake.systems.primitives import ZeroOrderHold
 
 from seiko_drake.controller import ControllerConfig
 from seiko_drake.filters import AdmittanceConfig, WrenchFilterConfig
+from seiko_drake.health import HealthConfig
 from seiko_drake.model import WholeBodyModel
 from seiko_drake.retargeting import RetargetingConfig
 from seiko_drake.systems.admittance import EffectorAdmittance
 from seiko_drake.systems.controller import SeikoController
+from seiko_drake.systems.health import HealthMonitor
 from seiko_drake.systems.read_model import ReadModel
 from seiko_drake.systems.retargeting import SeikoRetargeting
 from seiko_drake.systems.wrench_filter import ComplementaryWrenchFilter
@@ -35,6 +39,7 @@ class SeikoPipeline:
     read_model: ReadModel
     wrench_filter: ComplementaryWrenchFilter
     admittance: EffectorAdmittance | None
+    health: HealthMonitor | None = None
 
 
 def add_seiko_pipeline(builder, station_system, *, robot=None,
@@ -43,12 +48,16 @@ def add_seiko_pipeline(builder, station_system, *, robot=None,
                        wrench_filter: WrenchFilterConfig | None = None,
                        admittance: AdmittanceConfig | None = None,
                        use_admittance: bool = True,
+                       health: HealthConfig | None = None,
                        initial_contacts=None, period_s: float = PERIOD_S,
                        lookahead_s: float = LOOKAHEAD_S) -> SeikoPipeline:
     """Adds and connects the SEIKO systems; ``station_system`` is the RobotStation diagram
     added to ``builder``. Command inputs of the Retargeting are left for the caller;
     ``initial_contacts`` defaults to the robot's plane contacts (its soles);
-    ``period_s`` and ``lookahead_s`` are handed to every system (seiko_drake.timing)."""
+    ``period_s`` and ``lookahead_s`` are handed to every system (seiko_drake.timing);
+    with an enabled ``health`` config the HealthMonitor (seiko_drake.systems.health) sits
+    between the ReadModel and the filter and admittance, and between the Controller and
+    the servos (the operator's commands are routed through it by the caller)."""
     rt = builder.AddSystem(SeikoRetargeting(model=WholeBodyModel(robot), config=retargeting,
                                             initial_contacts=initial_contacts, dt=period_s,
                                             lookahead_s=lookahead_s))
@@ -64,6 +73,10 @@ def add_seiko_pipeline(builder, station_system, *, robot=None,
     filt.set_name("wrench_filter")
 
     st = station_system
+    mon = None
+    if health is not None and health.enabled:
+        mon = _add_health(builder, st, rt, ctrl, read, health, robot=rt.core.model.robot,
+                          period_s=period_s)
     builder.Connect(st.GetOutputPort("joint_position"), read.get_input_port_joint_position())
     builder.Connect(rt.get_output_port_q_d(), read.get_input_port_q_d())
     builder.Connect(rt.get_output_port_contact_state(), read.get_input_port_contact_state())
@@ -72,7 +85,8 @@ def add_seiko_pipeline(builder, station_system, *, robot=None,
         # wrenches come from the joint torques (docs/robots.md#wrench-source).
         if read.has_input_port_wrench(e):
             builder.Connect(st.GetOutputPort(f"wrench_{e}"), read.get_input_port_wrench(e))
-        builder.Connect(read.get_output_port_wrench(e), filt.get_input_port_wrench(e))
+        builder.Connect(read.get_output_port_wrench(e) if mon is None
+                        else mon.get_output_port_wrench(e), filt.get_input_port_wrench(e))
     if read.uses_joint_torques:
         builder.Connect(st.GetOutputPort("joint_torque"), read.get_input_port_joint_torque())
     builder.Connect(ctrl.get_output_port_wrench_rate(),
@@ -90,18 +104,54 @@ def add_seiko_pipeline(builder, station_system, *, robot=None,
     builder.Connect(filt.get_output_port_lambda_read_rate(),
                     ctrl.get_input_port_lambda_read_rate())
     builder.Connect(st.GetOutputPort("joint_torque"), ctrl.get_input_port_joint_torque())
-    builder.Connect(ctrl.get_output_port_desired_state(), st.GetInputPort("desired_state"))
+    builder.Connect(ctrl.get_output_port_desired_state() if mon is None
+                    else mon.get_output_port_desired_state(), st.GetInputPort("desired_state"))
 
     adm = None
     if use_admittance:
         adm = builder.AddSystem(EffectorAdmittance(config=admittance, layout=layout))
         adm.set_name("admittance")
         for e in layout.names:
-            builder.Connect(read.get_output_port_wrench_W(e), adm.get_input_port_wrench_W(e))
+            builder.Connect(read.get_output_port_wrench_W(e) if mon is None
+                            else mon.get_output_port_wrench_W(e),
+                            adm.get_input_port_wrench_W(e))
         builder.Connect(ctrl.get_output_port_enabled(), adm.get_input_port_enabled())
         # Sampled like the rest of the 500 Hz pipeline.
         zoh = builder.AddSystem(ZeroOrderHold(period_s, 6 * layout.count))
         zoh.set_name("admittance_hold")
         builder.Connect(adm.get_output_port_admittance_velocity(), zoh.get_input_port())
         builder.Connect(zoh.get_output_port(), rt.get_input_port_admittance_velocity())
-    return SeikoPipeline(rt, ctrl, read, filt, adm)
+    return SeikoPipeline(rt, ctrl, read, filt, adm, mon)
+
+
+def _add_health(builder, st, rt, ctrl, read, config: HealthConfig, *, robot,
+                period_s: float) -> HealthMonitor:
+    """The HealthMonitor with its sensor, model and QP inputs connected."""
+    model = rt.core.model
+    weight = model.total_mass * float(np.linalg.norm(model.gravity_W))
+    mon = builder.AddSystem(HealthMonitor(
+        rt.layout, n=model.n, weight_n=weight, velocity_limit=robot.velocity_limit,
+        config=config, dt=period_s, joint_names=robot.joint_names,
+        effort_limit=robot.effort))
+    mon.set_name("health_monitor")
+    for e in rt.layout.names:
+        builder.Connect(read.get_output_port_wrench(e), mon.get_input_port_wrench(e))
+        builder.Connect(read.get_output_port_wrench_W(e), mon.get_input_port_wrench_W(e))
+    for src, dst in (
+            (ctrl.get_output_port_lambda_flex(), mon.get_input_port_lambda_flex()),
+            (rt.get_output_port_lambda_d(), mon.get_input_port_lambda_d()),
+            (rt.get_output_port_contact_state(), mon.get_input_port_contact_state()),
+            (ctrl.get_output_port_integrating(), mon.get_input_port_integrating()),
+            (ctrl.get_output_port_diagnostics(), mon.get_input_port_controller_diagnostics()),
+            (rt.get_output_port_diagnostics(), mon.get_input_port_retargeting_diagnostics()),
+            (st.GetOutputPort("joint_position"), mon.get_input_port_joint_position()),
+            (st.GetOutputPort("joint_torque"), mon.get_input_port_joint_torque()),
+            (ctrl.get_output_port_desired_state(),
+             mon.get_input_port_controller_desired_state()),
+            (rt.get_output_port_desired_state(),
+             mon.get_input_port_retargeting_desired_state())):
+        builder.Connect(src, dst)
+    for name in ("velocity_command", "pose_command_active", "contact_desired", "push_mode",
+                 "push_force_rate"):
+        builder.Connect(mon.GetOutputPort(name), rt.GetInputPort(name))
+    return mon

@@ -50,6 +50,9 @@ def run_metrics(built: BuiltScenario, root, logs: dict, outcome: LoopOutcome) ->
     metrics.update(torque_metrics(station, logs))
     if built.pipeline is not None:
         metrics.update(pipeline_metrics(built, root, logs))
+        mon = built.pipeline.health
+        if mon is not None:   # every detection and action (seiko_drake.health)
+            metrics["health_events"] = mon.events(mon.GetMyContextFromRoot(root))
     metrics.update(experiment_metrics(scenario, logs, fell_at_s=o.fell_at))
     return metrics
 

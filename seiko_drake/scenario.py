@@ -24,6 +24,7 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load, yaml_load_typed
 
 from seiko_drake.controller import ControllerConfig
 from seiko_drake.errors import ConfigError
+from seiko_drake.health import HealthConfig
 from seiko_drake.filters import AdmittanceConfig, WrenchFilterConfig
 from seiko_drake.retargeting import RetargetingConfig
 from seiko_drake.layout import EffectorLayout
@@ -54,6 +55,8 @@ class PipelineConfig:
     wrench_filter: WrenchFilterConfig = dataclasses.field(default_factory=WrenchFilterConfig)
     admittance: AdmittanceConfig = dataclasses.field(default_factory=AdmittanceConfig)
     use_admittance: bool = True
+    # The health monitor (issue 21, seiko_drake.health; enabled: false removes it).
+    health: HealthConfig = dataclasses.field(default_factory=HealthConfig)
     initial_contacts: typing.List[str] = dataclasses.field(
         default_factory=lambda: ["left_foot", "right_foot"])
 
@@ -77,7 +80,8 @@ class PipelineConfig:
                 ("pipeline.retargeting", lambda: self.retargeting.validate(self.period_s)),
                 ("pipeline.controller", self.controller.validate),
                 ("pipeline.wrench_filter", lambda: self.wrench_filter.validate(self.period_s)),
-                ("pipeline.admittance", self.admittance.validate)):
+                ("pipeline.admittance", self.admittance.validate),
+                ("pipeline.health", self.health.validate)):
             try:
                 check()
             except ConfigError as e:

@@ -55,6 +55,10 @@ DESIRED_RGBA = Rgba(0.1, 0.45, 0.95, 0.45)    # translucent blue, thicker: desir
 _COM_RGBA = Rgba(0.95, 0.75, 0.0, 1.0)
 _SUPPORT_RGBA = Rgba(0.1, 0.6, 0.2, 1.0)
 _CLOCK_RGBA = Rgba(0.1, 0.1, 0.1, 1.0)
+# The health light beside the clock (issue 21): no action / a sensor dropped, a command
+# stopped or refused, a push ended / faded to the Retargeting-only command or safe stop.
+_HEALTH_RGBA = (Rgba(0.1, 0.7, 0.2, 1.0), Rgba(0.95, 0.65, 0.05, 1.0),
+                Rgba(0.9, 0.1, 0.1, 1.0))
 
 #: Meshcat's default camera: three.js PerspectiveCamera, vertical field of view 75 deg.
 MESHCAT_FOV_DEG = 75.0
@@ -393,11 +397,14 @@ class SeikoViews(LeafSystem):
             self._cs = self.DeclareVectorInputPort("contact_state", 3 * lay.count)
             self._read = [self.DeclareVectorInputPort(f"wrench_{s.name}", s.size)
                           for s in lay]
+            # Optional: the HealthMonitor's status (seiko_drake.systems.health).
+            self._health = self.DeclareVectorInputPort("health_status", 4 * lay.count + 3)
         else:
             self._read = [self.DeclareVectorInputPort(f"wrench_{s.name}", 6) for s in lay]
         self.DeclarePeriodicPublishEvent(period, 0.0, self._publish)
         self.DeclareInitializationPublishEvent(self._initialize)
         self._painter: _Painter | None = None
+        self._health_level: int | None = None
 
     # -- typed port getters (the rule: seiko_drake.systems) ------------------------------
     def get_input_port_plant_state(self):
@@ -413,6 +420,9 @@ class SeikoViews(LeafSystem):
 
     def get_input_port_contact_state(self):
         return self._pipeline_port("_cs")
+
+    def get_input_port_health_status(self):
+        return self._pipeline_port("_health")
 
     def get_input_port_wrench(self, effector: str):
         """The measured wrench of ``effector``: the ReadModel's contact-frame one with the
@@ -434,6 +444,7 @@ class SeikoViews(LeafSystem):
         self._edges = [_Bar(p, f"{ROOT}/support/edge{i}", _SUPPORT_RGBA, 0.012, 0.004)
                        for i in range(n_edges)]
         self._loads_done = 0
+        self._health_level = None
         self._clock = _Clock(p, f"{ROOT}/clock", self._clock_pose())
         self._publish(context)
 
@@ -478,6 +489,19 @@ class SeikoViews(LeafSystem):
         self._draw_com(plant.CalcCenterOfMassPositionInWorld(ctx),
                        min((poses[k].translation()[2] for k in feet), default=0.0))
         self._clock.draw(t)
+        if self._pipeline and self._health.HasValue(context):
+            self._draw_health(np.asarray(self._health.Eval(context)))
+
+    def _draw_health(self, status: np.ndarray) -> None:
+        """The light's colour: the worst state of the health monitor's status."""
+        ne = self.layout.count
+        level = 2 if status[4 * ne] > 0 or status[4 * ne + 1] > 0 else (
+            1 if status[:4 * ne].any() else 0)
+        if level != self._health_level:
+            self._health_level = level
+            path = f"{ROOT}/clock/health"
+            self._meshcat.SetObject(path, Box(0.06, 0.02, 0.06), _HEALTH_RGBA[level])
+            self._meshcat.SetTransform(path, RigidTransform([0.0, 0.0, 0.17]))
 
     def _force(self, slot, X_WE: RigidTransform, wrench) -> tuple[np.ndarray, np.ndarray]:
         """(start point, force on the robot) in the world, from a wrench in its frame."""
@@ -544,9 +568,14 @@ def add_views(builder, built_station_system, station: RobotStation, meshcat, *,
         rt, read = pipeline.retargeting, pipeline.read_model
         builder.Connect(rt.GetOutputPort("lambda_d"), views.GetInputPort("lambda_d"))
         builder.Connect(rt.GetOutputPort("contact_state"), views.GetInputPort("contact_state"))
+        mon = pipeline.health
         for s in views.layout:
-            builder.Connect(read.GetOutputPort(f"wrench_{s.name}"),
-                            views.get_input_port_wrench(s.name))
+            # With the health monitor: what the feedback reads (a bad F/T replaced).
+            src = read.GetOutputPort(f"wrench_{s.name}") if mon is None \
+                else mon.get_output_port_wrench(s.name)
+            builder.Connect(src, views.get_input_port_wrench(s.name))
+        if mon is not None:
+            builder.Connect(mon.get_output_port_status(), views.get_input_port_health_status())
     else:
         for s in views.layout:
             builder.Connect(st.GetOutputPort(f"wrench_{s.name}"),

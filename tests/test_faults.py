@@ -219,19 +219,38 @@ def test_servo_effort_cap_in_the_plant():
     assert max(tau[k] for k in range(21, 41)) < 1.1 * 20.0
 
 
-def test_an_ft_nan_mid_run_stops_the_run_before_it_reaches_the_servos(tmp_path):
-    # Today's behaviour (no health monitor yet): at the next 500 Hz tick a SEIKO system
-    # refuses the non-finite input (here the Retargeting, its admittance_velocity; at
-    # 1.0 s in wall_push the Controller, its lambda_read) and run_scenario stops there.
+def _nan_run(tmp_path, extra=""):
     from pathlib import Path
     from seiko_drake.run import run_scenario
     s = load_scenario(Path(__file__).resolve().parents[1] / "diagrams" / "wall_push.yaml",
                       overrides="station: {faults: [!FtNaN {ft_sensor: left_foot, "
-                      "start_s: 0.1}]}")
+                      "start_s: 0.1}]}" + extra)
     metrics = run_scenario(s, progress=False, duration_s=0.2, record_dir=tmp_path,
                            replay=False)
+    return metrics, np.load(tmp_path / "logs.npz")
+
+
+def test_an_ft_nan_mid_run_is_dropped_by_the_health_monitor(tmp_path):
+    # With the health monitor (the default): the NaN foot F/T is replaced by the
+    # Controller's model of that contact the tick it arrives, the run goes on.
+    metrics, logs = _nan_run(tmp_path)
+    assert metrics["error"] is None and not metrics["fell"]
+    first = metrics["health_events"][0]
+    assert (first["what"], first["target"], first["action"]) == (
+        "ft_nonfinite", "left_foot", "drop_ft")
+    assert first["t"] == pytest.approx(0.1, abs=0.0021)
+    assert not np.isfinite(logs["wrench_left_foot"][-1]).any()   # the sensor still NaN
+    assert np.isfinite(logs["servo_command"]).all()
+    assert np.isfinite(logs["lambda_filtered"]).all()
+
+
+def test_an_ft_nan_without_the_monitor_stops_the_run_before_the_servos(tmp_path):
+    # Without it (pipeline.health.enabled: false): at the next 500 Hz tick a SEIKO
+    # system refuses the non-finite input (here the Retargeting, its
+    # admittance_velocity) and run_scenario stops there.
+    metrics, logs = _nan_run(tmp_path, "\npipeline: {health: {enabled: false}}")
     assert metrics["error"].startswith("InputError at t = 0.102 s")
     assert "is not finite" in metrics["error"] and not metrics["fell"]
-    logs = np.load(tmp_path / "logs.npz")
+    assert "health_events" not in metrics
     assert not np.isfinite(logs["wrench_left_foot"][-1]).any()
     assert np.isfinite(logs["servo_command"]).all()

@@ -33,7 +33,14 @@ _BUILDERS = {
     "SeikoViews": None,     # built on the station, with the pipeline's inputs
     "SensorFaults": None,   # built by the station, with sensor faults
     "ServoFaults": None,    # built by the station, with servo faults
+    "HealthMonitor": lambda: _health_monitor(),
 }
+
+
+def _health_monitor():
+    from seiko_drake.layout import default_layout
+    from seiko_drake.systems.health import HealthMonitor
+    return HealthMonitor(default_layout(), n=3, weight_n=900.0, velocity_limit=np.ones(3))
 
 
 @pytest.fixture(scope="module")

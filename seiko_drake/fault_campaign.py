@@ -1,0 +1,231 @@
+"""The fault campaign (issue 21): each injected fault x scenarios x onset times x seeds,
+run through the campaign runner (:mod:`seiko_drake.campaign`, resumable), with an
+outcome class per trial and the nothing-lost checks. ``examples/fault_campaign.py`` is
+its command line; docs/scenarios.md#fault-campaign has the table.
+
+A trial runs its scenario with one fault (``station.faults``) from ``onset_s`` for
+``fault_duration_s`` (an ``!FtSpike`` keeps its 2 ms) until ``onset_s + after_s`` (the
+shortened scenario), with the figure scripts' sensor noise
+(:data:`seiko_drake.experiments.SENSOR_NOISE`) of noise seed = the trial's seed. Outcome classes:
+
+* ``fell``: the run's fall detection fired;
+* ``safe_stopped``: the health monitor faded to the Retargeting-only command (a
+  ``fade`` or ``safe_stop`` action) and the robot stood;
+* ``degraded``: standing, but the monitor acted otherwise (``drop_ft``, ``end_push``,
+  ``stop_command``, ``refuse_contact``) or the normal forces of the enabled contacts
+  tracked lambda_d after the onset with an RMS error above ``tracked_rms_n``;
+* ``tracked``: standing, no action, tracking within ``tracked_rms_n``;
+* ``error``: the run stopped on an error (its message is in the row).
+
+Nothing lost: ``servo_finite`` (every logged servo command is finite) and
+``max_command_step`` (the largest change of any joint's command between two log
+samples over what the servo can follow in that time, its velocity limit x the log
+period; <= 1 passes).
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import time
+import typing
+from pathlib import Path
+
+import numpy as np
+
+from seiko_drake.campaign import Campaign, git_commit, read_trials_csv, run_campaign
+
+__all__ = ["FaultTarget", "FaultTrial", "FAULT_KINDS", "COLUMNS", "OUTCOMES",
+           "make_fault", "fault_trials", "run_fault_trial", "classify",
+           "summarize_faults", "run_fault_campaign"]
+
+FAULT_KINDS = ("FtDropout", "FtFrozen", "FtSpike", "FtBias", "FtNaN", "EncoderFrozen",
+               "EncoderOffset", "TorqueLost", "ImuDropout", "ServoStuck", "ServoEffortCap")
+OUTCOMES = ("tracked", "degraded", "safe_stopped", "fell", "error")
+COLUMNS = ("fault", "scenario", "onset_s", "seed", "outcome", "fell_at_s", "actions",
+           "first_event", "servo_finite", "max_command_step", "rms_normal_error_n",
+           "duration_s", "wall_s", "digest", "commit", "error")
+_ACTING = ("drop_ft", "end_push", "stop_command", "refuse_contact")
+
+
+@dataclasses.dataclass(frozen=True)
+class FaultTarget:
+    """A scenario of the campaign: its file, the sensor and joint its faults target and
+    the onset times."""
+    scenario: str               # path of the scenario YAML
+    ft_sensor: str              # effector of the F/T faults
+    joint: str                  # joint of the encoder, torque and servo faults
+    onsets_s: tuple[float, ...]
+
+
+def make_fault(kind: str, target: FaultTarget, onset_s: float, duration_s: float):
+    """The fault ``kind`` on the target's sensor or joint (a representative size)."""
+    from seiko_drake import faults as F
+    common = {"start_s": onset_s, "duration_s": duration_s}
+    if kind == "FtSpike":
+        return F.FtSpike(ft_sensor=target.ft_sensor, start_s=onset_s, force=[0, 0, 150.0])
+    if kind == "FtBias":
+        return F.FtBias(ft_sensor=target.ft_sensor, start_s=onset_s, duration_s=duration_s,
+                        force=[0, 0, 30.0])
+    if kind in ("FtDropout", "FtFrozen", "FtNaN"):
+        return getattr(F, kind)(ft_sensor=target.ft_sensor, **common)
+    if kind == "EncoderOffset":
+        return F.EncoderOffset(joint=target.joint, offset_rad=0.05, **common)
+    if kind == "ServoEffortCap":
+        return F.ServoEffortCap(joint=target.joint, effort_fraction=0.3, **common)
+    if kind == "ImuDropout":
+        return F.ImuDropout(**common)
+    return getattr(F, kind)(joint=target.joint, **common)
+
+
+@dataclasses.dataclass(frozen=True)
+class FaultTrial:
+    fault: str
+    spec: FaultTarget
+    onset_s: float
+    seed: int
+    out: str
+    fault_duration_s: float = 0.5
+    after_s: float = 2.0
+
+    @property
+    def name(self) -> str:
+        return Path(self.spec.scenario).stem
+
+    @property
+    def key(self) -> tuple:
+        return (self.fault, self.name, round(self.onset_s, 6), self.seed)
+
+    @property
+    def label(self) -> str:
+        return f"{self.fault} on {self.name} at {self.onset_s} s, seed {self.seed}"
+
+    def build_scenario(self):
+        from seiko_drake.campaign import replace_fields
+        from seiko_drake.experiments import SENSOR_NOISE
+        from seiko_drake.scenario import load_scenario
+        s = load_scenario(self.spec.scenario)
+        fault = make_fault(self.fault, self.spec, self.onset_s, self.fault_duration_s)
+        s = replace_fields(s, [*SENSOR_NOISE, ("station.faults", [fault]),
+                               ("station.sensors.seed", int(self.seed))])
+        s.validate()
+        return s
+
+    def target_columns(self) -> dict:
+        from seiko_drake.scenario import dump_scenario
+        text = dump_scenario(self.build_scenario()) + f"\nafter_s: {self.after_s}"
+        return {"digest": hashlib.sha256(text.encode()).hexdigest()[:16]}
+
+    def target(self) -> dict:
+        return self.target_columns()
+
+
+def fault_trials(targets: typing.Sequence[FaultTarget], out: str, *,
+                 kinds: typing.Sequence[str] = FAULT_KINDS, seeds=range(5),
+                 after_s: float = 2.0) -> list[FaultTrial]:
+    """Every (seed, onset, scenario, fault), seed-major: a partial run covers every fault
+    once before it repeats one with another seed."""
+    return [FaultTrial(k, t, onset, seed, out, after_s=after_s)
+            for seed in seeds for onset_i in range(max(len(t.onsets_s) for t in targets))
+            for t in targets if onset_i < len(t.onsets_s)
+            for onset in (t.onsets_s[onset_i],) for k in kinds]
+
+
+def classify(metrics: dict, rms_n: float, tracked_rms_n: float = 10.0) -> str:
+    if metrics.get("fell"):
+        return "fell"
+    if metrics.get("error"):
+        return "error"
+    actions = {e["action"] for e in metrics.get("health_events") or []}
+    if actions & {"fade", "safe_stop"}:
+        return "safe_stopped"
+    if actions & set(_ACTING) or not (rms_n <= tracked_rms_n):
+        return "degraded"
+    return "tracked"
+
+
+def _checks(logs: dict, robot, layout, onset_s: float, log_period_s: float) -> tuple:
+    """(servo_finite, max_command_step, rms normal error after the onset)."""
+    cmd = logs["servo_command"][:, :robot.n]
+    finite = bool(np.isfinite(logs["servo_command"]).all())
+    step = np.abs(np.diff(cmd, axis=0)) / (robot.velocity_limit * log_period_s)
+    max_step = float(np.nanmax(step)) if step.size else 0.0
+    t = logs["time"]
+    after = t >= onset_s
+    en = logs["contact_state"][:, :layout.count] > 0.5
+    err = [logs["lambda_read"][after & en[:, k], s.normal]
+           - logs["lambda_d"][after & en[:, k], s.normal] for k, s in enumerate(layout)]
+    e = np.concatenate(err) if err else np.zeros(0)
+    rms = float(np.sqrt(np.mean(e ** 2))) if e.size else 0.0
+    return finite, max_step, rms
+
+
+def run_fault_trial(trial: FaultTrial) -> dict:
+    """Runs one trial (no record folder: the row is the result)."""
+    from seiko_drake.diagram import build_scenario
+    from seiko_drake.layout import EffectorLayout
+    from seiko_drake.logs import collect_logs
+    from seiko_drake.run import _simulate
+    from seiko_drake.run_metrics import run_metrics
+    from pydrake.systems.analysis import Simulator
+    wall0 = time.perf_counter()
+    s = trial.build_scenario()
+    built = build_scenario(s)
+    sim = Simulator(built.diagram)
+    sim.Initialize()
+    duration = min(s.duration_s, trial.onset_s + trial.after_s)
+    outcome = _simulate(built, sim, duration, None)
+    root = sim.get_mutable_context()
+    logs = collect_logs(built, root)
+    metrics = run_metrics(built, root, logs, outcome)
+    finite, max_step, rms = _checks(logs, built.station.robot,
+                                    EffectorLayout.from_robot(built.station.robot),
+                                    trial.onset_s, s.log_period_s)
+    events = metrics.get("health_events") or []
+    return {"fault": trial.fault, "scenario": trial.name, "onset_s": trial.onset_s,
+            "seed": trial.seed, "outcome": classify(metrics, rms),
+            "fell_at_s": metrics.get("fell_at_s"),
+            "actions": " ".join(sorted({e["action"] for e in events})),
+            "first_event": (f"{events[0]['t']} {events[0]['what']} {events[0]['target']}"
+                            if events else ""),
+            "servo_finite": finite, "max_command_step": round(max_step, 4),
+            "rms_normal_error_n": round(rms, 3), "duration_s": duration,
+            "wall_s": round(time.perf_counter() - wall0, 1),
+            **trial.target_columns(), "commit": git_commit(),
+            "error": metrics.get("error") or ""}
+
+
+def summarize_faults(out: Path) -> dict:
+    """``OUT/table.md``: outcome counts per fault x scenario, and the nothing-lost
+    checks over every row; returns the counts."""
+    rows = read_trials_csv(out / "trials.csv", "fault")
+    counts: dict = {}
+    for r in rows:
+        c = counts.setdefault((r["fault"], r["scenario"]), dict.fromkeys(OUTCOMES, 0))
+        c[r["outcome"]] = c.get(r["outcome"], 0) + 1
+    lines = ["| fault | scenario | " + " | ".join(OUTCOMES) + " |",
+             "|---|---|" + "---|" * len(OUTCOMES)]
+    for (fault, scen), c in sorted(counts.items()):
+        lines.append(f"| {fault} | {scen} | " + " | ".join(str(c[o]) for o in OUTCOMES)
+                     + " |")
+    finite = all(r["servo_finite"] == "True" for r in rows)
+    steps = [float(r["max_command_step"]) for r in rows if r["max_command_step"]]
+    worst = max(steps) if steps else math.nan
+    lines += ["", f"{len(rows)} trials; every servo command finite: {finite}; largest "
+              f"command step / (v_max x log period): {worst:.3f}"]
+    (out / "table.md").write_text("\n".join(lines) + "\n")
+    summary = {"trials": len(rows), "servo_finite": finite, "max_command_step": worst,
+               "counts": {f"{k[0]} {k[1]}": v for k, v in sorted(counts.items())}}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def run_fault_campaign(trials: typing.Sequence[FaultTrial], out: str | Path, *,
+                       workers: int = 1, limit: int | None = None, progress: bool = True):
+    campaign = Campaign(
+        name="fault campaign", trials=list(trials), run_trial=run_fault_trial,
+        columns=COLUMNS, summarize=summarize_faults,
+        row_key=lambda r: (r["fault"], r["scenario"], round(float(r["onset_s"]), 6),
+                           int(r["seed"])))
+    return run_campaign(campaign, out, workers=workers, limit=limit, progress=progress)

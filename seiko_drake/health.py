@@ -1,0 +1,388 @@
+"""Health monitor logic (issue 21): checks of the sensors and the QP status, and the
+policy that answers each fault. Pure numpy; the LeafSystem around it is
+:class:`seiko_drake.systems.health.HealthMonitor` (docs/scenarios.md#health-monitor).
+
+Every 500 Hz tick :meth:`HealthCore.step` reads what the pipeline reads (the ReadModel's
+wrenches, the encoders and joint torques), the Controller's flexible-model wrenches
+``lambda_flex`` (its prediction of each contact's wrench, eq. (5)), the Retargeting's
+``lambda_d`` and contact state, the operator's commands and both QPs' failure streaks.
+Checks and their policies (``HealthConfig`` holds every threshold):
+
+===================  ==========================================  =======================
+check                fault                                       policy (action)
+===================  ==========================================  =======================
+F/T finite           NaN / inf on one sensor                     ``drop_ft``
+F/T exact zeros      a loaded contact reads 0.0 x 6 (a dropout)  ``drop_ft``
+F/T frozen           loaded contact: bit-identical for           ``drop_ft``
+                     ``frozen_s``
+F/T vs model         enabled contact: |read - flex| normal       ``drop_ft``
+                     above ``mismatch_n + mismatch_fraction |flex|``
+                     for ``mismatch_s``
+F/T spike            enabled contact: one-tick |delta f| >        ``drop_ft``
+                     ``spike_n``
+impact: a free      |f| > ``impact_n`` on an effector not in     ``stop_command``
+effector's F/T       contact whose command moves it              (the admittance complies)
+contact enable       no normal force >= ``confirm_n`` within     ``refuse_contact``
+                     ``confirm_timeout_s`` of the enable
+pushing on a         the pushing effector's F/T dropped          ``end_push`` (ramp to
+dropped F/T                                                      ``touch_n``)
+encoders/torques     a position step > ``joint_jump_factor``     ``fade`` (to the
+                     v_max dt, or bit-identical for ``frozen_s``  Retargeting-only command)
+                     (a torque at the effort limit: saturated)
+sum of normals       |sum f_z - m g| > ``weight_tolerance`` m g  ``report``
+                     for ``weight_s``
+QP streak            ``qp_streak`` consecutive failures          ``safe_stop``
+===================  ==========================================  =======================
+
+``drop_ft``: the F/T is replaced in the feedback by the Controller's model of that
+contact (``lambda_flex``; zero for a free effector, also for the admittance), so the
+Controller's feedback (10) sees no error there and its model cannot wind up on a bad
+reading; it is readmitted after ``readmit_s`` of finite, moving readings. ``fade``:
+the servo command fades over ``fade_s`` to the Retargeting's own look-ahead command
+(the Retargeting-only variant, which reads no sensor). ``safe_stop``: ``fade`` plus every
+operator command stopped (no motion, pushes ended, no contact request): the
+Retargeting's quasi-static posture (its QP keeps the equilibrium (9g) of the contacts it
+has) is held. Each detection and action is an event ``{t, what, effector, why,
+action}``.
+"""
+
+import copy
+import dataclasses
+import math
+
+import numpy as np
+
+from seiko_drake.errors import ConfigError
+from seiko_drake.layout import EffectorLayout
+
+__all__ = ["HealthConfig", "HealthInput", "HealthState", "HealthCore", "ACTIONS"]
+
+ACTIONS = ("drop_ft", "readmit_ft", "stop_command", "refuse_contact", "end_push", "fade",
+           "safe_stop", "report")
+
+
+@dataclasses.dataclass
+class HealthConfig:
+    """Thresholds of the health monitor (``pipeline.health`` in a scenario)."""
+    enabled: bool = True
+    frozen_s: float = 0.1            # bit-identical readings this long: frozen
+    readmit_s: float = 0.2           # a dropped F/T plausible this long comes back
+    mismatch_n: float = 40.0         # F/T vs flexible model, normal force (N) ...
+    mismatch_fraction: float = 0.5   # ... + this fraction of |flex normal| ...
+    mismatch_s: float = 0.05         # ... for this long
+    # A free effector under command reading |f| above this has hit something: twice the
+    # 20.4 N peak of wall_push's intended touch at 0.025 m/s (10 ms logs); the 0.5 m/s
+    # impact of diagrams/faults/hand_impact.yaml reads 188 N in its first 10 ms.
+    impact_n: float = 40.0
+    # An enabled contact reading a one-tick |delta f| above this: a spike. Above the
+    # 115 N physical transient of a sole when the hand hits the wall (hand_impact.yaml).
+    spike_n: float = 400.0
+    confirm_n: float = 5.0           # an enabled contact must read this normal force ...
+    confirm_timeout_s: float = 0.5   # ... within this time of the enable
+    touch_n: float = 15.0            # an ended push ramps lambda_d to this normal force
+    push_time_constant_s: float = 0.5    # its rate: clamp((touch - lambda_n) / tc, +-max)
+    push_max_rate_n_per_s: float = 10.0
+    joint_jump_factor: float = 3.0   # encoder step > factor * v_max * dt: implausible
+    weight_tolerance: float = 0.3    # |sum f_z - m g| > tolerance * m g ...
+    weight_s: float = 0.5            # ... for this long: reported
+    qp_streak: int = 25              # consecutive QP failures (50 ms at 500 Hz): safe stop
+    fade_s: float = 1.0              # fade to the Retargeting-only command
+
+    def validate(self) -> None:
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if f.name == "enabled":
+                if not isinstance(v, bool):
+                    raise ConfigError(f"pipeline.health.enabled must be true/false, got {v!r}")
+                continue
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ConfigError(f"pipeline.health.{f.name} must be a finite number > 0, "
+                                  f"got {v!r}")
+
+
+@dataclasses.dataclass
+class HealthInput:
+    """One tick's inputs (stacked wrenches in the effector layout, ne per-effector)."""
+    t: float
+    read: np.ndarray             # (m) ReadModel contact-frame wrenches (may be NaN)
+    force_z_W: np.ndarray        # (ne) each effector's measured world z force
+    lambda_flex: np.ndarray      # (m) the Controller's flexible-model wrenches
+    enabled: np.ndarray          # (ne) bool, the Retargeting's contact set
+    integrating: bool            # the Controller's feedback is running
+    joint_position: np.ndarray   # (n)
+    joint_torque: np.ndarray     # (n)
+    velocity: np.ndarray         # (6 ne) the operator's twists
+    pose_active: np.ndarray      # (ne) bool
+    contact_desired: np.ndarray  # (ne) 1 / 0 / -1
+    push_mode: np.ndarray        # (ne) bool
+    lambda_d: np.ndarray         # (m) the Retargeting's desired wrenches
+    qp_streak: int               # max consecutive failures of the two QPs
+
+
+@dataclasses.dataclass
+class HealthState:
+    """What the monitor remembers between ticks (times in s, NaN = not started)."""
+    prev_read: np.ndarray        # (m) last reading
+    changed_at: np.ndarray       # (ne) last time each effector's reading changed
+    dropped: np.ndarray          # (ne) bool: the F/T is out of the feedback
+    good_since: np.ndarray       # (ne) plausible since (for readmission)
+    mismatch_since: np.ndarray   # (ne)
+    stopped: np.ndarray          # (ne) bool: command stopped after an impact
+    request_at: np.ndarray       # (ne) time of a pending enable request
+    refused: np.ndarray          # (ne) bool: enable refused while it is requested
+    push_ended: np.ndarray       # (ne) bool
+    prev_joint: np.ndarray       # (2n) last [position; torque]
+    joint_changed_at: np.ndarray  # (2n)
+    joint_flagged: np.ndarray    # (2n) bool: reported once
+    weight_since: float = math.nan
+    weight_reported: bool = False
+    fade_from: float = math.nan  # start time of the fade
+    safe_stop: bool = False
+    initialized: bool = False
+
+
+class HealthCore:
+    """The checks and policies (see the module docstring) for one effector layout."""
+
+    def __init__(self, layout: EffectorLayout, *, weight_n: float,
+                 velocity_limit: np.ndarray, config: HealthConfig | None = None,
+                 dt: float = 0.002, joint_names=None, effort_limit=None):
+        self.layout = layout
+        self.config = config if config is not None else HealthConfig()
+        self.config.validate()
+        self.weight_n = float(weight_n)
+        self.v_max = np.asarray(velocity_limit, dtype=float)
+        self.dt = float(dt)
+        # A torque reading at the effort limit is a saturated servo, not a frozen sensor.
+        self.effort = (np.full(len(self.v_max), np.inf) if effort_limit is None
+                       else np.asarray(effort_limit, dtype=float))
+        self.joint_names = (list(joint_names) if joint_names is not None
+                            else [f"joint {i}" for i in range(len(self.v_max))])
+        lay = layout
+        # Force rows of each effector: a sole's [torque; force] -> its last 3, a point's 3.
+        self._force_rows = [np.arange(s.offset + s.size - 3, s.offset + s.size) for s in lay]
+
+    def initial_state(self) -> HealthState:
+        ne, m, n = self.layout.count, self.layout.wrench_size, len(self.v_max)
+        nan = np.full(ne, np.nan)
+        return HealthState(
+            prev_read=np.zeros(m), changed_at=np.zeros(ne), dropped=np.zeros(ne, bool),
+            good_since=nan.copy(), mismatch_since=nan.copy(), stopped=np.zeros(ne, bool),
+            request_at=nan.copy(), refused=np.zeros(ne, bool),
+            push_ended=np.zeros(ne, bool), prev_joint=np.zeros(2 * n),
+            joint_changed_at=np.zeros(2 * n), joint_flagged=np.zeros(2 * n, bool))
+
+    # -- outputs (functions of the state and this tick's inputs) -----------------------
+    def feedback_wrench(self, s: HealthState, read, lambda_flex, enabled) -> np.ndarray:
+        """The wrenches the feedback reads: a dropped or non-finite F/T replaced by the
+        flexible model's (zero for a free effector)."""
+        out = np.array(read, dtype=float)
+        for slot in self.layout:
+            sl = slot.wrench
+            if s.dropped[slot.index] or not np.isfinite(out[sl]).all():
+                out[sl] = lambda_flex[sl] if enabled[slot.index] else 0.0
+        return out
+
+    def trusted(self, s: HealthState, read) -> np.ndarray:
+        """(ne) bool: the F/T reading may be used (for the admittance)."""
+        return np.array([not s.dropped[k] and bool(np.isfinite(read[sl.wrench]).all())
+                         for k, sl in enumerate(self.layout)])
+
+    def commands(self, s: HealthState, velocity, pose_active, contact_desired, push_mode,
+                 push_rate, lambda_d) -> tuple:
+        """The operator's commands after the guards: (velocity, pose_active,
+        contact_desired, push_mode, push_rate)."""
+        c = self.config
+        ne = self.layout.count
+        v = np.array(velocity, dtype=float).reshape(ne, 6)
+        active = np.array(pose_active, dtype=float)
+        desired = np.array(contact_desired, dtype=float)
+        mode = np.array(push_mode, dtype=float)
+        rate = np.array(push_rate, dtype=float)
+        stop = s.stopped | s.safe_stop
+        v[stop] = 0.0
+        active[stop] = 0.0
+        desired[s.refused] = 0.0
+        if s.safe_stop:
+            desired[:] = -1.0
+        for slot in self.layout:
+            k = slot.index
+            if s.push_ended[k] or (s.safe_stop and mode[k] > 0.5):
+                lam_n = float(lambda_d[slot.normal])
+                mode[k] = 1.0
+                rate[k] = float(np.clip((c.touch_n - lam_n) / c.push_time_constant_s,
+                                        -c.push_max_rate_n_per_s, c.push_max_rate_n_per_s))
+        return v.reshape(6 * ne), active, desired, mode, rate
+
+    def fade_ratio(self, s: HealthState, t: float) -> float:
+        """0: the Controller's command; 1: the Retargeting-only command."""
+        if math.isnan(s.fade_from):
+            return 0.0
+        return float(np.clip((t - s.fade_from) / self.config.fade_s, 0.0, 1.0))
+
+    # -- the checks (one tick) ---------------------------------------------------------
+    def step(self, s: HealthState, inp: HealthInput) -> tuple[HealthState, list[dict]]:
+        """The next state and this tick's events (dicts: t, what, target, why, action)."""
+        s = copy.deepcopy(s)
+        events: list[dict] = []
+        joints = np.concatenate([inp.joint_position, inp.joint_torque])
+        if not s.initialized:
+            s.prev_read = np.where(np.isfinite(inp.read), inp.read, 0.0)
+            s.changed_at[:] = inp.t
+            s.prev_joint, s.joint_changed_at[:] = joints.copy(), inp.t
+            s.initialized = True
+            return s, events
+
+        def event(what, target, why, action):
+            events.append({"t": round(float(inp.t), 4), "what": what, "target": target,
+                           "why": why, "action": action})
+
+        for slot in self.layout:
+            self._check_request(s, inp, slot, event)
+            self._check_ft(s, inp, slot, event)
+            self._check_free(s, inp, slot, event)
+            r = inp.read[slot.wrench]
+            if np.isfinite(r).all():
+                s.prev_read[slot.wrench] = r
+        self._check_joints(s, inp.t, joints, event)
+        self._check_weight(s, inp, event)
+        if inp.qp_streak >= self.config.qp_streak and not s.safe_stop:
+            s.safe_stop = True
+            if math.isnan(s.fade_from):
+                s.fade_from = inp.t
+            event("qp_failures", "qp", f"{inp.qp_streak} consecutive QP failures",
+                  "safe_stop")
+        return s, events
+
+    def _ft_fault(self, s: HealthState, inp: HealthInput, slot) -> str | None:
+        """Why the effector's reading is implausible this tick (None: plausible)."""
+        c, k, t = self.config, slot.index, inp.t
+        r, prev = inp.read[slot.wrench], s.prev_read[slot.wrench]
+        if not np.isfinite(r).all():
+            return "ft_nonfinite: the reading is not finite"
+        if not np.array_equal(r, prev):
+            s.changed_at[k] = t
+        # A loaded contact (enabled, not an unconfirmed request) never reads exact zeros
+        # nor bit-identical values; a free effector (noise-free simulation) reads 0.0.
+        if not inp.enabled[k] or np.isfinite(s.request_at[k]):
+            s.mismatch_since[k] = math.nan
+            return None
+        if not np.any(r):
+            return "ft_dropout: all components read exactly 0 on a loaded contact"
+        if t - s.changed_at[k] >= c.frozen_s - 1e-9:
+            return f"ft_frozen: bit-identical for {t - s.changed_at[k]:.3f} s"
+        if not inp.integrating:
+            s.mismatch_since[k] = math.nan
+            return None
+        f, f_prev = r[-3:], prev[-3:]
+        if np.linalg.norm(f - f_prev) > c.spike_n:
+            return f"ft_spike: |delta f| = {np.linalg.norm(f - f_prev):.0f} N in one tick"
+        n_read, n_flex = float(r[-1]), float(inp.lambda_flex[slot.normal])
+        if abs(n_read - n_flex) <= c.mismatch_n + c.mismatch_fraction * abs(n_flex):
+            s.mismatch_since[k] = math.nan
+            return None
+        if math.isnan(s.mismatch_since[k]):
+            s.mismatch_since[k] = t
+        if t - s.mismatch_since[k] >= c.mismatch_s - 1e-9:
+            return (f"ft_model_mismatch: normal force {n_read:.1f} N, flexible model "
+                    f"{n_flex:.1f} N, for {t - s.mismatch_since[k]:.3f} s")
+        return None
+
+    def _check_ft(self, s: HealthState, inp: HealthInput, slot, event) -> None:
+        k = slot.index
+        fault = self._ft_fault(s, inp, slot)
+        if fault is None:
+            if s.dropped[k]:
+                if math.isnan(s.good_since[k]):
+                    s.good_since[k] = inp.t
+                if inp.t - s.good_since[k] >= self.config.readmit_s - 1e-9:
+                    s.dropped[k], s.good_since[k] = False, math.nan
+                    event("ft_readmitted", slot.name, f"plausible for "
+                          f"{self.config.readmit_s:.3f} s", "readmit_ft")
+            return
+        s.good_since[k] = math.nan
+        if s.dropped[k]:
+            return
+        what, why = fault.split(": ", 1)
+        s.dropped[k] = True
+        event(what, slot.name, why, "drop_ft")
+        if inp.push_mode[k] > 0.5 and inp.enabled[k] and not s.push_ended[k]:
+            s.push_ended[k] = True
+            event("push_ended", slot.name, f"its F/T is dropped ({what}): lambda_d "
+                  f"ramps to {self.config.touch_n:.0f} N", "end_push")
+
+    def _check_free(self, s: HealthState, inp: HealthInput, slot, event) -> None:
+        """Impact guard: a free effector being commanded that hits something."""
+        c, k = self.config, slot.index
+        v = inp.velocity[6 * k:6 * k + 6]
+        commanded = bool(np.any(v != 0.0)) or bool(inp.pose_active[k])
+        if s.stopped[k] and not commanded:
+            s.stopped[k] = False   # the operator's command ended: re-armed
+        if inp.enabled[k] or s.dropped[k] or s.stopped[k] or not commanded:
+            return
+        r = inp.read[slot.wrench]
+        if not np.isfinite(r).all():
+            return
+        f = float(np.linalg.norm(r[-3:]))
+        if f > c.impact_n:
+            s.stopped[k] = True
+            event("impact", slot.name, f"|f| = {f:.1f} N > {c.impact_n:.0f} N on "
+                  "a free effector under command", "stop_command")
+
+    def _check_request(self, s: HealthState, inp: HealthInput, slot, event) -> None:
+        """Contact guard: an enable must meet a measured contact; ended pushes clear."""
+        c, k, t = self.config, slot.index, inp.t
+        if s.push_ended[k] and (not inp.enabled[k] or (
+                inp.push_mode[k] < 0.5 and inp.lambda_d[slot.normal] <= c.touch_n + 1.0)):
+            s.push_ended[k] = False
+        if inp.contact_desired[k] <= 0.5:
+            s.request_at[k], s.refused[k] = math.nan, False
+            return
+        if s.refused[k] or s.request_at[k] == math.inf:
+            return   # refused, or confirmed: until the request changes
+        if math.isnan(s.request_at[k]):
+            s.request_at[k] = t
+        r = inp.read[slot.wrench]
+        if not s.dropped[k] and np.isfinite(r).all() and r[-1] >= c.confirm_n:
+            s.request_at[k] = math.inf
+        elif t - s.request_at[k] >= c.confirm_timeout_s - 1e-9:
+            s.refused[k] = True
+            event("contact_refused", slot.name, f"normal force {r[-1]:.1f} N < "
+                  f"{c.confirm_n:.0f} N {t - s.request_at[k]:.3f} s after the enable",
+                  "refuse_contact")
+
+    def _check_joints(self, s: HealthState, t: float, joints, event) -> None:
+        """Encoder steps, frozen encoders or torque readings: fade to Retargeting-only."""
+        c, n = self.config, len(self.v_max)
+        changed = joints != s.prev_joint
+        s.joint_changed_at[changed] = t
+        step = np.zeros(2 * n)
+        step[:n] = np.abs(joints[:n] - s.prev_joint[:n]) / (self.v_max * self.dt)
+        bad_step = (step > c.joint_jump_factor) | ~np.isfinite(joints)
+        frozen = t - s.joint_changed_at >= c.frozen_s - 1e-9
+        frozen[n:] &= np.abs(joints[n:]) < self.effort * (1.0 - 1e-6)
+        s.prev_joint = np.where(np.isfinite(joints), joints, s.prev_joint)
+        for i in np.flatnonzero((bad_step | frozen) & ~s.joint_flagged):
+            s.joint_flagged[i] = True
+            kind = ("encoder" if i < n else "joint_torque")
+            why = (f"a step of {step[i]:.1f} x v_max dt" if bad_step[i]
+                   else f"bit-identical for {t - s.joint_changed_at[i]:.3f} s")
+            if math.isnan(s.fade_from):
+                s.fade_from = t
+            event(f"{kind}_{'jump' if bad_step[i] else 'frozen'}", self.joint_names[i % n], why,
+                  "fade")
+
+    def _check_weight(self, s: HealthState, inp: HealthInput, event) -> None:
+        c = self.config
+        fz = inp.force_z_W[np.isfinite(inp.force_z_W)]
+        total = float(fz.sum())
+        if abs(total - self.weight_n) <= c.weight_tolerance * self.weight_n:
+            s.weight_since, s.weight_reported = math.nan, False
+            return
+        if math.isnan(s.weight_since):
+            s.weight_since = inp.t
+        if inp.t - s.weight_since >= c.weight_s - 1e-9 and not s.weight_reported:
+            s.weight_reported = True
+            event("weight_mismatch", "contacts", f"sum of measured normal forces "
+                  f"{total:.0f} N vs weight {self.weight_n:.0f} N for "
+                  f"{inp.t - s.weight_since:.3f} s", "report")

@@ -1,0 +1,240 @@
+"""The health monitor's logic (seiko_drake.health): each check and its policy, on
+hand-made inputs (no simulation)."""
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from seiko_drake.errors import ConfigError
+from seiko_drake.health import HealthConfig, HealthCore, HealthInput
+from seiko_drake.layout import EffectorLayout
+
+LAY = EffectorLayout([("left_foot", "plane"), ("right_foot", "plane"),
+                      ("left_hand", "point"), ("right_hand", "point")])
+N = 4                       # joints
+DT = 0.002
+WEIGHT = 900.0
+FOOT, HAND = LAY.slot("left_foot"), LAY.slot("left_hand")
+
+
+def _core(**config):
+    return HealthCore(LAY, weight_n=WEIGHT, velocity_limit=np.full(N, 5.0),
+                      config=HealthConfig(**config), dt=DT,
+                      joint_names=[f"j{i}" for i in range(N)])
+
+
+def _input(t, k=0, **kw) -> HealthInput:
+    """Standing on both feet (450 N each, the model agreeing), hands free and reading 0;
+    ``k`` makes every reading move a little (a live sensor)."""
+    read = np.zeros(LAY.wrench_size)
+    for slot in (FOOT, LAY.slot("right_foot")):
+        read[slot.wrench] = [0.1, 0.2, 0.0, 1.0, 2.0, 450.0 + 1e-3 * k]
+    d = dict(t=t, read=read, force_z_W=np.array([450.0, 450.0, 0.0, 0.0]),
+             lambda_flex=read.copy(), enabled=np.array([True, True, False, False]),
+             integrating=True, joint_position=np.full(N, 0.1) + 1e-6 * k,
+             joint_torque=np.full(N, 5.0) + 1e-6 * k, velocity=np.zeros(6 * LAY.count),
+             pose_active=np.zeros(LAY.count, bool), contact_desired=np.full(LAY.count, -1.0),
+             push_mode=np.zeros(LAY.count), lambda_d=read.copy(), qp_streak=0)
+    d.update(kw)
+    return HealthInput(**d)
+
+
+def _run(core, ticks, make=None, s=None):
+    """Steps ``ticks`` ticks from t = 0; ``make(t, k)`` gives the input (default
+    nominal); returns the state and every event."""
+    s = core.initial_state() if s is None else s
+    events = []
+    for k in range(ticks):
+        t = k * DT
+        s, new = core.step(s, (make or (lambda t, k: _input(t, k)))(t, k))
+        events += new
+    return s, events
+
+
+def test_nominal_standing_has_no_event():
+    s, events = _run(_core(), 500)
+    assert events == [] and not s.dropped.any() and math.isnan(s.fade_from)
+
+
+def test_a_nan_on_one_ft_is_replaced_by_the_model_at_once_and_dropped():
+    core = _core()
+    s, _ = _run(core, 10)
+    inp = _input(0.02, 10)
+    inp.read[FOOT.wrench] = np.nan
+    inp.lambda_flex[FOOT.wrench] = [0, 0, 0, 0, 0, 440.0]
+    # The same tick, before the monitor's update: the feedback reads the model.
+    fb = core.feedback_wrench(s, inp.read, inp.lambda_flex, inp.enabled)
+    np.testing.assert_array_equal(fb[FOOT.wrench], [0, 0, 0, 0, 0, 440.0])
+    assert np.isfinite(fb).all()
+    s, events = core.step(s, inp)
+    assert [(e["what"], e["target"], e["action"]) for e in events] == [
+        ("ft_nonfinite", "left_foot", "drop_ft")]
+    assert s.dropped[FOOT.index] and not core.trusted(s, inp.read)[FOOT.index]
+    # Plausible again for readmit_s (0.2 s): readmitted, once.
+    s, events = _run(core, 150, lambda t, k: _input(0.022 + t, 20 + k), s)
+    assert [e["what"] for e in events] == ["ft_readmitted"] and not s.dropped.any()
+    assert events[0]["t"] == pytest.approx(0.222, abs=DT + 1e-9)
+
+
+def test_a_dropout_of_the_pushing_hand_drops_it_and_ends_the_push():
+    core = _core()
+
+    def pushing(t, k, zero=False):
+        inp = _input(t, k, push_mode=np.array([0, 0, 1.0, 0]))
+        inp.enabled[HAND.index] = True
+        inp.read[HAND.wrench] = [0.0, 0.0, 0.0] if zero else [1.0, 0.5, 75.0 + 1e-3 * k]
+        inp.lambda_flex[HAND.wrench] = inp.lambda_d[HAND.wrench] = [0, 0, 75.0]
+        return inp
+    s, events = _run(core, 50, pushing)
+    assert events == []
+    s, events = core.step(s, pushing(0.1, 50, zero=True))
+    assert [(e["what"], e["action"]) for e in events] == [
+        ("ft_dropout", "drop_ft"), ("push_ended", "end_push")]
+    inp = pushing(0.102, 51, zero=True)
+    _, _, _, mode, rate = core.commands(s, inp.velocity, inp.pose_active,
+                                        inp.contact_desired, np.array([0, 0, 1.0, 0]),
+                                        np.array([0, 0, 10.0, 0]), inp.lambda_d)
+    # Toward the 15 N touch at the push's own bang-bang limit: -10 N/s.
+    assert mode[HAND.index] == 1.0 and rate[HAND.index] == pytest.approx(-10.0)
+    fb = core.feedback_wrench(s, inp.read, inp.lambda_flex, inp.enabled)
+    np.testing.assert_array_equal(fb[HAND.wrench], [0, 0, 75.0])
+
+
+def test_free_hands_reading_zero_and_a_frozen_loaded_foot():
+    core = _core(frozen_s=0.1)
+    frozen = _input(0.0, 0).read[FOOT.wrench]
+
+    def make(t, k):
+        inp = _input(t, k)
+        if k >= 100:
+            inp.read[FOOT.wrench] = frozen
+        return inp
+    s, events = _run(core, 200, make)
+    assert [(e["what"], e["target"]) for e in events] == [("ft_frozen", "left_foot")]
+    assert events[0]["t"] == pytest.approx(0.198 + 0.1, abs=2 * DT)
+
+
+@pytest.mark.parametrize("ticks, dropped", [(20, False), (30, True)])
+def test_a_reading_against_the_model_must_persist(ticks, dropped):
+    core = _core(mismatch_s=0.05, mismatch_n=40.0, mismatch_fraction=0.5)
+
+    def make(t, k):
+        inp = _input(t, k)
+        if 10 <= k < 10 + ticks:
+            inp.read[FOOT.normal] = 450.0 + 40.0 + 0.5 * 450.0 + 1.0   # just above tol
+        return inp
+    s, events = _run(core, 10 + ticks + 1, make)
+    assert bool(s.dropped[FOOT.index]) is dropped
+    if dropped:
+        assert events[0]["what"] == "ft_model_mismatch"
+
+
+def test_an_impact_stops_that_effector_until_its_command_ends():
+    core = _core(impact_n=40.0)
+    v = np.zeros(6 * LAY.count)
+    v[6 * HAND.index + 3] = 0.5
+
+    def make(t, k):
+        inp = _input(t, k, velocity=v.copy() if k < 40 else np.zeros_like(v))
+        if k >= 20:
+            inp.read[HAND.wrench] = [0.0, 0.0, 41.0]
+        return inp
+    s, events = _run(core, 21, make)
+    assert [(e["what"], e["target"], e["action"]) for e in events] == [
+        ("impact", "left_hand", "stop_command")]
+    vel, *_ = core.commands(s, v, np.zeros(LAY.count), np.full(LAY.count, -1.0),
+                            np.zeros(LAY.count), np.zeros(LAY.count), np.zeros(LAY.wrench_size))
+    assert not vel.any()           # the hand's twist is stopped ...
+    w = v.copy()
+    w[6 * FOOT.index + 5] = 0.01   # ... and only the hand's
+    vel, *_ = core.commands(s, w, np.zeros(LAY.count), np.full(LAY.count, -1.0),
+                            np.zeros(LAY.count), np.zeros(LAY.count), np.zeros(LAY.wrench_size))
+    assert vel[6 * FOOT.index + 5] == 0.01 and not vel[6 * HAND.index:6 * HAND.index + 6].any()
+    s, events = _run(core, 20, lambda t, k: make(0.042 + t, 21 + k), s)
+    assert not s.stopped.any() and events == []   # the command ended: re-armed
+
+
+def test_a_contact_enabled_without_a_contact_is_refused_and_a_touch_confirms():
+    core = _core(confirm_n=5.0, confirm_timeout_s=0.5)
+
+    def make(touch):
+        def f(t, k):
+            want = np.array([-1.0, -1.0, 1.0 if k >= 10 else -1.0, -1.0])
+            inp = _input(t, k, contact_desired=want)
+            inp.enabled[HAND.index] = k >= 11
+            inp.read[HAND.wrench] = [0, 0, 6.0 + 1e-3 * k if touch and k > 100 else 0.0]
+            return inp
+        return f
+    s, events = _run(core, 10 + 251, make(False))
+    assert [(e["what"], e["action"]) for e in events] == [("contact_refused",
+                                                            "refuse_contact")]
+    assert events[0]["t"] == pytest.approx(0.02 + 0.5, abs=DT)
+    _, _, desired, *_ = core.commands(s, np.zeros(6 * LAY.count), np.zeros(LAY.count),
+                                      np.array([-1.0, -1.0, 1.0, -1.0]), np.zeros(LAY.count),
+                                      np.zeros(LAY.count), np.zeros(LAY.wrench_size))
+    assert desired[HAND.index] == 0.0
+    s2, events = _run(core, 400, make(True))
+    assert events == [] and s2.request_at[HAND.index] == math.inf
+    # A new request (disable, then enable again) is judged afresh.
+    s, _ = core.step(s, _input(0.6, 300))
+    assert not s.refused.any()
+
+
+def test_an_encoder_step_fades_to_the_retargeting_command():
+    core = _core(fade_s=1.0)
+
+    def make(t, k):
+        inp = _input(t, k)
+        if k >= 50:
+            inp.joint_position[2] += 0.05    # 0.05 rad in 2 ms >> 3 x 5 rad/s x 2 ms
+        return inp
+    s, events = _run(core, 100, make)
+    assert [(e["what"], e["target"], e["action"]) for e in events] == [
+        ("encoder_jump", "j2", "fade")]
+    assert core.fade_ratio(s, 0.1) == pytest.approx(0.0)
+    assert core.fade_ratio(s, 0.6) == pytest.approx(0.5)
+    assert core.fade_ratio(s, 5.0) == 1.0
+
+
+def test_a_lost_torque_reading_reads_frozen_a_saturated_one_does_not():
+    core = HealthCore(LAY, weight_n=WEIGHT, velocity_limit=np.full(N, 5.0),
+                      config=HealthConfig(frozen_s=0.1), dt=DT,
+                      joint_names=[f"j{i}" for i in range(N)], effort_limit=np.full(N, 50.0))
+
+    def make(t, k):
+        inp = _input(t, k)
+        if k >= 50:
+            inp.joint_torque[1] = 0.0
+            inp.joint_torque[3] = -50.0      # at its effort limit: saturated
+        return inp
+    _, events = _run(core, 120, make)
+    assert [(e["what"], e["target"]) for e in events] == [("joint_torque_frozen", "j1")]
+
+
+def test_a_qp_failure_streak_safe_stops():
+    core = _core(qp_streak=25)
+    s, events = _run(core, 40, lambda t, k: _input(t, k, qp_streak=max(0, k - 10)))
+    assert [(e["what"], e["action"]) for e in events] == [("qp_failures", "safe_stop")]
+    v = np.ones(6 * LAY.count)
+    vel, active, desired, mode, rate = core.commands(
+        s, v, np.ones(LAY.count), np.ones(LAY.count), np.array([0, 0, 1.0, 0]),
+        np.array([0, 0, 10.0, 0]), np.zeros(LAY.wrench_size))
+    assert not vel.any() and not active.any() and (desired == -1.0).all()
+    assert rate[HAND.index] == pytest.approx(10.0)   # toward the 15 N touch from 0 N
+
+
+def test_the_sum_of_normal_forces_against_the_weight_is_reported_once():
+    def make(t, k):
+        return _input(t, k, force_z_W=np.array([450.0, 450.0 - (400.0 if k >= 10 else 0),
+                                                0.0, 0.0]))
+    _, events = _run(_core(weight_s=0.5, weight_tolerance=0.3), 400, make)
+    assert [(e["what"], e["action"]) for e in events] == [("weight_mismatch", "report")]
+
+
+@pytest.mark.parametrize("field, value", [("impact_n", -1.0), ("frozen_s", math.nan),
+                                          ("qp_streak", 0), ("enabled", "yes")])
+def test_bad_health_config_names_the_key(field, value):
+    cfg = dataclasses.replace(HealthConfig(), **{field: value})
+    with pytest.raises(ConfigError, match=f"pipeline.health.{field}"):
+        cfg.validate()
