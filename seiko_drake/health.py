@@ -15,6 +15,9 @@ F/T finite           NaN / inf on one sensor                     ``drop_ft``
 F/T exact zeros      a loaded contact reads 0.0 x 6 (a dropout)  ``drop_ft``
 F/T frozen           loaded contact: bit-identical for           ``drop_ft``
                      ``frozen_s``
+flex limit           enabled contact: flex normal above the      ``drop_ft`` (the
+                     contact's limit (the Retargeting's f_max)   feedback then pulls
+                                                                 flex back to lambda_d)
 F/T vs model         enabled contact: |read - flex| normal       ``drop_ft``
                      above ``mismatch_n + mismatch_fraction |flex|``
                      for ``mismatch_s``
@@ -146,13 +149,17 @@ class HealthCore:
 
     def __init__(self, layout: EffectorLayout, *, weight_n: float,
                  velocity_limit: np.ndarray, config: HealthConfig | None = None,
-                 dt: float = 0.002, joint_names=None, effort_limit=None):
+                 dt: float = 0.002, joint_names=None, effort_limit=None,
+                 normal_max=None):
         self.layout = layout
         self.config = config if config is not None else HealthConfig()
         self.config.validate()
         self.weight_n = float(weight_n)
         self.v_max = np.asarray(velocity_limit, dtype=float)
         self.dt = float(dt)
+        # Each contact's normal-force limit (the Retargeting's f_max, its cone (9)).
+        self.normal_max = (np.full(layout.count, np.inf) if normal_max is None
+                           else np.asarray(normal_max, dtype=float))
         # A torque reading at the effort limit is a saturated servo, not a frozen sensor.
         self.effort = (np.full(len(self.v_max), np.inf) if effort_limit is None
                        else np.asarray(effort_limit, dtype=float))
@@ -278,6 +285,9 @@ class HealthCore:
         if np.linalg.norm(f - f_prev) > c.spike_n:
             return f"ft_spike: |delta f| = {np.linalg.norm(f - f_prev):.0f} N in one tick"
         n_read, n_flex = float(r[-1]), float(inp.lambda_flex[slot.normal])
+        if n_flex > self.normal_max[k]:
+            return (f"flex_limit: flexible-model normal force {n_flex:.1f} N above the "
+                    f"contact's limit {self.normal_max[k]:.0f} N")
         if abs(n_read - n_flex) <= c.mismatch_n + c.mismatch_fraction * abs(n_flex):
             s.mismatch_since[k] = math.nan
             return None

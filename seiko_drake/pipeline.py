@@ -132,7 +132,7 @@ def _add_health(builder, st, rt, ctrl, read, config: HealthConfig, *, robot,
     mon = builder.AddSystem(HealthMonitor(
         rt.layout, n=model.n, weight_n=weight, velocity_limit=robot.velocity_limit,
         config=config, dt=period_s, joint_names=robot.joint_names,
-        effort_limit=robot.effort))
+        effort_limit=robot.effort, normal_max=rt.core.f_max))
     mon.set_name("health_monitor")
     for e in rt.layout.names:
         builder.Connect(read.get_output_port_wrench(e), mon.get_input_port_wrench(e))

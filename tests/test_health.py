@@ -238,3 +238,19 @@ def test_bad_health_config_names_the_key(field, value):
     cfg = dataclasses.replace(HealthConfig(), **{field: value})
     with pytest.raises(ConfigError, match=f"pipeline.health.{field}"):
         cfg.validate()
+
+
+def test_the_flexible_model_cannot_wind_up_past_the_contact_limit():
+    core = HealthCore(LAY, weight_n=WEIGHT, velocity_limit=np.full(N, 5.0), dt=DT,
+                      normal_max=np.array([1000.0, 1000.0, 150.0, 150.0]))
+
+    def make(t, k):
+        inp = _input(t, k)
+        inp.enabled[HAND.index] = True
+        inp.read[HAND.wrench] = [0.1, 0.0, 120.0 + 1e-3 * k]
+        inp.lambda_flex[HAND.wrench] = [0.0, 0.0, 149.0 + 0.1 * k]
+        return inp
+    s, events = _run(core, 20, make)
+    assert [(e["what"], e["target"], e["action"]) for e in events] == [
+        ("flex_limit", "left_hand", "drop_ft")]
+    assert events[0]["t"] == pytest.approx(11 * DT)   # the first tick above 150 N

@@ -75,12 +75,12 @@ class HealthMonitor(LeafSystem):
 
     def __init__(self, layout: EffectorLayout, *, n: int, weight_n: float,
                  velocity_limit, config: HealthConfig | None = None, dt: float = 0.002,
-                 joint_names=None, effort_limit=None):
+                 joint_names=None, effort_limit=None, normal_max=None):
         super().__init__()
         self.layout = lay = layout
         self._core = core = HealthCore(lay, weight_n=weight_n, velocity_limit=velocity_limit,
                                        config=config, dt=dt, joint_names=joint_names,
-                                       effort_limit=effort_limit)
+                                       effort_limit=effort_limit, normal_max=normal_max)
         ne, nw = lay.count, lay.wrench_size
         self._state = self.DeclareAbstractState(
             AbstractValue.Make((core.initial_state(), ())))
