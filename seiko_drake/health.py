@@ -23,8 +23,8 @@ F/T vs model         enabled contact: |read - flex| normal       ``drop_ft``
                      for ``mismatch_s``
 F/T spike            enabled contact: one-tick |delta f| >        ``drop_ft``
                      ``spike_n``
-impact: a free      |f| > ``impact_n`` on an effector not in     ``stop_command``
-effector's F/T       contact whose command moves it              (the admittance complies)
+impact: a free      force against the commanded twist (or |f|   ``stop_command``
+effector's F/T       with a pose command) > ``impact_n``          (the admittance complies)
 contact enable       no normal force >= ``confirm_n`` within     ``refuse_contact``
                      ``confirm_timeout_s`` of the enable
 pushing on a         the pushing effector's F/T dropped          ``end_push`` (ramp to
@@ -108,7 +108,7 @@ class HealthInput:
     """One tick's inputs (stacked wrenches in the effector layout, ne per-effector)."""
     t: float
     read: np.ndarray             # (m) ReadModel contact-frame wrenches (may be NaN)
-    force_z_W: np.ndarray        # (ne) each effector's measured world z force
+    force_W: np.ndarray          # (ne, 3) each effector's measured force, world frame
     lambda_flex: np.ndarray      # (m) the Controller's flexible-model wrenches
     enabled: np.ndarray          # (ne) bool, the Retargeting's contact set
     integrating: bool            # the Controller's feedback is running
@@ -322,22 +322,27 @@ class HealthCore:
                   f"ramps to {self.config.touch_n:.0f} N", "end_push")
 
     def _check_free(self, s: HealthState, inp: HealthInput, slot, event) -> None:
-        """Impact guard: a free effector being commanded that hits something."""
+        """Impact guard: a free effector under command that hits something. With a twist
+        command, the measured force opposing the commanded motion counts (a carried load
+        pulls across it: far_reach's 9 kg under a forward twist); with a pose command
+        only (no direction here), the force's magnitude."""
         c, k = self.config, slot.index
-        v = inp.velocity[6 * k:6 * k + 6]
-        commanded = bool(np.any(v != 0.0)) or bool(inp.pose_active[k])
+        v = inp.velocity[6 * k + 3:6 * k + 6]
+        commanded = bool(np.any(inp.velocity[6 * k:6 * k + 6] != 0.0)) or bool(
+            inp.pose_active[k])
         if s.stopped[k] and not commanded:
             s.stopped[k] = False   # the operator's command ended: re-armed
         if inp.enabled[k] or s.dropped[k] or s.stopped[k] or not commanded:
             return
-        r = inp.read[slot.wrench]
-        if not np.isfinite(r).all():
+        f_W = inp.force_W[k]
+        if not np.isfinite(f_W).all():
             return
-        f = float(np.linalg.norm(r[-3:]))
+        speed = float(np.linalg.norm(v))
+        f = -float(f_W @ v) / speed if speed > 0 else float(np.linalg.norm(f_W))
         if f > c.impact_n:
             s.stopped[k] = True
-            event("impact", slot.name, f"|f| = {f:.1f} N > {c.impact_n:.0f} N on "
-                  "a free effector under command", "stop_command")
+            event("impact", slot.name, f"{f:.1f} N against the commanded motion > "
+                  f"{c.impact_n:.0f} N on a free effector", "stop_command")
 
     def _check_request(self, s: HealthState, inp: HealthInput, slot, event) -> None:
         """Contact guard: an enable must meet a measured contact; ended pushes clear."""
@@ -384,7 +389,7 @@ class HealthCore:
 
     def _check_weight(self, s: HealthState, inp: HealthInput, event) -> None:
         c = self.config
-        fz = inp.force_z_W[np.isfinite(inp.force_z_W)]
+        fz = inp.force_W[:, 2][np.isfinite(inp.force_W[:, 2])]
         total = float(fz.sum())
         if abs(total - self.weight_n) <= c.weight_tolerance * self.weight_n:
             s.weight_since, s.weight_reported = math.nan, False

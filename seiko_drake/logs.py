@@ -46,7 +46,9 @@ LOG_DESCRIPTIONS = {
     "lambda_flex": "Controller flexible-model wrenches (18)",
     "tau_d": "Retargeting desired joint torques (n)",
     "contact_state": "12 = enabled (4), disabling (4), pushing (4)",
-    "servo_command": "desired_state sent to the servos (2n: theta_cmd, rate)",
+    "servo_command": "desired_state sent to the servos (2n: theta_cmd, rate; after the "
+                     "health monitor's fade)",
+    "health_status": "HealthMonitor status, see seiko_drake.systems.health.status_names",
     "retargeting_diagnostics": "see SeikoRetargeting.diagnostics_names",
     "controller_diagnostics": "see seiko_drake.systems.controller.DIAGNOSTICS_NAMES",
     "admittance_velocity": "EffectorAdmittance output (24)",

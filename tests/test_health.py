@@ -30,7 +30,9 @@ def _input(t, k=0, **kw) -> HealthInput:
     read = np.zeros(LAY.wrench_size)
     for slot in (FOOT, LAY.slot("right_foot")):
         read[slot.wrench] = [0.1, 0.2, 0.0, 1.0, 2.0, 450.0 + 1e-3 * k]
-    d = dict(t=t, read=read, force_z_W=np.array([450.0, 450.0, 0.0, 0.0]),
+    force_W = np.zeros((LAY.count, 3))
+    force_W[:2, 2] = 450.0
+    d = dict(t=t, read=read, force_W=force_W,
              lambda_flex=read.copy(), enabled=np.array([True, True, False, False]),
              integrating=True, joint_position=np.full(N, 0.1) + 1e-6 * k,
              joint_torque=np.full(N, 5.0) + 1e-6 * k, velocity=np.zeros(6 * LAY.count),
@@ -130,16 +132,21 @@ def test_a_reading_against_the_model_must_persist(ticks, dropped):
         assert events[0]["what"] == "ft_model_mismatch"
 
 
+def _hand_moving(v, f_W, k_hit=20, k_end=40):
+    def make(t, k):
+        inp = _input(t, k, velocity=v.copy() if k < k_end else np.zeros_like(v))
+        if k >= k_hit:
+            inp.force_W[HAND.index] = f_W
+            inp.read[HAND.wrench] = [0.0, 0.0, np.linalg.norm(f_W)]
+        return inp
+    return make
+
+
 def test_an_impact_stops_that_effector_until_its_command_ends():
     core = _core(impact_n=40.0)
     v = np.zeros(6 * LAY.count)
-    v[6 * HAND.index + 3] = 0.5
-
-    def make(t, k):
-        inp = _input(t, k, velocity=v.copy() if k < 40 else np.zeros_like(v))
-        if k >= 20:
-            inp.read[HAND.wrench] = [0.0, 0.0, 41.0]
-        return inp
+    v[6 * HAND.index + 3] = 0.5                  # forward, +x
+    make = _hand_moving(v, [-41.0, 0.0, 0.0])    # the wall pushes back: -x on the hand
     s, events = _run(core, 21, make)
     assert [(e["what"], e["target"], e["action"]) for e in events] == [
         ("impact", "left_hand", "stop_command")]
@@ -153,6 +160,13 @@ def test_an_impact_stops_that_effector_until_its_command_ends():
     assert vel[6 * FOOT.index + 5] == 0.01 and not vel[6 * HAND.index:6 * HAND.index + 6].any()
     s, events = _run(core, 20, lambda t, k: make(0.042 + t, 21 + k), s)
     assert not s.stopped.any() and events == []   # the command ended: re-armed
+
+
+def test_a_carried_load_across_the_motion_is_not_an_impact():
+    v = np.zeros(6 * LAY.count)
+    v[6 * HAND.index + 3] = 0.04                 # far_reach: forward with 9 kg hung on
+    _, events = _run(_core(impact_n=40.0), 30, _hand_moving(v, [0.0, 0.0, -88.3]))
+    assert events == []
 
 
 def test_a_contact_enabled_without_a_contact_is_refused_and_a_touch_confirms():
@@ -226,8 +240,10 @@ def test_a_qp_failure_streak_safe_stops():
 
 def test_the_sum_of_normal_forces_against_the_weight_is_reported_once():
     def make(t, k):
-        return _input(t, k, force_z_W=np.array([450.0, 450.0 - (400.0 if k >= 10 else 0),
-                                                0.0, 0.0]))
+        inp = _input(t, k)
+        if k >= 10:
+            inp.force_W[1, 2] -= 400.0
+        return inp
     _, events = _run(_core(weight_s=0.5, weight_tolerance=0.3), 400, make)
     assert [(e["what"], e["action"]) for e in events] == [("weight_mismatch", "report")]
 

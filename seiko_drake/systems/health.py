@@ -235,11 +235,11 @@ class HealthMonitor(LeafSystem):
     def _input(self, context) -> HealthInput:
         lay, r = self.layout, lambda name: self._read(context, name)
         read = np.concatenate([r(f"wrench_{e}") for e in lay.names])
-        fz = np.array([r(f"wrench_{e}_W")[-1] for e in lay.names])
+        f_W = np.array([r(f"wrench_{e}_W")[-3:] for e in lay.names])
         streak = max(r("controller_diagnostics")[_STREAK],
                      r("retargeting_diagnostics")[_STREAK])
         return HealthInput(
-            t=context.get_time(), read=read, force_z_W=fz, lambda_flex=r("lambda_flex"),
+            t=context.get_time(), read=read, force_W=f_W, lambda_flex=r("lambda_flex"),
             enabled=self._enabled(context), integrating=r("integrating")[0] > 0.5,
             joint_position=r("joint_position"), joint_torque=r("joint_torque"),
             velocity=r("velocity_command"), pose_active=r("pose_command_active") > 0.5,
