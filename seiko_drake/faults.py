@@ -192,8 +192,11 @@ class SensorFaults(LeafSystem):
                 latch = None
                 if isinstance(f, (FtFrozen, EncoderFrozen)) or (
                         isinstance(f, ImuDropout) and name == "imu_orientation"):
+                    # NaN until latched: at start_s itself the latch update and the
+                    # readers' updates are simultaneous, and the readers would otherwise
+                    # see the initial zeros for that tick (a one-tick dropout).
                     size = self._inputs[name].size()
-                    latch = self.DeclareDiscreteState(size)
+                    latch = self.DeclareDiscreteState(np.full(size, np.nan))
                     self.DeclarePeriodicDiscreteUpdateEvent(
                         _ONCE_S, f.start_s,
                         lambda ctx, state, name=name, latch=latch:
@@ -224,6 +227,8 @@ class SensorFaults(LeafSystem):
             if not _active(f, t):
                 continue
             held = ctx.get_discrete_state(latch).value() if latch is not None else None
+            if held is not None and np.isnan(held).all():
+                continue   # not latched yet (the tick of start_s): the live reading
             if isinstance(f, FtDropout):
                 value[:] = 0.0
             elif isinstance(f, FtFrozen):

@@ -18,7 +18,8 @@ F/T frozen           loaded contact: bit-identical for           ``drop_ft``
 flex limit           enabled contact: flex normal above the      ``drop_ft`` (the
                      contact's limit (the Retargeting's f_max)   feedback then pulls
                                                                  flex back to lambda_d)
-F/T vs model         enabled contact: |read - flex| normal       ``drop_ft``
+F/T vs model         enabled contact, not being removed:         ``drop_ft``
+                     |read - flex| normal
                      above ``mismatch_n + mismatch_fraction |flex|``
                      for ``mismatch_s``
 F/T spike            enabled contact: one-tick |delta f| >        ``drop_ft``
@@ -111,6 +112,7 @@ class HealthInput:
     force_W: np.ndarray          # (ne, 3) each effector's measured force, world frame
     lambda_flex: np.ndarray      # (m) the Controller's flexible-model wrenches
     enabled: np.ndarray          # (ne) bool, the Retargeting's contact set
+    disabling: np.ndarray        # (ne) bool, contacts being removed (unloading)
     integrating: bool            # the Controller's feedback is running
     joint_position: np.ndarray   # (n)
     joint_torque: np.ndarray     # (n)
@@ -288,6 +290,11 @@ class HealthCore:
         if n_flex > self.normal_max[k]:
             return (f"flex_limit: flexible-model normal force {n_flex:.1f} N above the "
                     f"contact's limit {self.normal_max[k]:.0f} N")
+        if inp.disabling[k]:
+            # An unloading contact's measured force lags its model's (contact_switch's
+            # right foot: 132 N read, 60 N modelled at 10.35 s): not a sensor fault.
+            s.mismatch_since[k] = math.nan
+            return None
         if abs(n_read - n_flex) <= c.mismatch_n + c.mismatch_fraction * abs(n_flex):
             s.mismatch_since[k] = math.nan
             return None

@@ -93,6 +93,11 @@ def test_ft_frozen_holds_the_value_at_its_start():
     assert held is not None
     before, _ = _read(FtFrozen(ft_sensor="left_foot", start_s=1.0), "wrench_left_foot", 0.0)
     assert not np.allclose(out, before)   # latched at 5 ms, not the initial reading
+    # At start_s itself, before the latch has run, the live reading (it read zeros for
+    # that tick before: the health monitor saw an FtFrozen onset as a dropout).
+    onset, raw = _read(FtFrozen(ft_sensor="left_foot", start_s=1.0), "wrench_left_foot", 1.0)
+    np.testing.assert_array_equal(onset, raw)
+    assert np.any(raw != 0.0)
 
 
 def test_encoder_frozen_and_offset():

@@ -34,6 +34,7 @@ def _input(t, k=0, **kw) -> HealthInput:
     force_W[:2, 2] = 450.0
     d = dict(t=t, read=read, force_W=force_W,
              lambda_flex=read.copy(), enabled=np.array([True, True, False, False]),
+             disabling=np.zeros(LAY.count, bool),
              integrating=True, joint_position=np.full(N, 0.1) + 1e-6 * k,
              joint_torque=np.full(N, 5.0) + 1e-6 * k, velocity=np.zeros(6 * LAY.count),
              pose_active=np.zeros(LAY.count, bool), contact_desired=np.full(LAY.count, -1.0),
@@ -117,12 +118,15 @@ def test_free_hands_reading_zero_and_a_frozen_loaded_foot():
     assert events[0]["t"] == pytest.approx(0.198 + 0.1, abs=2 * DT)
 
 
-@pytest.mark.parametrize("ticks, dropped", [(20, False), (30, True)])
-def test_a_reading_against_the_model_must_persist(ticks, dropped):
+@pytest.mark.parametrize("ticks, dropped, disabling", [(20, False, False), (30, True, False),
+                                                     (30, False, True)])
+def test_a_reading_against_the_model_must_persist(ticks, dropped, disabling):
+    # ... on a contact that is not being removed (an unloading one lags its model).
     core = _core(mismatch_s=0.05, mismatch_n=40.0, mismatch_fraction=0.5)
 
     def make(t, k):
         inp = _input(t, k)
+        inp.disabling[FOOT.index] = disabling
         if 10 <= k < 10 + ticks:
             inp.read[FOOT.normal] = 450.0 + 40.0 + 0.5 * 450.0 + 1.0   # just above tol
         return inp

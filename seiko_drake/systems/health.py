@@ -234,13 +234,16 @@ class HealthMonitor(LeafSystem):
 
     def _input(self, context) -> HealthInput:
         lay, r = self.layout, lambda name: self._read(context, name)
+        ne = lay.count
         read = np.concatenate([r(f"wrench_{e}") for e in lay.names])
         f_W = np.array([r(f"wrench_{e}_W")[-3:] for e in lay.names])
         streak = max(r("controller_diagnostics")[_STREAK],
                      r("retargeting_diagnostics")[_STREAK])
         return HealthInput(
             t=context.get_time(), read=read, force_W=f_W, lambda_flex=r("lambda_flex"),
-            enabled=self._enabled(context), integrating=r("integrating")[0] > 0.5,
+            enabled=self._enabled(context),
+            disabling=self._read(context, "contact_state")[ne:2 * ne] > 0.5,
+            integrating=r("integrating")[0] > 0.5,
             joint_position=r("joint_position"), joint_torque=r("joint_torque"),
             velocity=r("velocity_command"), pose_active=r("pose_command_active") > 0.5,
             contact_desired=r("contact_desired"), push_mode=r("push_mode"),
