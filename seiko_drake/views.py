@@ -55,7 +55,7 @@ DESIRED_RGBA = Rgba(0.1, 0.45, 0.95, 0.45)    # translucent blue, thicker: desir
 _COM_RGBA = Rgba(0.95, 0.75, 0.0, 1.0)
 _SUPPORT_RGBA = Rgba(0.1, 0.6, 0.2, 1.0)
 _CLOCK_RGBA = Rgba(0.1, 0.1, 0.1, 1.0)
-# The health light beside the clock (issue 21): no action / a sensor dropped, a command
+# The health light above the clock (issue 21): no action / a sensor dropped, a command
 # stopped or refused, a push ended / faded to the Retargeting-only command or safe stop.
 _HEALTH_RGBA = (Rgba(0.1, 0.7, 0.2, 1.0), Rgba(0.95, 0.65, 0.05, 1.0),
                 Rgba(0.9, 0.1, 0.1, 1.0))
@@ -493,15 +493,20 @@ class SeikoViews(LeafSystem):
             self._draw_health(np.asarray(self._health.Eval(context)))
 
     def _draw_health(self, status: np.ndarray) -> None:
-        """The light's colour: the worst state of the health monitor's status."""
-        ne = self.layout.count
+        """The light: the worst state of the health monitor's status (three boxes, one
+        visible; every frame, so that a recording animates it)."""
+        ne, p = self.layout.count, self._painter
+        assert p is not None
         level = 2 if status[4 * ne] > 0 or status[4 * ne + 1] > 0 else (
             1 if status[:4 * ne].any() else 0)
-        if level != self._health_level:
-            self._health_level = level
-            path = f"{ROOT}/clock/health"
-            self._meshcat.SetObject(path, Box(0.06, 0.02, 0.06), _HEALTH_RGBA[level])
-            self._meshcat.SetTransform(path, RigidTransform([0.0, 0.0, 0.17]))
+        if self._health_level is None:   # first frame of this scene: the boxes
+            for i, rgba in enumerate(_HEALTH_RGBA):
+                path = f"{ROOT}/clock/health/{i}"
+                self._meshcat.SetObject(path, Box(0.06, 0.02, 0.06), rgba)
+                self._meshcat.SetTransform(path, RigidTransform([0.0, 0.0, 0.17]))
+        self._health_level = level
+        for i in range(len(_HEALTH_RGBA)):
+            p.show(f"{ROOT}/clock/health/{i}", i == level)
 
     def _force(self, slot, X_WE: RigidTransform, wrench) -> tuple[np.ndarray, np.ndarray]:
         """(start point, force on the robot) in the world, from a wrench in its frame."""

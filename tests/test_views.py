@@ -212,3 +212,23 @@ def test_point_contact_force_is_drawn_from_the_wall_surface():
     foot = views.layout.slot("left_foot")
     start, f = views._force(foot, RigidTransform(), [0.0, -4.0, 0.0, 0.0, 0.0, 400.0])
     assert np.allclose(f, [0, 0, 400]) and np.allclose(start, [0.01, 0.0, 0.0])
+
+
+def test_the_health_light_shows_the_worst_state():
+    station = RobotStation(StationConfig())
+    hands = {e.name: np.eye(3) for e in station.robot.effectors if e.type == "point"}
+    meshcat = FakeMeshcat()
+    views = SeikoViews(station, meshcat, period=0.1, pipeline=True, contact_rotations=hands)
+    from seiko_drake.views import _Painter
+    views._painter = _Painter(meshcat)
+    ne = views.layout.count
+    status = np.zeros(4 * ne + 3)
+    lit = lambda: [meshcat.visible(f"/seiko/clock/health/{i}") for i in range(3)]  # noqa: E731
+    views._draw_health(status)
+    assert lit() == [True, False, False]
+    status[ne + 2] = 1.0                    # a command stopped (left hand)
+    views._draw_health(status)
+    assert lit() == [False, True, False]
+    status[4 * ne] = 0.3                    # fading
+    views._draw_health(status)
+    assert lit() == [False, False, True]
