@@ -73,7 +73,8 @@ class HealthConfig:
     readmit_s: float = 0.2           # a dropped F/T plausible this long comes back
     mismatch_n: float = 40.0         # F/T vs flexible model, normal force (N) ...
     mismatch_fraction: float = 0.5   # ... + this fraction of |flex normal| ...
-    mismatch_s: float = 0.05         # ... for this long
+    mismatch_s: float = 0.05         # ... for this long, from settle_s after the enable
+    settle_s: float = 0.5            # a newly enabled contact's model starts at lambda_d
     # A free effector under command reading |f| above this has hit something: twice the
     # 20.4 N peak of wall_push's intended touch at 0.025 m/s (10 ms logs); the 0.5 m/s
     # impact of diagrams/faults/hand_impact.yaml reads 188 N in its first 10 ms.
@@ -132,6 +133,7 @@ class HealthState:
     dropped: np.ndarray          # (ne) bool: the F/T is out of the feedback
     good_since: np.ndarray       # (ne) plausible since (for readmission)
     mismatch_since: np.ndarray   # (ne)
+    enabled_at: np.ndarray       # (ne) when the contact entered the contact set
     stopped: np.ndarray          # (ne) bool: command stopped after an impact
     request_at: np.ndarray       # (ne) time of a pending enable request
     refused: np.ndarray          # (ne) bool: enable refused while it is requested
@@ -176,7 +178,8 @@ class HealthCore:
         nan = np.full(ne, np.nan)
         return HealthState(
             prev_read=np.zeros(m), changed_at=np.zeros(ne), dropped=np.zeros(ne, bool),
-            good_since=nan.copy(), mismatch_since=nan.copy(), stopped=np.zeros(ne, bool),
+            good_since=nan.copy(), mismatch_since=nan.copy(), enabled_at=np.zeros(ne),
+            stopped=np.zeros(ne, bool),
             request_at=nan.copy(), refused=np.zeros(ne, bool),
             push_ended=np.zeros(ne, bool), prev_joint=np.zeros(2 * n),
             joint_changed_at=np.zeros(2 * n), joint_flagged=np.zeros(2 * n, bool))
@@ -267,6 +270,8 @@ class HealthCore:
         """Why the effector's reading is implausible this tick (None: plausible)."""
         c, k, t = self.config, slot.index, inp.t
         r, prev = inp.read[slot.wrench], s.prev_read[slot.wrench]
+        if not inp.enabled[k] or math.isnan(s.enabled_at[k]):
+            s.enabled_at[k] = t if inp.enabled[k] else math.nan
         if not np.isfinite(r).all():
             return "ft_nonfinite: the reading is not finite"
         if not np.array_equal(r, prev):
@@ -290,9 +295,11 @@ class HealthCore:
         if n_flex > self.normal_max[k]:
             return (f"flex_limit: flexible-model normal force {n_flex:.1f} N above the "
                     f"contact's limit {self.normal_max[k]:.0f} N")
-        if inp.disabling[k]:
+        if inp.disabling[k] or t - s.enabled_at[k] < c.settle_s - 1e-9:
             # An unloading contact's measured force lags its model's (contact_switch's
-            # right foot: 132 N read, 60 N modelled at 10.35 s): not a sensor fault.
+            # right foot: 132 N read, 60 N modelled at 10.35 s), and a newly enabled
+            # one's model starts from lambda_d (its re-enabled right foot: 40.5 N read,
+            # 0.1 N modelled, 50 ms after the enable at 23.0 s): not sensor faults.
             s.mismatch_since[k] = math.nan
             return None
         if abs(n_read - n_flex) <= c.mismatch_n + c.mismatch_fraction * abs(n_flex):

@@ -127,10 +127,10 @@ def test_a_reading_against_the_model_must_persist(ticks, dropped, disabling):
     def make(t, k):
         inp = _input(t, k)
         inp.disabling[FOOT.index] = disabling
-        if 10 <= k < 10 + ticks:
+        if 260 <= k < 260 + ticks:      # after the 0.5 s settling of the initial contacts
             inp.read[FOOT.normal] = 450.0 + 40.0 + 0.5 * 450.0 + 1.0   # just above tol
         return inp
-    s, events = _run(core, 10 + ticks + 1, make)
+    s, events = _run(core, 260 + ticks + 1, make)
     assert bool(s.dropped[FOOT.index]) is dropped
     if dropped:
         assert events[0]["what"] == "ft_model_mismatch"
@@ -274,3 +274,20 @@ def test_the_flexible_model_cannot_wind_up_past_the_contact_limit():
     assert [(e["what"], e["target"], e["action"]) for e in events] == [
         ("flex_limit", "left_hand", "drop_ft")]
     assert events[0]["t"] == pytest.approx(11 * DT)   # the first tick above 150 N
+
+
+def test_a_newly_enabled_contact_is_not_checked_against_its_model_while_it_settles():
+    # contact_switch's re-enabled foot: 40.5 N read while its model starts at 0.
+    core = _core(settle_s=0.5, mismatch_s=0.05)
+
+    def make(t, k):
+        inp = _input(t, k)
+        inp.enabled[1] = k >= 100
+        slot = LAY.slot("right_foot")
+        inp.read[slot.wrench] = [0.1, 0.2, 0.0, 1.0, 2.0, 45.0 + 1e-3 * k]
+        inp.lambda_flex[slot.wrench] = 0.0
+        return inp
+    s, events = _run(core, 100 + 240, make)          # 0.48 s after the enable
+    assert events == []
+    s, events = _run(core, 60, lambda t, k: make(0.68 + t, 340 + k), s)
+    assert [e["what"] for e in events] == ["ft_model_mismatch"]
