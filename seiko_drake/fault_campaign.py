@@ -157,6 +157,7 @@ def _checks(logs: dict, robot, layout, onset_s: float, log_period_s: float) -> t
     err = [logs["lambda_read"][after & en[:, k], s.normal]
            - logs["lambda_d"][after & en[:, k], s.normal] for k, s in enumerate(layout)]
     e = np.concatenate(err) if err else np.zeros(0)
+    e = e[np.isfinite(e)]   # a NaN fault's own readings (the monitor dropped them)
     rms = float(np.sqrt(np.mean(e ** 2))) if e.size else 0.0
     return finite, max_step, rms
 
