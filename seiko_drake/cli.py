@@ -181,6 +181,8 @@ def _cmd_grid(args) -> int:
     import time
     from seiko_drake.grid import load_grid_config, overall, run_grid
     cfg, base = load_grid_config(args.config, quick=args.quick)
+    if args.engine is not None:
+        cfg.engine = args.engine
     t0 = time.perf_counter()
     result = run_grid(cfg, base, args.out, workers=args.workers, progress=not args.quiet,
                       limit=args.limit)
@@ -240,6 +242,11 @@ def build_parser() -> argparse.ArgumentParser:
                        help="inline YAML overriding scenario fields (repeatable)")
     graph.add_argument("--no-controller", action="store_true")
     graph.set_defaults(func=_cmd_graph)
+    _add_grid_parser(sub)
+    return parser
+
+
+def _add_grid_parser(sub) -> None:
     grid = sub.add_parser("grid", help="robustness grid (Fig. 7): trials in parallel, "
                           "resumable, success tables and heatmap")
     grid.add_argument("config", help="a grid config, e.g. diagrams/grids/grid.yaml")
@@ -254,8 +261,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help="run at most N of the remaining trials (a part of a long grid; "
                       "trial index first: N = the number of cells adds one per cell)")
     grid.add_argument("--quiet", action="store_true", help="no progress bar")
+    grid.add_argument("--engine", choices=["drake", "mujoco"],
+                      help="every trial's station.engine (default: the config's, drake)")
     grid.set_defaults(func=_cmd_grid)
-    return parser
 
 
 def main(argv=None) -> int:

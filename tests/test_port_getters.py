@@ -34,6 +34,7 @@ _BUILDERS = {
     "SensorFaults": None,   # built by the station, with sensor faults
     "ServoFaults": None,    # built by the station, with servo faults
     "HealthMonitor": lambda: _health_monitor(),
+    "MujocoPlant": None,    # built by the MuJoCo station (it needs the model)
 }
 
 
@@ -57,6 +58,10 @@ def _system_and_effectors(name, station):
         faulty = RobotStation(StationConfig(faults=[FtDropout(), ServoStuck()]))
         system = faulty.sensor_faults if name == "SensorFaults" else faulty.servo_faults
         return system, faulty.robot.effector_names
+    if name == "MujocoPlant":
+        from seiko_drake.station import StationConfig, make_station
+        mj = make_station(StationConfig(engine="mujoco"))
+        return mj.mujoco_plant, mj.robot.effector_names
     if name == "SeikoViews":
         from seiko_drake.views import SeikoViews
         hands = {e.name: np.eye(3) for e in station.robot.effectors if e.type == "point"}
