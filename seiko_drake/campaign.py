@@ -15,10 +15,13 @@ already in it are skipped, and a row whose ``target()`` columns differ from the 
 today (the code or the inputs changed since it ran) stops the run with a
 :class:`~seiko_drake.errors.ConfigError` naming the trial. The trials run on any
 :class:`concurrent.futures.Executor`: by default :func:`local_executor` (this process
-for ``workers <= 1``, else spawned processes, each building its own Drake objects);
-another one, e.g. a Dask ``Client.get_executor()``, can be passed instead. A tqdm bar
-counts finished trials (with an ETA), and ``Campaign.summarize(out)`` writes the
-summaries at the end.
+for ``workers <= 1``, else spawned processes, each building its own Drake objects), or
+a Dask cluster (``cluster``, :mod:`seiko_drake.cluster`), or any other executor passed
+in. A trial whose worker dies is retried once, then recorded with ``Campaign.error_row``
+(:mod:`seiko_drake.campaign_loop`). A tqdm bar counts finished trials (with an ETA and
+the simulated time of the running ones: a trial reports it with
+:func:`seiko_drake.trial_progress.sim_progress`), and ``Campaign.summarize(out)``
+writes the summaries at the end.
 """
 from __future__ import annotations
 
@@ -28,11 +31,13 @@ import csv
 import dataclasses
 import functools
 import multiprocessing
+import sys
 import typing
 from pathlib import Path
 
 import numpy as np
 
+from seiko_drake.cluster import ClusterSpec, InlineExecutor, open_backend, parse_cluster
 from seiko_drake.errors import ConfigError
 
 __all__ = ["Campaign", "CampaignResult", "InlineExecutor", "local_executor",
@@ -50,6 +55,9 @@ class Campaign:
     row_key: typing.Callable[[dict], typing.Hashable]   # a CSV row -> its trial's key
     summarize: typing.Callable[[Path], typing.Any] | None = None  # out -> the summary
     foreign_rows: bool = True   # False: a row of a key not in ``trials`` is refused
+    # (trial, message) -> the row of a trial whose worker died twice (None: that stops
+    # the campaign, seiko_drake.campaign_loop)
+    error_row: typing.Callable[[typing.Any, str], dict] | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -62,19 +70,6 @@ class CampaignResult:
 
     def as_dict(self) -> dict:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
-
-
-class InlineExecutor(concurrent.futures.Executor):
-    """An Executor that runs each call in this process when it is submitted."""
-
-    def submit(self, fn, /, *args, **kwargs):
-        fut = concurrent.futures.Future()
-        fut.set_running_or_notify_cancel()
-        try:
-            fut.set_result(fn(*args, **kwargs))
-        except Exception as e:  # (KeyboardInterrupt and the like propagate at once)
-            fut.set_exception(e)
-        return fut
 
 
 @contextlib.contextmanager
@@ -183,17 +178,21 @@ def check_resumed_rows(rows: typing.Iterable[dict], campaign: Campaign, *,
 
 def run_campaign(campaign: Campaign, out_dir: str | Path, *, workers: int = 1,
                  executor: concurrent.futures.Executor | None = None,
+                 cluster: str | ClusterSpec | None = None,
                  limit: int | None = None, progress: bool = True,
                  max_pending: int | None = None) -> CampaignResult:
     """Runs the trials not yet in ``out_dir/trials.csv``, then ``campaign.summarize``.
 
-    ``executor``: where the trials run (the caller shuts it down); None: a
-    :func:`local_executor` of ``workers``. ``max_pending``: how many trials are
-    submitted ahead (default 1 in this process, else twice ``workers``). ``limit``: run
-    at most this many of the remaining trials, in order (a long campaign in parts).
+    Where: ``cluster`` (``--cluster``: None, ``"local:N"`` or ``"tcp://HOST:PORT"``,
+    :mod:`seiko_drake.cluster`; None: this process for ``workers <= 1``, else a local
+    pool of ``workers`` processes) or ``executor`` (that one; the caller shuts it down).
+    ``max_pending``: how many trials are submitted ahead (default: twice the workers).
+    ``limit``: run at most this many of the remaining trials, in order (a long campaign
+    in parts). A trial whose worker dies is retried once (:mod:`seiko_drake.campaign_loop`).
     """
     if limit is not None and limit < 0:
         raise ConfigError(f"limit must be >= 0, got {limit}")
+    spec = cluster if isinstance(cluster, ClusterSpec) else parse_cluster(cluster, workers)
     trials = list(campaign.trials)
     if len({t.key for t in trials}) != len(trials):
         raise ValueError(f"{campaign.name}: the trials' keys are not unique")
@@ -207,34 +206,53 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, workers: int = 1,
     skipped = len(trials) - len(todo)
     if limit is not None:
         todo = todo[:limit]
-    if max_pending is None:
-        max_pending = 1 if executor is None and workers <= 1 else 2 * max(1, workers)
-    with contextlib.ExitStack() as stack:
-        bar = _progress_bar(stack, campaign.name, skipped + len(todo), skipped, progress)
-        appender = _CsvAppender(path, campaign.columns)
-        stack.callback(appender.close)
-        if executor is None:
-            executor = stack.enter_context(local_executor(workers))
-
-        def on_result(row: dict) -> None:
-            appender.write(row)
-            if bar is not None:
-                bar.update(1)
-        map_unordered(campaign.run_trial, todo, executor, window=max_pending,
-                      on_result=on_result)
+    if todo:
+        _run_todo(campaign, todo, out, spec, executor, progress, max_pending,
+                  total=skipped + len(todo), skipped=skipped)
     summary = campaign.summarize(out) if campaign.summarize is not None else None
     return CampaignResult(len(trials), skipped, len(todo),
                           len(trials) - skipped - len(todo), summary)
 
 
+def _run_todo(campaign: Campaign, todo: list, out: Path, spec: ClusterSpec, executor,
+              progress: bool, max_pending: int | None, *, total: int, skipped: int) -> None:
+    from seiko_drake.campaign_loop import run_on_backend
+    with contextlib.ExitStack() as stack:
+        backend = stack.enter_context(open_backend(spec, out, executor))
+        bar = _progress_bar(stack, campaign.name, total, skipped, progress)
+        appender = _CsvAppender(out / "trials.csv", campaign.columns)
+        stack.callback(appender.close)
+
+        def on_row(row: dict) -> None:
+            appender.write(row)
+            if bar is not None:
+                bar.update(1)
+
+        def notify(message: str) -> None:
+            text = f"{campaign.name}: {message}"
+            if bar is not None:
+                bar.write(text, file=sys.stderr)
+            else:
+                print(text, file=sys.stderr)
+        run_on_backend(backend, campaign.run_trial, todo, on_row=on_row,
+                       error_row=campaign.error_row, bar=bar, notify=notify,
+                       window=max_pending)
+
+
 def _progress_bar(stack: contextlib.ExitStack, name: str, total: int, initial: int,
                   enabled: bool):
-    """A tqdm bar by finished trial (ETA from the trials run now), closed by ``stack``."""
+    """A tqdm bar by finished trial (ETA from the trials run now; the simulated time of
+    the running ones as its postfix), closed by ``stack``; while it shows, log records
+    (Drake's, Dask's) print above it instead of through it."""
     if not enabled:
         return None
+    import logging
     from tqdm import tqdm
+    from tqdm.contrib.logging import logging_redirect_tqdm
     bar = tqdm(total=total, initial=initial, unit="trial", desc=name, smoothing=0.0)
     stack.callback(bar.close)
+    stack.enter_context(logging_redirect_tqdm(
+        loggers=[logging.getLogger(n) for n in ("", "drake", "distributed")]))
     return bar
 
 

@@ -1,5 +1,6 @@
 """Command line: ``seiko-drake run SCENARIO.yaml``, ``seiko-drake teleop SCENARIO.yaml``,
-``seiko-drake graph SCENARIO.yaml`` and ``seiko-drake grid GRID.yaml``."""
+``seiko-drake graph SCENARIO.yaml``, ``seiko-drake grid GRID.yaml`` and ``seiko-drake
+sweep SCENARIO.yaml``."""
 from __future__ import annotations
 
 import argparse
@@ -183,7 +184,7 @@ def _cmd_grid(args) -> int:
     cfg, base = load_grid_config(args.config, quick=args.quick)
     t0 = time.perf_counter()
     result = run_grid(cfg, base, args.out, workers=args.workers, progress=not args.quiet,
-                      limit=args.limit)
+                      limit=args.limit, cluster=args.cluster)
     out = Path(args.out)
     print(f"grid: {result['ran']} trials run, {result['skipped']} already in "
           f"{out / 'trials.csv'}, {result['remaining']} left, "
@@ -193,6 +194,38 @@ def _cmd_grid(args) -> int:
         print(f"  {variant}: {s}/{n} succeeded")
     print(f"wrote {out / 'success.csv'}, {out / 'success.md'}, {out / 'heatmap.png'}")
     return 0
+
+
+def _cmd_sweep(args) -> int:
+    from seiko_drake.sweep import main_args
+    return main_args(args)
+
+
+def _add_campaign_parsers(sub) -> None:
+    """``grid`` and ``sweep``: campaigns of trials (seiko_drake.campaign)."""
+    grid = sub.add_parser("grid", help="robustness grid (Fig. 7): trials in parallel, "
+                          "resumable, success tables and heatmap")
+    grid.add_argument("config", help="a grid config, e.g. diagrams/grids/grid.yaml")
+    grid.add_argument("--workers", type=int, default=1,
+                      help="worker processes (1: in this process)")
+    grid.add_argument("--cluster", metavar="local:N|tcp://HOST:PORT",
+                      help="run the trials on Dask instead (pip install -e '.[cluster]'; "
+                      "docs/cluster.md)")
+    grid.add_argument("--out", required=True, metavar="DIR",
+                      help="writes DIR/trials.csv (resumed), success.csv, success.md, "
+                      "heatmap.png")
+    grid.add_argument("--quick", action="store_true",
+                      help="the config's tiny 'quick' grid (CI)")
+    grid.add_argument("--limit", type=int, metavar="N",
+                      help="run at most N of the remaining trials (a part of a long grid; "
+                      "trial index first: N = the number of cells adds one per cell)")
+    grid.add_argument("--quiet", action="store_true", help="no progress bar")
+    grid.set_defaults(func=_cmd_grid)
+    from seiko_drake.sweep import add_arguments
+    sweep = sub.add_parser("sweep", help="parameter sweep: the cartesian product of "
+                           "--param values, a table and a plot per --metric")
+    add_arguments(sweep)
+    sweep.set_defaults(func=_cmd_sweep)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -240,21 +273,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="inline YAML overriding scenario fields (repeatable)")
     graph.add_argument("--no-controller", action="store_true")
     graph.set_defaults(func=_cmd_graph)
-    grid = sub.add_parser("grid", help="robustness grid (Fig. 7): trials in parallel, "
-                          "resumable, success tables and heatmap")
-    grid.add_argument("config", help="a grid config, e.g. diagrams/grids/grid.yaml")
-    grid.add_argument("--workers", type=int, default=1,
-                      help="worker processes (1: in this process)")
-    grid.add_argument("--out", required=True, metavar="DIR",
-                      help="writes DIR/trials.csv (resumed), success.csv, success.md, "
-                      "heatmap.png")
-    grid.add_argument("--quick", action="store_true",
-                      help="the config's tiny 'quick' grid (CI)")
-    grid.add_argument("--limit", type=int, metavar="N",
-                      help="run at most N of the remaining trials (a part of a long grid; "
-                      "trial index first: N = the number of cells adds one per cell)")
-    grid.add_argument("--quiet", action="store_true", help="no progress bar")
-    grid.set_defaults(func=_cmd_grid)
+    _add_campaign_parsers(sub)
     return parser
 
 

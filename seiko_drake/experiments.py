@@ -58,6 +58,7 @@ class TrialRun:
     trial: int
     out: str
     duration_s: float | None = None
+    replay: bool = True       # trial 0 writes a Meshcat replay.html
 
     @property
     def record_dir(self) -> Path:
@@ -105,9 +106,11 @@ TRIAL_COLUMNS = ("condition", "trial", "duration_s", "scenario_sha256", "fell",
 def _run_one(job: TrialRun) -> dict:
     """One run into its record folder (its metrics.json is the result); its CSV row."""
     from seiko_drake.run import run_scenario
+    from seiko_drake.trial_progress import sim_progress
     wall0 = time.perf_counter()
     m = run_scenario(job.build_scenario(), record_dir=job.record_dir, progress=False,
-                     duration_s=job.duration_s, replay=job.trial == 0)
+                     duration_s=job.duration_s, replay=job.replay and job.trial == 0,
+                     sim_progress=sim_progress())
     return {"condition": job.condition.name, "trial": job.trial,
             **{k: "" if v is None else v for k, v in job.target().items()},
             "fell": int(bool(m.get("fell"))), "sim_time_s": m.get("sim_time_s", ""),
@@ -120,32 +123,52 @@ def _row_key(row: dict) -> tuple[str, int]:
     return (row["condition"], int(row["trial"]))
 
 
+def _error_row(job: TrialRun, message: str) -> dict:
+    """The row of a run whose worker died twice (no record folder)."""
+    return {"condition": job.condition.name, "trial": job.trial,
+            **{k: "" if v is None else v for k, v in job.target().items()},
+            "fell": "", "sim_time_s": "", "wall_time_s": "", "record_dir": "",
+            "commit": git_commit(), "error": message}
+
+
 def run_trials(scenario: str | Path, conditions: typing.Sequence[Condition], trials: int,
                out: str | Path, *, workers: int = 2, duration_s: float | None = None,
                progress: bool = True,
                summaries: typing.Callable[[list[TrialRun]], typing.Any] | None = None,
-               executor: concurrent.futures.Executor | None = None) -> list[TrialRun]:
+               executor: concurrent.futures.Executor | None = None,
+               cluster: str | None = None, replay: bool = True) -> list[TrialRun]:
     """Runs every (condition, trial) not already in ``out/trials.csv``, then
     ``summaries(jobs)`` (the summaries and the figure), and returns all the jobs
-    (trial-index-major). ``executor``: see :func:`seiko_drake.campaign.run_campaign`."""
+    (trial-index-major). ``executor``, ``cluster``: see
+    :func:`seiko_drake.campaign.run_campaign`. ``replay``: trial 0 of each condition
+    writes a Meshcat replay."""
     if trials < 1:
         raise ValueError(f"trials must be >= 1, got {trials}")
     names = [c.name for c in conditions]
     if len(set(names)) != len(names):
         raise ValueError(f"condition names must be unique, got {names}")
-    jobs = [TrialRun(str(scenario), c, i, str(out), duration_s)
+    jobs = [TrialRun(str(scenario), c, i, str(out), duration_s, replay)
             for i in range(trials) for c in conditions]
     campaign = Campaign("trials", jobs, _run_one, TRIAL_COLUMNS, _row_key,
-                        summarize=None if summaries is None else lambda _: summaries(jobs))
-    run_campaign(campaign, out, workers=workers, executor=executor, progress=progress)
+                        summarize=None if summaries is None else lambda _: summaries(jobs),
+                        error_row=_error_row)
+    run_campaign(campaign, out, workers=workers, executor=executor, progress=progress,
+                 cluster=cluster)
     return jobs
 
 
 def load_trials(jobs: typing.Iterable[TrialRun]) -> list[TrialResult]:
+    """The results of the jobs that wrote their record folder (a trial whose worker
+    died twice has only its error row in trials.csv: left out, with a note)."""
+    import sys
     from seiko_drake.scenario import load_scenario
     out = []
     for j in jobs:
         d = j.record_dir
+        if not (d / "metrics.json").is_file():
+            print(f"note: trial {j.label} has no {d / 'metrics.json'} (its error is in "
+                  "trials.csv): left out", file=sys.stderr)
+            continue
         metrics = json.loads((d / "metrics.json").read_text())
         with np.load(d / "logs.npz") as f:
             logs = {k: f[k] for k in f.files}
@@ -213,6 +236,8 @@ def example_parser(description: str, *, trials: int, out: str):
     p = argparse.ArgumentParser(description=description)
     p.add_argument("--trials", type=int, default=trials, help=f"per condition (default {trials})")
     p.add_argument("--workers", type=int, default=2, help="parallel processes (default 2)")
+    p.add_argument("--cluster", metavar="local:N|tcp://HOST:PORT",
+                   help="run on Dask (docs/cluster.md) instead of the local process pool")
     p.add_argument("--out", default=out, help=f"output folder (default {out})")
     p.add_argument("--duration", type=float, default=None,
                    help="override the scenario's duration (s), e.g. for a smoke test")
@@ -309,5 +334,5 @@ def figure_main(argv, *, description: str, name: str, scenario: str | Path,
         print(f"wrote {png} and {Path(args.out) / 'summary.json'}")
     run_trials(scenario, conditions_with_noise(conditions, not args.no_noise), args.trials,
                args.out, workers=args.workers, duration_s=args.duration,
-               progress=not args.quiet, summaries=write_outputs)
+               progress=not args.quiet, summaries=write_outputs, cluster=args.cluster)
     return 0

@@ -86,12 +86,14 @@ def _check_same_grid(out: Path, cfg: GridConfig) -> None:
 def run_grid(cfg: GridConfig, base_scenario: str | Path, out_dir: str | Path, *,
              workers: int = 1, trial_fn: typing.Callable[[Trial], dict] = run_trial,
              progress: bool = True, limit: int | None = None,
-             executor: concurrent.futures.Executor | None = None) -> dict:
+             executor: concurrent.futures.Executor | None = None,
+             cluster: str | None = None) -> dict:
     """Runs the trials not yet in ``out_dir/trials.csv`` and writes the summaries.
 
     ``workers <= 1`` runs them one after the other in this process; otherwise in a
     ``ProcessPoolExecutor`` (spawned workers; ``trial_fn`` must be picklable), or on
-    ``executor`` if given (e.g. a Dask ``Client.get_executor()``).
+    ``executor`` if given, or on a Dask ``cluster`` (``"local:N"``, ``"tcp://HOST:PORT"``,
+    :mod:`seiko_drake.cluster`).
     ``limit``: run at most this many of the remaining trials (in order: trial index
     first, so ``limit`` = the number of cells adds one trial to every cell), to run a
     long grid in parts. Returns ``{"total", "skipped", "ran", "remaining", "summary"}``.
@@ -110,13 +112,19 @@ def run_grid(cfg: GridConfig, base_scenario: str | Path, out_dir: str | Path, *,
         targets = write_targets_csv(out / "targets.csv", cfg, base_scenario)
     campaign = grid_campaign(cfg, enumerate_trials(cfg, base_scenario, targets), trial_fn)
     return run_campaign(campaign, out, workers=workers, executor=executor, limit=limit,
-                        progress=progress).as_dict()
+                        progress=progress, cluster=cluster).as_dict()
 
 
 def grid_campaign(cfg: GridConfig, trials: typing.Sequence[Trial],
                   trial_fn: typing.Callable[[Trial], dict] = run_trial) -> Campaign:
     """The grid's trials as a campaign: rows of other trials are refused (the folder's
-    config is this one, see ``run_grid``), the summaries are :func:`write_summaries`."""
+    config is this one, see ``run_grid``), the summaries are :func:`write_summaries`,
+    a trial whose worker died twice is a failed trial with that error."""
     return Campaign("grid", trials, trial_fn, TRIAL_COLUMNS, row_key,
                     summarize=functools.partial(write_summaries, cfg=cfg),
-                    foreign_rows=False)
+                    foreign_rows=False, error_row=_error_row)
+
+
+def _error_row(trial: Trial, message: str) -> dict:
+    return trial_row(trial, {"fell": False, "error": message, "sim_time_s": 0.0},
+                     wall_time_s=0.0)

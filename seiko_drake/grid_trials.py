@@ -142,10 +142,11 @@ def trial_scenario(trial: Trial):
 def run_trial(trial: Trial) -> dict:
     """Simulates one trial (builds its own Diagram) and returns its CSV row."""
     from seiko_drake.run import run_scenario
+    from seiko_drake.trial_progress import sim_progress
     wall0 = time.perf_counter()
     scenario = trial_scenario(trial)
     try:
-        m = run_scenario(scenario, progress=False)
+        m = run_scenario(scenario, progress=False, sim_progress=sim_progress())
     except Exception as e:  # a trial that cannot run is a failed trial, not a dead grid
         m = {"fell": False, "error": f"{type(e).__name__}: {e}", "sim_time_s": 0.0}
     return trial_row(trial, m, wall_time_s=time.perf_counter() - wall0)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 import math
 import time
+import typing
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -57,6 +58,20 @@ def _progress_bar(scenario: Scenario, duration: float):
     from tqdm import tqdm
     return tqdm(total=duration, unit="sim s", desc=scenario.name,
                 bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]")
+
+
+class _ProgressCallback:
+    """A bar-like object (``update(dt)``, ``close()``) calling ``fn(t, duration)``."""
+
+    def __init__(self, fn: typing.Callable[[float, float], None], duration: float):
+        self._fn, self._duration, self._t = fn, duration, 0.0
+
+    def update(self, dt: float) -> None:
+        self._t += dt
+        self._fn(self._t, self._duration)
+
+    def close(self) -> None:
+        pass
 
 
 def _simulate(built: BuiltScenario, simulator, duration: float, bar) -> LoopOutcome:
@@ -117,9 +132,12 @@ def _write_outputs(out: Path, built: BuiltScenario, metrics: dict, logs: dict,
 
 def run_scenario(scenario: Scenario, *, meshcat=None, record_dir: str | Path | None = None,
                  progress: bool = True, duration_s: float | None = None,
-                 replay: bool = True) -> dict:
+                 replay: bool = True,
+                 sim_progress: typing.Callable[[float, float], None] | None = None) -> dict:
     """Simulates the scenario and returns its metrics (also written to record_dir, with
-    the logs, plots and, if ``replay``, a Meshcat ``replay.html``)."""
+    the logs, plots and, if ``replay``, a Meshcat ``replay.html``). ``sim_progress``
+    (without ``progress``): called with (simulated time, duration) as the run advances
+    (a campaign's trial reports its progress so, :mod:`seiko_drake.trial_progress`)."""
     if record_dir is not None and meshcat is None and replay:
         # Only for replay.html: Meshcat.StaticHtml needs a Meshcat, and pydrake's always
         # runs a server. Bind it to loopback on an ephemeral port (not 7000+, the live
@@ -143,7 +161,9 @@ def run_scenario(scenario: Scenario, *, meshcat=None, record_dir: str | Path | N
     if meshcat is not None and record_dir is not None:
         meshcat.StartRecording(frames_per_second=1.0 / scenario.publish_period_s,
                                set_visualizations_while_recording=True)
-    bar = _progress_bar(scenario, duration) if progress else None
+    bar: typing.Any = _progress_bar(scenario, duration) if progress else None
+    if bar is None and sim_progress is not None:
+        bar = _ProgressCallback(sim_progress, duration)
     outcome = _simulate(built, simulator, duration, bar)
     if bar is not None:
         bar.close()

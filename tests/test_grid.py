@@ -231,16 +231,8 @@ def test_paired_comparison_pairs_only_common_trials():
     assert "| full vs no_torque_limits | 5 | 2 | 2 | 0 | 1 | 1 | 1 / 0, +0.50 s |" in md
 
 
-@pytest.mark.slow
-def test_quick_grid_runs(tmp_path):
-    from seiko_drake.cli import main
-    assert main(["grid", str(GRIDS / "grid.yaml"), "--quick", "--workers", "2",
-                 "--out", str(tmp_path), "--quiet"]) == 0
-    rows = grid.read_trials_csv(tmp_path / "trials.csv")
-    assert len(rows) == 6 and all(r["error"] == "" for r in rows)
-    assert all(r["completed"] == "1" for r in rows if r["fell"] == "0")
-    for f in ("success.csv", "success.md", "heatmap.png"):
-        assert (tmp_path / f).is_file()
+# The quick grid end to end (CLI, local pool of 2, and on a Dask LocalCluster):
+# tests/test_cluster.py::test_quick_grid_on_a_local_cluster_is_the_pools.
 
 
 def test_trial_load_position_reaches_the_station(tmp_path):
