@@ -1,4 +1,4 @@
-"""The campaign runner shared by the robustness grid and the figure scripts.
+"""The campaign runner shared by the robustness grid, the figure scripts and sweeps.
 
 A campaign is a list of independent, picklable trials, each a simulation that returns
 one row of ``OUT/trials.csv``. Every trial has
@@ -13,11 +13,12 @@ one row of ``OUT/trials.csv``. Every trial has
 flushed at once, so a killed run keeps every finished trial), trials whose key is
 already in it are skipped, and a row whose ``target()`` columns differ from the trial's
 today (the code or the inputs changed since it ran) stops the run with a
-:class:`~seiko_drake.errors.ConfigError` naming the trial. The trials run on any
-:class:`concurrent.futures.Executor`: by default :func:`local_executor` (this process
-for ``workers <= 1``, else spawned processes, each building its own Drake objects), or
-a Dask cluster (``cluster``, :mod:`seiko_drake.cluster`), or any other executor passed
-in. A trial whose worker dies is retried once, then recorded with ``Campaign.error_row``
+:class:`~seiko_drake.errors.ConfigError` naming the trial. The trials run in this
+process (``workers <= 1``), in a local pool of spawned processes (each building its own
+Drake objects), on a Dask cluster (``cluster``, :mod:`seiko_drake.cluster`) or on any
+other :class:`concurrent.futures.Executor` passed in (:func:`local_executor` and
+:func:`map_unordered` are the plain pool and loop, for other callers). A trial whose
+worker dies is retried once, then recorded with ``Campaign.error_row``
 (:mod:`seiko_drake.campaign_loop`). A tqdm bar counts finished trials (with an ETA and
 the simulated time of the running ones: a trial reports it with
 :func:`seiko_drake.trial_progress.sim_progress`), and ``Campaign.summarize(out)``

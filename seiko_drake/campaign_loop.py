@@ -60,6 +60,8 @@ def _collect(done, pending: dict, backend, on_row) -> list:
     for fut in done:
         trial = pending.pop(fut)
         exc = fut.exception()
+        if not backend.breaks_all:   # (a broken pool's files name the started trials)
+            backend.forget(trial.key)
         if exc is None:
             on_row(fut.result())
         elif backend.is_worker_death(exc):

@@ -158,6 +158,11 @@ class Backend:
     def running(self) -> dict[str, dict]:
         return self.monitor.running() if self.monitor is not None else {}
 
+    def forget(self, key) -> None:
+        """A trial's future is done: it is not running any more, whatever it reported."""
+        if self.monitor is not None and hasattr(self.monitor, "forget"):
+            self.monitor.forget(key)
+
     def recover(self) -> None:
         """After a death that broke the executor (``breaks_all``): a new one."""
 

@@ -123,6 +123,11 @@ class DaskMonitor:
         with self._lock:
             return dict(self._running)
 
+    def forget(self, key) -> None:
+        """A trial that ended without its ``done`` event (its worker died)."""
+        with self._lock:
+            self._running.pop(repr(key), None)
+
     def clear(self) -> None:
         with self._lock:
             self._running.clear()

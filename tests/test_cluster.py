@@ -166,3 +166,13 @@ def test_quick_grid_on_a_local_cluster_is_the_pools(quick_grids):
     assert (dask / "success.csv").read_bytes() == (pool / "success.csv").read_bytes()
     for f in ("success.md", "heatmap.png", "targets.csv", "workers.log"):
         assert (dask / f).is_file() and (pool / f).is_file()
+
+
+def test_figure_scripts_take_cluster(monkeypatch):
+    """The figure scripts' --cluster reaches the runner (run_trials -> run_campaign)."""
+    from seiko_drake import experiments as ex
+    seen = {}
+    monkeypatch.setattr(ex, "run_trials", lambda *a, **kw: seen.update(kw))
+    ex.figure_main(["--cluster", "local:3", "--quiet"], description="d", name="n",
+                   scenario="s.yaml", conditions=[], keys=[], figure=None, trials=1)
+    assert seen["cluster"] == "local:3" and seen["workers"] == 2
