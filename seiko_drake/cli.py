@@ -180,7 +180,9 @@ def _cmd_graph(args) -> int:
 
 def _cmd_grid(args) -> int:
     import time
+    from seiko_drake.cluster import check_cluster
     from seiko_drake.grid import load_grid_config, overall, run_grid
+    check_cluster(args.cluster, args.workers)   # before the targets' probes
     cfg, base = load_grid_config(args.config, quick=args.quick)
     t0 = time.perf_counter()
     result = run_grid(cfg, base, args.out, workers=args.workers, progress=not args.quiet,

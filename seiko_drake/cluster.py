@@ -31,8 +31,9 @@ from pathlib import Path
 from seiko_drake.errors import ConfigError
 from seiko_drake.trial_progress import DaskChannel, DaskMonitor, FileChannel
 
-__all__ = ["ClusterSpec", "parse_cluster", "require_dask", "Backend", "open_backend",
-           "InlineExecutor", "DASK_CONFIG", "DASK_VERSION"]
+__all__ = ["ClusterSpec", "parse_cluster", "check_cluster", "require_dask", "Backend",
+           "open_backend", "InlineExecutor", "DASK_CONFIG", "DASK_VERSION",
+           "CONNECT_TIMEOUT_S"]
 
 #: The pinned Dask release of the ``cluster`` extra (pyproject.toml).
 DASK_VERSION = "2026.8.0"
@@ -84,6 +85,15 @@ def parse_cluster(text: str | None, workers: int = 1) -> ClusterSpec:
         return ClusterSpec("scheduler", 0, text)
     raise ConfigError(f"--cluster {text!r}: expected local:N (a Dask LocalCluster of N "
                       "workers) or tcp://HOST:PORT (an existing Dask scheduler)")
+
+
+def check_cluster(text: str | None, workers: int = 1) -> ClusterSpec:
+    """:func:`parse_cluster`, and Dask importable if it names a Dask cluster: the
+    commands call it first, before any probe or trial."""
+    spec = parse_cluster(text, workers)
+    if spec.kind != "pool":
+        require_dask(f"--cluster {spec.text}")
+    return spec
 
 
 def require_dask(what: str):

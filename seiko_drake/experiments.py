@@ -321,7 +321,9 @@ def figure_main(argv, *, description: str, name: str, scenario: str | Path,
     (:func:`example_parser`), run the trials and, at the end, write ``OUT/summary.json``
     and ``OUT/<name>.png`` (``figure(results, path)``) and print the summary."""
     import sys
+    from seiko_drake.cluster import check_cluster
     args = example_parser(description, trials=trials, out=f"out/{name}").parse_args(argv)
+    check_cluster(args.cluster, args.workers)
     command = ["python"] + (sys.argv if argv is None else [f"examples/{name}.py", *argv])
     png = Path(args.out) / f"{name}.png"
 

@@ -219,6 +219,8 @@ def run_sweep(base: str | Path, params: typing.Sequence[SweepParam],
     """Checks every value and combination, runs the trials, writes the table and plots;
     returns the table."""
     from seiko_drake import experiments as ex
+    from seiko_drake.cluster import check_cluster
+    check_cluster(cluster, workers)
     if not metrics:
         raise ConfigError("sweep: give at least one --metric (a key of metrics.json)")
     if trials < 1:

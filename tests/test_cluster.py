@@ -46,6 +46,11 @@ def test_missing_dask_names_the_extra(tmp_path, monkeypatch):
     from seiko_drake.cli import main
     assert main(["grid", str(ROOT / "diagrams" / "grids" / "grid_quick.yaml"), "--cluster",
                  "tcp://127.0.0.1:1", "--out", str(tmp_path / "g"), "--quiet"]) == 2
+    assert not (tmp_path / "g").exists()    # refused before anything ran or was written
+    assert main(["sweep", str(ROOT / "diagrams" / "stand.yaml"), "--param",
+                 "pipeline.controller.Kp=1", "--metric", "m", "--cluster", "local:2",
+                 "--out", str(tmp_path / "s"), "--quiet"]) == 2
+    assert not (tmp_path / "s").exists()
 
 
 def test_the_test_extra_pins_the_cluster_extra():
