@@ -246,6 +246,8 @@ class _DaskBackend(Backend):
         return isinstance(exc, self._killed)
 
     def close(self) -> None:
+        # Closing: a loaded machine's nannies warn that they had to kill their workers.
+        self._log.setLevel(logging.ERROR)
         self.monitor.close()
         self.client.close()
         if self.cluster is not None:
