@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import collections
 import concurrent.futures
+import time
 import typing
 
 from seiko_drake.trial_progress import TrialCall
@@ -71,6 +72,30 @@ def _collect(done, pending: dict, backend, on_row) -> list:
     return dead
 
 
+class _NoWorkers:
+    """A cluster that has lost all its workers (e.g. a nanny that could not restart its
+    worker on a loaded machine) would leave the campaign waiting for ever: after
+    ``backend.no_worker_timeout_s`` with none and trials waiting, it stops."""
+
+    def __init__(self):
+        self.since: float | None = None
+
+    def check(self, backend, waiting: int, notify) -> None:
+        n = backend.workers() if waiting else None
+        if n is None or n > 0:
+            self.since = None
+            return
+        now = time.monotonic()
+        if self.since is None:
+            self.since = now
+            notify(f"{backend.name} has no worker: {waiting} trials wait")
+        elif now - self.since > backend.no_worker_timeout_s:
+            raise RuntimeError(
+                f"{backend.name} has had no worker for {backend.no_worker_timeout_s:g} s "
+                f"with {waiting} trials waiting: stopped (the finished trials are in "
+                "trials.csv; rerun to resume)")
+
+
 class _PoolBreaks:
     """A broken process pool: who to run again, with whom, and when to give up."""
 
@@ -114,7 +139,7 @@ def run_on_backend(backend, run_trial: typing.Callable, todo: typing.Sequence, *
         backend.channel.on_report = lambda: _show_running(bar, backend)
     queue = collections.deque(todo)
     pending: dict = {}
-    breaks = _PoolBreaks()
+    breaks, idle = _PoolBreaks(), _NoWorkers()
     try:
         while queue or pending:
             limit = window if window is not None else backend.window()
@@ -132,6 +157,7 @@ def run_on_backend(backend, run_trial: typing.Callable, todo: typing.Sequence, *
                 notify(f"trial {trial.label}: its worker died twice ({type(exc).__name__})")
                 on_row(_death_row(error_row, trial, type(exc).__name__))
             _show_running(bar, backend)
+            idle.check(backend, len(pending), notify)
     except BaseException:
         for fut in pending:
             fut.cancel()

@@ -162,6 +162,13 @@ class Backend:
         """How many trials to keep submitted and not finished."""
         return self._window
 
+    #: Seconds with no worker and trials waiting before the campaign stops.
+    no_worker_timeout_s = 120.0
+
+    def workers(self) -> int | None:
+        """How many workers there are now (None: not known, e.g. a given executor)."""
+        return None
+
     def is_worker_death(self, exc: BaseException) -> bool:
         return False
 
@@ -227,6 +234,8 @@ class _DaskBackend(Backend):
                          name=f"Dask {'LocalCluster' if local else 'scheduler'} "
                          f"{client.scheduler.address}")
         self.client, self.cluster = client, cluster
+        if not local:   # workers of a scheduler may take a while to join
+            self.no_worker_timeout_s = 600.0
         from distributed import KilledWorker
         self._killed = KilledWorker
         # The scheduler's and nannies' INFO lines (a worker registered, restarted) in
@@ -234,6 +243,9 @@ class _DaskBackend(Backend):
         self._log = logging.getLogger("distributed")
         self._log_level = self._log.level
         self._log.setLevel(logging.WARNING)
+
+    def workers(self) -> int | None:
+        return len(self.client.scheduler_info().get("workers", {}))
 
     def window(self) -> int:
         """One trial per worker thread: the scheduler assigns a submitted trial to a

@@ -181,3 +181,27 @@ def test_figure_scripts_take_cluster(monkeypatch):
     ex.figure_main(["--cluster", "local:3", "--quiet"], description="d", name="n",
                    scenario="s.yaml", conditions=[], keys=[], figure=None, trials=1)
     assert seen["cluster"] == "local:3" and seen["workers"] == 2
+
+
+def test_a_cluster_without_workers_stops_the_campaign():
+    """Trials waiting on a cluster that has lost all its workers (seen under heavy load:
+    a nanny that could not restart its worker) stop the campaign, not hang it."""
+    import concurrent.futures
+    from seiko_drake.campaign_loop import run_on_backend
+    from seiko_drake.cluster import Backend
+
+    class NeverRuns(concurrent.futures.Executor):
+        def submit(self, fn, /, *args, **kwargs):
+            return concurrent.futures.Future()
+
+    class Empty(Backend):
+        no_worker_timeout_s = 0.6
+
+        def workers(self):
+            return 0
+    notes = []
+    with pytest.raises(RuntimeError, match=r"no worker for 0.6 s with 2 trials waiting"):
+        run_on_backend(Empty(NeverRuns(), name="test cluster", window=2),
+                       ct.run_fake, [ct.FakeTrial("a", "."), ct.FakeTrial("b", ".")],
+                       on_row=lambda row: None, notify=notes.append)
+    assert notes == ["test cluster has no worker: 2 trials wait"]
