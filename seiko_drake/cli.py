@@ -1,5 +1,6 @@
 """Command line: ``seiko-drake run SCENARIO.yaml``, ``seiko-drake teleop SCENARIO.yaml``,
-``seiko-drake graph SCENARIO.yaml`` and ``seiko-drake grid GRID.yaml``."""
+``seiko-drake graph SCENARIO.yaml``, ``seiko-drake grid GRID.yaml`` and ``seiko-drake
+sweep SCENARIO.yaml``."""
 from __future__ import annotations
 
 import argparse
@@ -179,13 +180,15 @@ def _cmd_graph(args) -> int:
 
 def _cmd_grid(args) -> int:
     import time
+    from seiko_drake.cluster import check_cluster
     from seiko_drake.grid import load_grid_config, overall, run_grid
+    check_cluster(args.cluster, args.workers)   # before the targets' probes
     cfg, base = load_grid_config(args.config, quick=args.quick)
     if args.engine is not None:
         cfg.engine = args.engine
     t0 = time.perf_counter()
     result = run_grid(cfg, base, args.out, workers=args.workers, progress=not args.quiet,
-                      limit=args.limit)
+                      limit=args.limit, cluster=args.cluster)
     out = Path(args.out)
     print(f"grid: {result['ran']} trials run, {result['skipped']} already in "
           f"{out / 'trials.csv'}, {result['remaining']} left, "
@@ -195,6 +198,40 @@ def _cmd_grid(args) -> int:
         print(f"  {variant}: {s}/{n} succeeded")
     print(f"wrote {out / 'success.csv'}, {out / 'success.md'}, {out / 'heatmap.png'}")
     return 0
+
+
+def _cmd_sweep(args) -> int:
+    from seiko_drake.sweep import main_args
+    return main_args(args)
+
+
+def _add_campaign_parsers(sub) -> None:
+    """``grid`` and ``sweep``: campaigns of trials (seiko_drake.campaign)."""
+    grid = sub.add_parser("grid", help="robustness grid (Fig. 7): trials in parallel, "
+                          "resumable, success tables and heatmap")
+    grid.add_argument("config", help="a grid config, e.g. diagrams/grids/grid.yaml")
+    grid.add_argument("--workers", type=int, default=1,
+                      help="worker processes (1: in this process)")
+    grid.add_argument("--cluster", metavar="local:N|tcp://HOST:PORT",
+                      help="run the trials on Dask instead (pip install -e '.[cluster]'; "
+                      "docs/cluster.md)")
+    grid.add_argument("--out", required=True, metavar="DIR",
+                      help="writes DIR/trials.csv (resumed), success.csv, success.md, "
+                      "heatmap.png")
+    grid.add_argument("--quick", action="store_true",
+                      help="the config's tiny 'quick' grid (CI)")
+    grid.add_argument("--limit", type=int, metavar="N",
+                      help="run at most N of the remaining trials (a part of a long grid; "
+                      "trial index first: N = the number of cells adds one per cell)")
+    grid.add_argument("--quiet", action="store_true", help="no progress bar")
+    grid.add_argument("--engine", choices=["drake", "mujoco"],
+                      help="every trial's station.engine (default: the config's, drake)")
+    grid.set_defaults(func=_cmd_grid)
+    from seiko_drake.sweep import add_arguments
+    sweep = sub.add_parser("sweep", help="parameter sweep: the cartesian product of "
+                           "--param values, a table and a plot per --metric")
+    add_arguments(sweep)
+    sweep.set_defaults(func=_cmd_sweep)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -242,28 +279,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="inline YAML overriding scenario fields (repeatable)")
     graph.add_argument("--no-controller", action="store_true")
     graph.set_defaults(func=_cmd_graph)
-    _add_grid_parser(sub)
+    _add_campaign_parsers(sub)
     return parser
-
-
-def _add_grid_parser(sub) -> None:
-    grid = sub.add_parser("grid", help="robustness grid (Fig. 7): trials in parallel, "
-                          "resumable, success tables and heatmap")
-    grid.add_argument("config", help="a grid config, e.g. diagrams/grids/grid.yaml")
-    grid.add_argument("--workers", type=int, default=1,
-                      help="worker processes (1: in this process)")
-    grid.add_argument("--out", required=True, metavar="DIR",
-                      help="writes DIR/trials.csv (resumed), success.csv, success.md, "
-                      "heatmap.png")
-    grid.add_argument("--quick", action="store_true",
-                      help="the config's tiny 'quick' grid (CI)")
-    grid.add_argument("--limit", type=int, metavar="N",
-                      help="run at most N of the remaining trials (a part of a long grid; "
-                      "trial index first: N = the number of cells adds one per cell)")
-    grid.add_argument("--quiet", action="store_true", help="no progress bar")
-    grid.add_argument("--engine", choices=["drake", "mujoco"],
-                      help="every trial's station.engine (default: the config's, drake)")
-    grid.set_defaults(func=_cmd_grid)
 
 
 def main(argv=None) -> int:
