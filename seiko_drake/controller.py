@@ -236,7 +236,7 @@ class SeikoControllerCore:
         self.theta_min, self.theta_max = m.reduced_lower, m.reduced_upper
         self.tau_urdf = m.effort
         self.effort_weights = np.concatenate([
-            np.full(slot.size, c.foot_effort_weight if slot.is_plane else c.hand_effort_weight)
+            np.full(slot.size, c.foot_effort_weight if slot.is_foot else c.hand_effort_weight)
             for slot in lay])
         # The contacts' fixed rows only (the Controller has no contact-stability rows).
         self.contacts = make_contacts(lay, lambda slot: ContactConeParams(), self.nv, self.dt)

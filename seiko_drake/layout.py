@@ -8,6 +8,11 @@ each is: every other module takes the layout from here.
 A plane contact (a sole) carries a 6-D wrench ``[torque; force]`` in its effector frame;
 a point contact (a hand) a 3-D force in its contact frame (z = the surface normal into
 the robot). In both the normal force is the last entry of the effector's slice.
+
+Each effector also has a role: a **foot** (a support: the Retargeting's foot limits and
+weights; the initial contacts and the support of the model's world) or a **hand**. A
+plane contact is a foot and a point contact a hand unless the robot file says otherwise
+(a quadruped's point feet, docs/robots.md#schema).
 """
 from __future__ import annotations
 
@@ -19,10 +24,13 @@ import numpy as np
 
 from seiko_drake.errors import ConfigError
 
-__all__ = ["PLANE", "POINT", "EffectorSlot", "EffectorLayout", "default_layout"]
+__all__ = ["PLANE", "POINT", "FOOT", "HAND", "EffectorSlot", "EffectorLayout",
+           "default_layout"]
 
 PLANE = "plane"
 POINT = "point"
+FOOT = "foot"
+HAND = "hand"
 _WRENCH_SIZE = {PLANE: 6, POINT: 3}
 
 
@@ -33,6 +41,18 @@ class EffectorSlot:
     kind: str        # PLANE or POINT
     index: int       # position in the layout (per-effector arrays)
     offset: int      # first row of its wrench in the stacked wrench
+    role: str = ""   # FOOT or HAND; empty: by kind (plane: foot, point: hand)
+
+    def __post_init__(self):
+        if not self.role:
+            object.__setattr__(self, "role", FOOT if self.kind == PLANE else HAND)
+        if self.role not in (FOOT, HAND):
+            raise ConfigError(f"effector {self.name!r}: role {self.role!r} is not "
+                              f"{FOOT!r} or {HAND!r}")
+
+    @property
+    def is_foot(self) -> bool:
+        return self.role == FOOT
 
     @property
     def size(self) -> int:
@@ -62,13 +82,14 @@ class EffectorLayout:
     (9, slice(6, 9, None))
     """
 
-    def __init__(self, effectors: Sequence[tuple[str, str]]):
+    def __init__(self, effectors: Sequence[tuple[str, ...]]):
+        """``effectors``: (name, kind) or (name, kind, role) tuples."""
         slots, offset = [], 0
-        for k, (name, kind) in enumerate(effectors):
+        for k, (name, kind, *role) in enumerate(effectors):
             if kind not in _WRENCH_SIZE:
                 raise ConfigError(f"effector {name!r}: kind {kind!r} is not "
                                   f"{PLANE!r} or {POINT!r}")
-            slots.append(EffectorSlot(name, kind, k, offset))
+            slots.append(EffectorSlot(name, kind, k, offset, role[0] if role else ""))
             offset += _WRENCH_SIZE[kind]
         if not slots:
             raise ConfigError("an effector layout needs at least one effector")
@@ -84,13 +105,14 @@ class EffectorLayout:
         self.offsets = np.array([s.offset for s in slots], dtype=int)
         self.normal_index = np.array([s.normal for s in slots], dtype=int)
         self.is_plane = np.array([s.is_plane for s in slots], dtype=bool)
-        for a in (self.sizes, self.offsets, self.normal_index, self.is_plane):
+        self.is_foot = np.array([s.is_foot for s in slots], dtype=bool)
+        for a in (self.sizes, self.offsets, self.normal_index, self.is_plane, self.is_foot):
             a.flags.writeable = False
 
     @classmethod
     def from_robot(cls, robot) -> EffectorLayout:
         """The layout of a :class:`seiko_drake.robot.RobotDescription`."""
-        return cls([(e.name, e.type) for e in robot.effectors])
+        return cls([(e.name, e.type, e.contact_role) for e in robot.effectors])
 
     # ---- lookups ------------------------------------------------------------------
     def index(self, name: str) -> int:
@@ -114,10 +136,11 @@ class EffectorLayout:
 
     def __eq__(self, other) -> bool:
         return isinstance(other, EffectorLayout) and [
-            (s.name, s.kind) for s in self.slots] == [(s.name, s.kind) for s in other.slots]
+            (s.name, s.kind, s.role) for s in self.slots] == [
+            (s.name, s.kind, s.role) for s in other.slots]
 
     def __hash__(self) -> int:
-        return hash(tuple((s.name, s.kind) for s in self.slots))
+        return hash(tuple((s.name, s.kind, s.role) for s in self.slots))
 
     def __repr__(self) -> str:
         return "EffectorLayout(" + ", ".join(f"{s.name}:{s.kind}" for s in self.slots) + ")"
@@ -129,6 +152,18 @@ class EffectorLayout:
 
     def plane_names(self) -> tuple[str, ...]:
         return tuple(s.name for s in self.slots if s.is_plane)
+
+    def foot_names(self) -> tuple[str, ...]:
+        """The feet (plane contacts, or point contacts of role foot), in layout order."""
+        return tuple(s.name for s in self.slots if s.is_foot)
+
+    def support_name(self) -> str:
+        """The default support: the first foot (the origin of the model's world at the
+        start, WholeBodyModel.default_configuration)."""
+        feet = self.foot_names()
+        if not feet:
+            raise ConfigError(f"the layout {self!r} has no foot")
+        return feet[0]
 
 
 @functools.lru_cache(maxsize=1)

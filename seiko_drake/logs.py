@@ -90,10 +90,10 @@ def _measured_effector_positions(station: RobotStation, plant_state: np.ndarray)
 
 def _retargeting_origin(station: RobotStation) -> np.ndarray:
     """Station-world position of the Retargeting world's origin (the initial support
-    sole: the robot's first plane contact)."""
+    foot: EffectorLayout.support_name)."""
     plant = station.plant
     ctx = plant.CreateDefaultContext()
-    support = EffectorLayout.from_robot(station.robot).plane_names()[0]
+    support = EffectorLayout.from_robot(station.robot).support_name()
     frame = plant.GetFrameByName(station.robot.effector(support).frame)
     return frame.CalcPoseInWorld(ctx).translation()
 

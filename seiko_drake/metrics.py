@@ -32,7 +32,7 @@ _TANGENTIAL_X = 3
 
 
 def _layout(scenario):
-    """The effector layout of the scenario's robot (feet = its plane contacts)."""
+    """The effector layout of the scenario's robot (its feet: EffectorLayout.foot_names)."""
     from seiko_drake.scenario import scenario_layout
     return scenario_layout(scenario)
 
@@ -101,9 +101,10 @@ def push_metrics(scenario, logs: dict, *, plateau_tolerance_n: float = 0.5) -> d
         out["push_force_plateau_mean_true_n"] = (float(np.mean(true_n[plateau]))
                                                  if plateau.any() else None)
     per_foot = {}
-    feet = lay.plane_names()
+    feet = lay.foot_names()
     for foot in feet:
-        i = lay.slot(foot).offset + _TANGENTIAL_X
+        # f_x of a sole's [torque; force], of a point foot's contact-frame force
+        i = lay.slot(foot).offset + (_TANGENTIAL_X if lay.slot(foot).is_plane else 0)
         per_foot[foot] = _rms(lam[pushing, i] - lam_d[pushing, i])
     out["foot_tangential_rms_error_n"] = per_foot[feet[0]] if feet else None
     out["foot_tangential_rms_error_n_per_foot"] = per_foot
@@ -151,7 +152,7 @@ def contact_switch_metrics(scenario, logs: dict, *, slope_window_s: float = 0.5,
     and its re-enable: the impact of lowering it onto the ground.
     """
     lay = _layout(scenario)
-    feet = lay.plane_names()
+    feet = lay.foot_names()
     events = sorted([e for e in scenario.timeline
                      if isinstance(e, Contact) and e.effector in feet],
                     key=lambda e: e.time_s)
@@ -177,11 +178,13 @@ def contact_switch_metrics(scenario, logs: dict, *, slope_window_s: float = 0.5,
         j = lay.slot(foot).normal
         rates[foot] = _max_rate_in_windows(t, lam[:, j], windows, slope_window_s)
         rates_d[foot] = _max_rate_in_windows(t, lam_d[:, j], windows, slope_window_s)
-        if f"wrench_{foot}" in logs:
-            # The station's weld reaction at the sole (evaluation only; the sole frame
-            # is the plane contact's frame): the true rate when lambda_read is estimated.
-            rates_true[foot] = _max_rate_in_windows(t, logs[f"wrench_{foot}"][:, 5], windows,
-                                                    slope_window_s)
+        # The station's weld reaction at the sole (evaluation only; the sole frame is
+        # the plane contact's frame; a point foot's rotated to its contact frame with
+        # the true state): the true rate when lambda_read is estimated.
+        true_n = logs[f"wrench_{foot}"][:, 5] if lay.slot(foot).is_plane and \
+            f"wrench_{foot}" in logs else _true_point_normal_force(scenario, logs, foot)
+        if true_n is not None:
+            rates_true[foot] = _max_rate_in_windows(t, true_n, windows, slope_window_s)
     extra = {"max_vertical_force_rate_n_per_s_true": rates_true} if rates_true else {}
     return {
         **extra,

@@ -578,9 +578,15 @@ class WholeBodyModel:
         q[4:7] = rng.normal(size=3)
         return q
 
-    def default_configuration(self, support: str = "left_foot", theta=None) -> np.ndarray:
+    def default_configuration(self, support: str | None = None, theta=None) -> np.ndarray:
         """Default posture (or ``theta``), base placed so that the ``support`` effector
-        frame is at the world origin with identity orientation (docs/algorithm.md#start-up)."""
+        frame is at the world origin with identity orientation (docs/algorithm.md#start-up).
+
+        A point support (a quadruped's foot) has no orientation of its own: the base is
+        level (identity orientation) and the support point at the world origin.
+        ``support`` defaults to the robot's first foot."""
+        if support is None:
+            support = next(e.name for e in self.robot.effectors if e.contact_role == "foot")
         e = self._eid(support)
         theta = self.robot.default_posture if theta is None else \
             self._vec(theta, self.n, "theta")
@@ -592,6 +598,8 @@ class WholeBodyModel:
         R_WE, p_WE = self._R_E[e].copy(), self._p_E[e].copy()
         if previous is not None:
             self.set_configuration(previous)
+        if not self._eff_is_plane[e]:
+            R_WE = np.eye(3)   # a point: only its position; the base stays level
         # Base at identity gives X_WE = X_BE; the base pose X_WB = X_BE^-1 puts E at
         # the world origin with identity orientation: R = R_WE^T, p = -R_WE^T p_WE.
         q[0:4] = se3.rotation_to_quat(R_WE.T)

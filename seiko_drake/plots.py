@@ -123,15 +123,16 @@ def _torque_plot(out, station, scenario, logs, events, plt) -> None:
 
 
 def _feet_tangential_plot(out, scenario, logs, lay: EffectorLayout, events, plt) -> None:
-    """Feet (plane contacts) tangential sagittal forces: the lean of a hand push."""
+    """Feet tangential sagittal forces (f_x of a sole's [torque; force] or of a point
+    foot's contact-frame force): the lean of a hand push."""
     t = logs["time"]
-    feet = [slot for slot in lay if slot.is_plane]
+    feet = [slot for slot in lay if slot.is_foot]
     fig, axes = plt.subplots(len(feet), 1, figsize=(9, 5), sharex=True, squeeze=False)
     for ax, slot in zip(axes[:, 0], feet):
-        j = slot.offset + 3
+        j = slot.offset + (3 if slot.is_plane else 0)
         ax.plot(t, logs["lambda_d"][:, j], label="lambda_d f_x")
         ax.plot(t, logs["lambda_read"][:, j], label="measured f_x", alpha=0.8)
-        ax.set_ylabel(f"{slot.name} f_x, sole frame [N]")
+        ax.set_ylabel(f"{slot.name} f_x, {_frame_name(slot)} [N]")
     _mark_events(axes[:, 0], events)
     for ax in axes[:, 0]:
         ax.legend(loc="best", fontsize=8)

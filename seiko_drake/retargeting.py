@@ -281,25 +281,27 @@ class SeikoRetargetingCore:
         self._ctx.vJ, self._ctx.u_cols = self.vJ, self.u_cols
 
     def _init_effector_constants(self) -> None:
-        """Per-effector limits and weights, by contact kind (plane: feet, point: hands)."""
+        """Per-effector limits and weights: by role (foot or hand; a quadruped's point
+        feet are feet) and by kind for the wrench weights and the free orientation (a
+        point contact's orientation is held only softly, docs/robots.md#schema)."""
         c, lay = self.config, self.layout
-        plane = lay.is_plane
+        foot = lay.is_foot
         self.rate_limit = np.concatenate([
             [c.foot_torque_rate] * 3 + [c.foot_force_rate] * 3 if s.is_plane
-            else [c.hand_force_rate] * 3 for s in lay])
-        self.nominal_f_min = np.where(plane, c.foot_normal_min, c.hand_normal_min)
-        self.f_max = np.where(plane, c.foot_normal_max, c.hand_normal_max)
+            else [c.foot_force_rate if s.is_foot else c.hand_force_rate] * 3 for s in lay])
+        self.nominal_f_min = np.where(foot, c.foot_normal_min, c.hand_normal_min)
+        self.f_max = np.where(foot, c.foot_normal_max, c.hand_normal_max)
         # A removal completes when lambda_n is below one tick of its rate limit.
-        self.removal_threshold = self.dt * np.where(plane, c.foot_force_rate,
+        self.removal_threshold = self.dt * np.where(foot, c.foot_force_rate,
                                                     c.hand_force_rate)
-        self.force_accel = np.where(plane, c.foot_force_accel, c.hand_force_accel)
+        self.force_accel = np.where(foot, c.foot_force_accel, c.hand_force_accel)
         self.base_weights = tuple(np.array(c.plane_wrench_weights if s.is_plane
                                            else c.point_wrench_weights, dtype=float)
                                   for s in lay)
-        self.enabled_scale = np.where(plane, c.foot_enabled_scale, c.hand_enabled_scale)
+        self.enabled_scale = np.where(foot, c.foot_enabled_scale, c.hand_enabled_scale)
         self.pose_weights = np.array([
-            [c.foot_orientation_weight] * 3 + [c.foot_position_weight] * 3 if s.is_plane
-            else [c.hand_orientation_weight] * 3 + [c.hand_position_weight] * 3
+            [c.foot_orientation_weight if s.is_plane else c.hand_orientation_weight] * 3
+            + [c.foot_position_weight if s.is_foot else c.hand_position_weight] * 3
             for s in lay])
 
     def _cone(self, slot, f_min: float = 0.0) -> ContactConeParams:
@@ -334,11 +336,11 @@ class SeikoRetargetingCore:
                       support: str | None = None) -> RetargetingState:
         """Static-ID start: base placed at the support sole, wrenches distributed.
 
-        ``contacts`` defaults to the plane contacts (the soles), ``support`` (where the
-        Retargeting's world origin is) to the first of them."""
+        ``contacts`` defaults to the feet, ``support`` (where the Retargeting's world
+        origin is) to the first foot (EffectorLayout.support_name)."""
         m, c, lay = self.model, self.config, self.layout
-        contacts = lay.plane_names() if contacts is None else tuple(contacts)
-        support = lay.plane_names()[0] if support is None else support
+        contacts = lay.foot_names() if contacts is None else tuple(contacts)
+        support = lay.support_name() if support is None else support
         ids = [lay.index(e) for e in contacts]
         q = m.default_configuration(support, theta)
         cone = {e: self._cone(lay.slot(k), self.nominal_f_min[k]) for e, k in zip(contacts, ids)}

@@ -20,6 +20,8 @@ from seiko_drake.errors import ConfigError
 
 #: Where an effector's measured wrench comes from (docs/robots.md#wrench-source).
 WRENCH_SOURCES = ("ft", "joint_torques")
+#: An effector's contact role (docs/robots.md#schema).
+ROLES = ("foot", "hand")
 _LIMIT_FIELDS = ("lower", "upper", "velocity", "effort")
 
 
@@ -44,10 +46,19 @@ class EffectorSpec:
     sensor_joint: str
     contact_rpy: tuple[float, float, float] | None = None
     wrench_source: str | None = None   # "ft" | "joint_torques"; None: the robot's default
+    role: str | None = None            # "foot" | "hand"; None: plane -> foot, point -> hand
 
     @property
     def wrench_size(self) -> int:
         return 6 if self.type == "plane" else 3
+
+    @property
+    def contact_role(self) -> str:
+        """``foot`` (a support: the Retargeting's foot limits and weights) or ``hand``;
+        by default a plane contact is a foot and a point contact a hand."""
+        if self.role is not None:
+            return self.role
+        return "foot" if self.type == "plane" else "hand"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -62,12 +73,12 @@ class AddedLinkSpec:
 
 @dataclasses.dataclass(frozen=True)
 class ContactSpec:
-    sole_size: tuple[float, float, float]
     hydroelastic_modulus: float
     hunt_crossley_dissipation: float
     hand_hydroelastic_modulus: float
     margin: float
     friction: float
+    sole_size: tuple[float, float, float] = (0.0, 0.0, 0.0)   # required with a plane contact
 
 
 @dataclasses.dataclass(frozen=True)
@@ -162,6 +173,21 @@ class RobotDescription:
     @property
     def effector_names(self) -> list[str]:
         return [e.name for e in self.effectors]
+
+    def ball_radius(self, frame: str) -> float:
+        """The radius of the ball at ``frame``: its added link's ``ball_radius``, or the
+        ball of an added link welded at its origin (two effectors on one ball); 0: none."""
+        for a in self.added_links:
+            if a.name == frame and a.ball_radius > 0:
+                return a.ball_radius
+        for a in self.added_links:
+            if a.parent == frame and not any(a.xyz):
+                return self.ball_radius(a.name)
+        return 0.0
+
+    def has_own_ball(self, frame: str) -> bool:
+        """Whether ``frame``'s added link carries the ball geometry itself."""
+        return any(a.name == frame and a.ball_radius > 0 for a in self.added_links)
 
 
 def _require(d: dict, key: str, where: str):
@@ -267,6 +293,9 @@ def _effector_specs(raw: dict, where: str) -> tuple[EffectorSpec, ...]:
                               "expected 'plane' or 'point'")
         if spec.type == "point" and (spec.contact_rpy is None or len(spec.contact_rpy) != 3):
             raise ConfigError(f"{where}: effectors.{name}: a point contact needs contact_rpy")
+        if spec.role is not None and spec.role not in ROLES:
+            raise ConfigError(f"{where}: effectors.{name}.role = {spec.role!r}; "
+                              f"expected one of {ROLES}")
         if spec.wrench_source is not None and spec.wrench_source not in WRENCH_SOURCES:
             raise ConfigError(f"{where}: effectors.{name}.wrench_source = "
                               f"{spec.wrench_source!r}; expected one of {WRENCH_SOURCES}")
@@ -316,6 +345,12 @@ def load_robot_description(path: str | Path | None = None) -> RobotDescription:
     added = tuple(_build(AddedLinkSpec, a, f"{where}: added_links[{i}]")
                   for i, a in enumerate(raw.get("added_links", [])))
     contact = _build(ContactSpec, _require(raw, "contact", where), f"{where}: contact")
+    if any(e.type == "plane" for e in effectors) and (
+            len(contact.sole_size) != 3 or min(contact.sole_size) <= 0):
+        raise ConfigError(f"{where}: contact.sole_size must be 3 positive sizes (m) with "
+                          f"a plane effector, got {contact.sole_size!r}")
+    if not any(e.contact_role == "foot" for e in effectors):
+        raise ConfigError(f"{where}: effectors: no foot (a plane effector, or role: foot)")
     wrench_source = str(raw.get("wrench_source", "ft"))
     if wrench_source not in WRENCH_SOURCES:
         raise ConfigError(f"{where}: wrench_source = {wrench_source!r}; expected one of "
@@ -349,4 +384,4 @@ _STUB = RobotDescription(
     name="", urdf_package="", urdf_path="", base_body="", imu_body="", torso_body="",
     servo_damping_s=0.0, position_margin_rad=0.0, joints=(), locked_joints={},
     removed_links=(), effectors=(), added_links=(),
-    contact=ContactSpec((0.0, 0.0, 0.0), 0.0, 0.0, 0.0, 0.0, 0.0))
+    contact=ContactSpec(0.0, 0.0, 0.0, 0.0, 0.0))

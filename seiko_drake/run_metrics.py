@@ -54,11 +54,28 @@ def run_metrics(built: BuiltScenario, root, logs: dict, outcome: LoopOutcome) ->
     return metrics
 
 
+def _feet_vertical_force(station: RobotStation, logs: dict) -> np.ndarray:
+    """The sum of the soles' normal forces (F/T z, the last of [torque; force]); with
+    point feet only, of the feet's vertical forces: their weld reactions (effector
+    frame) rotated to the world with the true plant state (evaluation only)."""
+    lay = EffectorLayout.from_robot(station.robot)
+    if lay.plane_names():
+        return sum(logs[f"wrench_{e}"][:, 5] for e in lay.plane_names())
+    plant = station.plant
+    ctx = plant.CreateDefaultContext()
+    frames = [plant.GetFrameByName(station.robot.effector(e).frame) for e in lay.foot_names()]
+    x, nq = logs["plant_state"], plant.num_positions()
+    fz = np.zeros(len(x))
+    for i in range(len(x)):
+        plant.SetPositions(ctx, x[i, :nq])
+        fz[i] = sum(f.CalcPoseInWorld(ctx).rotation().matrix()[2] @ logs[f"wrench_{e}"][i, 3:]
+                    for f, e in zip(frames, lay.foot_names()))
+    return fz
+
+
 def standing_metrics(station: RobotStation, logs: dict) -> dict:
     t = logs["time"]
-    # The sum of the soles' measured normal forces (F/T z, the last of [torque; force]).
-    soles = EffectorLayout.from_robot(station.robot).plane_names()
-    fz = sum(logs[f"wrench_{e}"][:, 5] for e in soles)
+    fz = _feet_vertical_force(station, logs)
     ctx = station.plant.CreateDefaultContext()
     weight = station.plant.CalcTotalMass(ctx) * 9.81
     late = t >= 0.5 * t[-1] if len(t) else np.zeros(0, bool)

@@ -23,7 +23,7 @@ from pydrake.geometry import (
     ProximityProperties, Role, Sphere,
 )
 from pydrake.common.eigen_geometry import Quaternion
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import (
     AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig,
 )
@@ -31,6 +31,7 @@ from pydrake.multibody.tree import PdControllerGains, SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
 
 from seiko_drake.errors import ConfigError
+from seiko_drake.layout import EffectorLayout
 from seiko_drake.faults import (
     SENSOR_FAULTS, SERVO_FAULTS, Fault, SensorFaults, ServoFaults, validate_faults,
 )
@@ -264,8 +265,10 @@ class RobotStation:
                 shape = Box(*sole)
                 props = _compliant(c.hydroelastic_modulus, c.hunt_crossley_dissipation,
                                    c.margin, mu, resolution_hint=sole[2])
+            elif not robot.has_own_ball(eff.frame):
+                continue      # its ball is another effector's (one ball, two frames)
             else:
-                radius = next(a.ball_radius for a in robot.added_links if a.name == eff.frame)
+                radius = robot.ball_radius(eff.frame)
                 X_SG = RigidTransform()
                 shape = Sphere(radius)
                 props = _compliant(c.hand_hydroelastic_modulus, c.hunt_crossley_dissipation,
@@ -307,37 +310,61 @@ class RobotStation:
             self.hand_load_bodies.append((load, body))
 
     def _set_default_pose(self):
-        """Default posture, soles flat on the ground, their midpoint at the world origin."""
+        """Default posture, feet on the ground, their midpoint at the world origin: the
+        plane contacts (soles) flat, or, with point feet only, the base level and the
+        balls' lowest points on the ground (they must be level at the default posture)."""
         plant, robot = self.plant, self.robot
         for name, angle in zip(robot.joint_names, robot.default_posture):
             plant.GetJointByName(name, self.instance).set_default_angle(angle)
         ctx = plant.CreateDefaultContext()
         base = plant.GetBodyByName(robot.base_body, self.instance)
         plant.SetFreeBodyPose(ctx, base, RigidTransform())
-        # The plane contacts (soles) in the base frame: the first one sets the orientation.
-        X_BS = [plant.GetBodyByName(e.frame).EvalPoseInWorld(ctx)
-                for e in robot.effectors if e.type == "plane"]
-        R_WB = X_BS[0].rotation().inverse()
+        feet = self._feet()
+        # The feet in the base frame: the first sole sets the orientation (else level).
+        X_BS = [plant.GetBodyByName(e.frame).EvalPoseInWorld(ctx) for e in feet]
+        R_WB = X_BS[0].rotation().inverse() if feet[0].type == "plane" \
+            else RotationMatrix()
+        lowest = [[0.0, 0.0, 0.0 if e.type == "plane" else -robot.ball_radius(e.frame)]
+                  for e in feet]
         p_mid_B = sum(X.translation() for X in X_BS) / len(X_BS)
         X_WB = RigidTransform(R_WB, -R_WB.multiply(p_mid_B))
-        h = self._start_height([X_WB.multiply(X) for X in X_BS])
+        X_WS = [X_WB.multiply(X) for X in X_BS]
+        if feet[0].type == "point":
+            X_WS = [RigidTransform(X.translation() + low) for X, low in zip(X_WS, lowest)]
+            z = [X.translation()[2] for X in X_WS]
+            if max(z) - min(z) > _START_TOLERANCE_M:
+                raise ConfigError(
+                    f"{robot.name}: the point feet are not level at the default posture "
+                    f"(their lowest points {min(z):.4f} to {max(z):.4f} m with the base "
+                    "level); adjust the joints' default angles in the robot file")
+        h = self._start_height([e.name for e in feet], X_WS) - X_WS[0].translation()[2]
         X_WB = RigidTransform(R_WB, X_WB.translation() + [0.0, 0.0, h])
         plant.SetDefaultFloatingBaseBodyPose(base, X_WB)
         self.X_WB_default = X_WB
 
-    def _start_height(self, X_WS: list) -> float:
-        """The height the soles start at (0 on the ground; with ``start_on_props`` the
-        flat surface under them). ConfigError for a sole inside a prop, or (settling) a
-        sole over a slope or an edge, or soles over surfaces of different heights."""
-        soles = [e.name for e in self.robot.effectors if e.type == "plane"]
+    def _feet(self) -> list:
+        """The support effectors the robot starts on: its plane contacts if it has any
+        (their order), else its point feet (role foot)."""
+        planes = [e for e in self.robot.effectors if e.type == "plane"]
+        return planes or [e for e in self.robot.effectors if e.contact_role == "foot"]
+
+    def _start_height(self, names: list, X_WS: list) -> float:
+        """The height the feet start at (0 on the ground; with ``start_on_props`` the
+        flat surface under them). ConfigError for a foot inside a prop, or (settling) a
+        sole over a slope or an edge, or feet over surfaces of different heights. A
+        sole is checked at its four corners, a point foot at its lowest point."""
         hx, hy = np.asarray(self.robot.contact.sole_size[:2], dtype=float) / 2
         heights = []
-        for name, X in zip(soles, X_WS):
+        for name, X in zip(names, X_WS):
+            plane = self.robot.effector(name).type == "plane"
+            kind = "sole" if plane else "foot"
+            corners = [(cx, cy) for cx in (-hx, hx) for cy in (-hy, hy)] if plane \
+                else [(0.0, 0.0)]
             under = [surface_under(self.config.props, *X.multiply([cx, cy, 0.0])[:2])
-                     for cx in (-hx, hx) for cy in (-hy, hy)]
+                     for cx, cy in corners]
             top, what = max(under)
             low = min(z for z, _ in under)
-            where = f"the {name} sole at the start (x {X.translation()[0]:.3f}, " \
+            where = f"the {name} {kind} at the start (x {X.translation()[0]:.3f}, " \
                     f"y {X.translation()[1]:.3f} m)"
             if not self.config.start_on_props and top > _START_TOLERANCE_M:
                 raise ConfigError(
@@ -362,7 +389,7 @@ class RobotStation:
         """X_WM (4x4): the pose in the scene world W (the props' frame) of the world M of
         a WholeBodyModel of the robot, whose origin is its first plane contact's frame at
         the start (WholeBodyModel.default_configuration)."""
-        support = [e.name for e in self.robot.effectors if e.type == "plane"][0]
+        support = EffectorLayout.from_robot(self.robot).support_name()
         q = model.default_configuration(support)
         X_MB = RigidTransform(Quaternion(q[0:4] / np.linalg.norm(q[0:4])), q[4:7])
         return self.X_WB_default.multiply(X_MB.inverse()).GetAsMatrix4()

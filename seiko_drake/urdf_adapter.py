@@ -204,16 +204,39 @@ def _mesh_path(fn: str, urdf_dir: Path, share: Path | None, prefix: str | None) 
     return urdf_dir / fn
 
 
+def _primitive_collision(link: ET.Element) -> ET.Element | None:
+    """The link's first collision of a primitive shape (box, cylinder, sphere), if any."""
+    for c in link.findall("collision"):
+        geo = c.find("geometry")
+        if geo is not None and any(geo.find(t) is not None
+                                   for t in ("box", "cylinder", "sphere")):
+            return c
+    return None
+
+
 def _adapt_visuals(links: dict, urdf_dir: Path, share: Path | None, prefix: str | None,
                    with_visuals: bool) -> None:
-    """Drops the collisions (ours are in code); STL visuals -> cached OBJ for Meshcat, or none."""
+    """Drops the collisions (ours are in code); STL visuals -> cached OBJ for Meshcat, or
+    none. A visual mesh Drake cannot read (e.g. COLLADA ``.dae``) becomes the link's
+    primitive collision shape (a box, cylinder or sphere), or is dropped."""
     for link in links.values():
+        primitive = _primitive_collision(link)
         for c in link.findall("collision"):
             link.remove(c)
         for vis in link.findall("visual"):
             mesh = vis.find("geometry/mesh")
             if not with_visuals:
                 link.remove(vis)
+            elif mesh is not None and Path(_attr(mesh, None, "filename")).suffix.lower() \
+                    not in (".stl", ".obj"):
+                link.remove(vis)
+                if primitive is not None:
+                    primitive.tag = "visual"
+                    link.append(primitive)
+                    primitive = None
+            elif mesh is not None and _attr(mesh, None, "filename").lower().endswith(".obj"):
+                fn = _attr(mesh, None, "filename")
+                mesh.set("filename", _mesh_path(fn, urdf_dir, share, prefix).as_uri())
             elif mesh is not None:
                 fn = _attr(mesh, None, "filename")
                 scale = _floats(mesh.get("scale") or "1 1 1")

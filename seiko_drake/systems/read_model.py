@@ -69,10 +69,12 @@ class ReadModel(LeafSystem):
         # model's poses-only path (WholeBodyModel.effector_poses_at), no full
         # forward-kinematics pass.
         self.layout = lay = EffectorLayout.from_robot(m.robot)
-        if not lay.is_plane.any():
-            raise ConfigError("ReadModel: the robot needs a plane contact (a sole) to "
-                              "place the read model")
         self._plane_ids = np.flatnonzero(lay.is_plane)
+        self._is_plane = list(lay.is_plane)
+        self._foot_ids = np.flatnonzero(lay.is_foot)
+        if not len(self._foot_ids):
+            raise ConfigError("ReadModel: the robot needs a foot (a plane contact or a "
+                              "point of role foot) to place the read model")
         self._q_port = self.DeclareVectorInputPort("joint_position", m.n)
         self._qd_port = self.DeclareVectorInputPort("q_d", m.nq)
         self._cs_port = self.DeclareVectorInputPort("contact_state", 3 * lay.count)
@@ -89,7 +91,6 @@ class ReadModel(LeafSystem):
         if any(estimated):
             self._estimator = JointTorqueWrenchEstimator(m, lay, estimated)
             inputs.append(self._tau_port)
-        self._is_plane = list(lay.is_plane)
         self._R_WC = [None if slot.is_plane else m.contact_frame_rotation(slot.name)
                       for slot in lay]
         # All outputs from one cached evaluation per tick (one poses-only kinematics
@@ -156,35 +157,50 @@ class ReadModel(LeafSystem):
         return self._out_W[self.layout.index(effector)]
 
     def support(self, enabled) -> str:
-        """The support sole: the first enabled plane contact (the first plane contact
-        when none is enabled)."""
-        on = [k for k in self._plane_ids if enabled[k]]
-        return self.layout.names[on[0] if on else self._plane_ids[0]]
+        """The support: the first enabled plane contact, else the first enabled foot
+        (the first foot when none is enabled)."""
+        on = [k for k in self._plane_ids if enabled[k]] or \
+            [k for k in self._foot_ids if enabled[k]]
+        return self.layout.names[on[0] if on else self._foot_ids[0]]
 
-    def read_configuration(self, theta, q_d, enabled) -> np.ndarray:
-        """q_read: measured joints, base placed so the support sole is where it is in q_d."""
-        m, support = self._model, self.layout.index(self.support(enabled))
+    def _correction(self, theta, q_d, enabled):
+        """The rigid correction of the whole body from q_d's base with the measured
+        joints (read) to the read configuration: (R_c, a_goal, a_read, R_read) with
+        x = a_goal + R_c (x_read - a_read). A plane support: its sole frame as in q_d.
+        Point feet only: the best-fit rigid motion (Kabsch) of the enabled feet onto
+        their q_d positions (3 or more; fewer: translation of the support only)."""
+        m = self._model
+        k = self.layout.index(self.support(enabled))
         R_goal, p_goal = m.effector_poses_at(q_d)
-        R_WS, p_WS = R_goal[support], p_goal[support]
         q = np.array(q_d, dtype=float)
         q[m.q_index] = theta
         R_read, p_read = m.effector_poses_at(q)      # with q_d's base
-        R_WSt, p_WSt = R_read[support], p_read[support]
-        R_c = R_WS @ R_WSt.T                          # rigid correction of the whole body
+        if self._is_plane[k]:
+            return R_goal[k] @ R_read[k].T, p_goal[k], p_read[k], R_read
+        feet = [j for j in self._foot_ids if enabled[j]] or [k]
+        if len(feet) < 3:
+            return np.eye(3), p_goal[k], p_read[k], R_read
+        a_goal, a_read = p_goal[feet].mean(axis=0), p_read[feet].mean(axis=0)
+        H = (p_read[feet] - a_read).T @ (p_goal[feet] - a_goal)
+        U, _, Vt = np.linalg.svd(H)
+        D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
+        return Vt.T @ D @ U.T, a_goal, a_read, R_read
+
+    def read_configuration(self, theta, q_d, enabled) -> np.ndarray:
+        """q_read: measured joints, base placed so the support is where it is in q_d."""
+        m = self._model
+        R_c, a_goal, a_read, _ = self._correction(theta, q_d, enabled)
+        q = np.array(q_d, dtype=float)
+        q[m.q_index] = theta
         R_WB = R_c @ se3.quat_to_rotation(q_d[0:4])
         q[0:4] = se3.rotation_to_quat(R_WB)
-        q[4:7] = p_WS + R_c @ (q_d[4:7] - p_WSt)
+        q[4:7] = a_goal + R_c @ (q_d[4:7] - a_read)
         return q
 
     def _read_rotations(self, theta, q_d, enabled) -> np.ndarray:
         """R_WE of the effectors in the read model from two poses-only evaluations (of
-        q_d for the support sole, of the measured joints on q_d's base)."""
-        m, support = self._model, self.layout.index(self.support(enabled))
-        R_goal, _ = m.effector_poses_at(q_d)
-        q = np.array(q_d, dtype=float)
-        q[m.q_index] = theta
-        R_read, _ = m.effector_poses_at(q)
-        R_c = R_goal[support] @ R_read[support].T
+        q_d for the support, of the measured joints on q_d's base)."""
+        R_c, _, _, R_read = self._correction(theta, q_d, enabled)
         return R_c @ R_read
 
     def _estimated_wrenches(self, ctx, theta, q_d, enabled, R) -> np.ndarray:
