@@ -47,7 +47,7 @@ def add_seiko_pipeline(builder, station_system, *, robot=None,
                        lookahead_s: float = LOOKAHEAD_S) -> SeikoPipeline:
     """Adds and connects the SEIKO systems; ``station_system`` is the RobotStation diagram
     added to ``builder``. Command inputs of the Retargeting are left for the caller;
-    ``initial_contacts`` defaults to the robot's plane contacts (its soles);
+    ``initial_contacts`` defaults to the robot's feet (EffectorLayout.foot_names);
     ``period_s`` and ``lookahead_s`` are handed to every system (seiko_drake.timing)."""
     rt = builder.AddSystem(SeikoRetargeting(model=WholeBodyModel(robot), config=retargeting,
                                             initial_contacts=initial_contacts, dt=period_s,

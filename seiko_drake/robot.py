@@ -185,6 +185,14 @@ class RobotDescription:
                 return self.ball_radius(a.name)
         return 0.0
 
+    def point_root(self, frame: str) -> str:
+        """The frame ``frame`` coincides with at every configuration: up its chain of
+        added links welded at zero offset (two effectors on one ball share it)."""
+        by_name = {a.name: a for a in self.added_links}
+        while frame in by_name and not any(by_name[frame].xyz):
+            frame = by_name[frame].parent
+        return frame
+
     def has_own_ball(self, frame: str) -> bool:
         """Whether ``frame``'s added link carries the ball geometry itself."""
         return any(a.name == frame and a.ball_radius > 0 for a in self.added_links)

@@ -382,7 +382,8 @@ class SeikoViews(LeafSystem):
         self._ctx = plant.CreateDefaultContext()
         self._frames = [plant.GetFrameByName(station.robot.effector(s.name).frame)
                         for s in lay]
-        self._radius = {a.name: a.ball_radius for a in station.robot.added_links}
+        self._radius = {e.frame: station.robot.ball_radius(e.frame)
+                        for e in station.robot.effectors}
         self._sole = np.asarray(station.robot.contact.sole_size, dtype=float)
         self._late_loads = [(load.time_s, body, load.mass_kg)
                             for load, body in station.hand_load_bodies if load.time_s > 0]
@@ -430,7 +431,7 @@ class SeikoViews(LeafSystem):
                           for s in self.layout] if self._pipeline else [])
         m.SetObject(f"{ROOT}/com/disc", Cylinder(0.03, 0.004), _COM_RGBA)
         m.SetObject(f"{ROOT}/com/line/bar", Cylinder(0.004, 1.0), _COM_RGBA)
-        n_edges = 4 * len(self.layout.plane_names())
+        n_edges = 4 * len(self.layout.foot_names())   # a sole's 4 corners, a point's 1
         self._edges = [_Bar(p, f"{ROOT}/support/edge{i}", _SUPPORT_RGBA, 0.012, 0.004)
                        for i in range(n_edges)]
         self._loads_done = 0
@@ -470,13 +471,15 @@ class SeikoViews(LeafSystem):
                 start, f = self._force(slot, poses[k], lambda_d[slot.wrench])
                 self._desired[k].draw(start, mpn * f, min_len)
         if self._pipeline:
-            feet = [k for k, s in enumerate(lay) if s.is_plane and enabled[k]]
-        else:
-            feet = [k for k, s in enumerate(lay) if s.is_plane
-                    and read[k][5] > self._params.support_min_force_n]
-        self._draw_support([poses[k] for k in feet])
+            feet = [k for k, s in enumerate(lay) if s.is_foot and enabled[k]]
+        else:   # raw F/T in the effector frame: the sole's z, a point's world z
+            feet = [k for k, s in enumerate(lay) if s.is_foot and (
+                read[k][5] if s.is_plane else poses[k].rotation().multiply(read[k][3:])[2])
+                > self._params.support_min_force_n]
+        vertices = self._support_vertices([(lay.slot(k), poses[k]) for k in feet])
+        self._draw_support(vertices)
         self._draw_com(plant.CalcCenterOfMassPositionInWorld(ctx),
-                       min((poses[k].translation()[2] for k in feet), default=0.0))
+                       min((v[2] for v in vertices), default=0.0))
         self._clock.draw(t)
 
     def _force(self, slot, X_WE: RigidTransform, wrench) -> tuple[np.ndarray, np.ndarray]:
@@ -494,16 +497,27 @@ class SeikoViews(LeafSystem):
         else:               # raw F/T: [torque; force] in the effector frame
             f_W = X_WE.rotation().multiply(wrench[3:])
         n = np.linalg.norm(f_W)
-        r = self._radius.get(self._station.robot.effector(slot.name).frame, 0.0)
+        r = self._radius[self._station.robot.effector(slot.name).frame]
         start = X_WE.translation() - (r * f_W / n if n > 1e-9 else 0.0)
         return start, f_W
 
-    def _draw_support(self, soles: list) -> None:
+    def _support_vertices(self, feet: list) -> list:
+        """The support polygon's candidate vertices (world): the corners of each sole,
+        the lowest point of each point foot's ball."""
         sx, sy = self._sole[:2] / 2
-        corners = [X.multiply([cx, cy, 0.0])[:2] for X in soles
-                   for cx in (-sx, sx) for cy in (-sy, sy)]
+        out = []
+        for slot, X in feet:
+            if slot.is_plane:
+                out += [X.multiply([cx, cy, 0.0]) for cx in (-sx, sx) for cy in (-sy, sy)]
+            else:
+                r = self._radius[self._station.robot.effector(slot.name).frame]
+                out.append(X.translation() - [0.0, 0.0, r])
+        return out
+
+    def _draw_support(self, vertices: list) -> None:
+        corners = [v[:2] for v in vertices]
         hull = convex_hull_2d(corners) if corners else np.zeros((0, 2))
-        z = min((X.translation()[2] for X in soles), default=0.0) + 0.003
+        z = min((v[2] for v in vertices), default=0.0) + 0.003
         for i, edge in enumerate(self._edges):
             if len(hull) >= 2 and i < len(hull):
                 a, b = hull[i], hull[(i + 1) % len(hull)]

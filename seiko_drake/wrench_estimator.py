@@ -19,8 +19,11 @@ contact frame C).
 Free plane contacts (a lifted or touching sole) are estimated too: a sole's six leg
 joints determine its wrench, so a free foot reads ~0 in the air and its touchdown force
 on the ground (for its admittance, and no jump when it enters or leaves the contact
-set; docs/decisions.md#free-feet-estimated). Free point contacts read zero: a free
-hand's arm torques would turn an unmodelled hand load into a contact force.
+set; docs/decisions.md#free-feet-estimated). So are free point feet (role foot, a
+quadruped's: three leg joints for three force components), unless an enabled effector
+shares their point (the front-left foot of models/go1.yaml and its wall contact: one
+ball, two contact frames; its force is the enabled one's). Free hands read zero: a
+free hand's arm torques would turn an unmodelled hand load into a contact force.
 """
 from __future__ import annotations
 
@@ -52,11 +55,15 @@ class JointTorqueWrenchEstimator:
         if self.estimated.shape != (layout.count,):
             raise ValueError("estimated: one flag per effector of the layout")
         self._S = model.S
+        roots = [model.robot.point_root(model.robot.effector(e).frame) for e in layout.names]
+        #: shared[i, j]: effectors i != j act at one point (one ball, two contact frames).
+        self._shared = np.array([[i != j and a == b for j, b in enumerate(roots)]
+                                 for i, a in enumerate(roots)], dtype=bool)
 
     def estimate(self, q: np.ndarray, tau: np.ndarray, enabled, known=None) -> np.ndarray:
         """The stacked wrench (layout.wrench_size): the estimated effectors' rows solved
-        (enabled contacts and free plane contacts), the others' rows copied from
-        ``known`` (zero if None); free estimated point contacts read zero.
+        (enabled contacts and free feet), the others' rows copied from ``known`` (zero
+        if None); free estimated hands read zero.
 
         q: the read configuration (nq); tau: measured joint torques (n); enabled: per
         effector; known: stacked wrench of the measured (F/T) effectors.
@@ -70,7 +77,8 @@ class JointTorqueWrenchEstimator:
         given = lay.axes(enabled & ~self.estimated)
         if given.any():
             rhs = rhs - J[given].T @ out[given]
-        unknown = lay.axes((enabled | lay.is_plane) & self.estimated)
+        free_feet = lay.is_foot & ~enabled & ~(self._shared & enabled[None, :]).any(axis=1)
+        unknown = lay.axes((enabled | free_feet) & self.estimated)
         out[lay.axes(self.estimated)] = 0.0
         if unknown.any():
             w = self._row_w

@@ -8,9 +8,9 @@ angles, its floating base placed so that the support sole (left if enabled, else
 coincides with that sole in the goal model q_d.
 
 An effector whose ``wrench_source`` (robot file) is ``joint_torques`` has no F/T input:
-its wrench (an enabled contact's, or a free sole's) is estimated from the measured joint
+its wrench (an enabled contact's, or a free foot's) is estimated from the measured joint
 torques and the model posed at that read configuration
-(:class:`seiko_drake.wrench_estimator.JointTorqueWrenchEstimator`); a free point contact
+(:class:`seiko_drake.wrench_estimator.JointTorqueWrenchEstimator`); a free hand
 reads zero.
 """
 from __future__ import annotations
