@@ -125,6 +125,44 @@ def test_dae_visuals_become_the_urdf_primitives(go1):
     assert text.count("<visual") > 20
 
 
+def test_views_draw_the_four_feet_and_their_support_polygon():
+    """Posture hold 0.3 s, raw F/T views: an arrow up from each ball's lowest point, the
+    support polygon through the four balls, the CoM projection inside it."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+    from seiko_drake.station import RobotStation, StationConfig
+    from seiko_drake.views import SeikoViews, convex_hull_2d
+    from test_views import FakeMeshcat
+    station = RobotStation(StationConfig(robot_file="go1"))
+    builder = DiagramBuilder()
+    st = builder.AddSystem(station.diagram)
+    hold = builder.AddSystem(ConstantVectorSource(station.default_desired_state()))
+    builder.Connect(hold.get_output_port(), st.GetInputPort("desired_state"))
+    m = FakeMeshcat()
+    views = builder.AddSystem(SeikoViews(station, m, period=1 / 32, pipeline=False))
+    builder.Connect(st.GetOutputPort("plant_state"), views.GetInputPort("plant_state"))
+    for s in views.layout:
+        builder.Connect(st.GetOutputPort(f"wrench_{s.name}"),
+                        views.GetInputPort(f"wrench_{s.name}"))
+    sim = Simulator(builder.Build())
+    sim.Initialize()
+    sim.AdvanceTo(0.3)
+    for foot in FEET:
+        X = m.world_pose(f"/seiko/forces/measured/{foot}")
+        # up within 18 deg (measured 10 deg: the held legs' deflection loads friction)
+        assert X.rotation().col(2)[2] > 0.95 and abs(X.translation()[2]) < 0.003
+    shown = [p.rsplit("/", 1)[0] for p in m.objects if p.startswith("/seiko/support/")
+             and m.visible(p.rsplit("/", 1)[0])]
+    assert len(set(shown)) == 4                     # the quadrilateral of the four balls
+    mid = np.array([m.world_pose(p).translation()[:2] for p in set(shown)])
+    assert np.allclose(np.sort(np.abs(mid), axis=0).max(axis=0), [0.188, 0.127], atol=0.003)
+    com = m.world_pose("/seiko/com").translation()
+    hull = convex_hull_2d(mid)
+    for a, b in zip(hull, np.roll(hull, -1, axis=0)):
+        assert (b[0] - a[0]) * (com[1] - a[1]) - (b[1] - a[1]) * (com[0] - a[0]) > 0
+
+
 # -- closed loop (slow) ----------------------------------------------------------------------
 def _cli(*args, cwd):
     return subprocess.run([sys.executable, "-m", "seiko_drake.cli", *args], cwd=cwd,
@@ -221,3 +259,13 @@ def test_go1_leg_push(tmp_path_factory, payload):
     assert cl["push_force_rms_error_n"] <= 3.0
     assert cl["push_force_rms_error_true_n"] <= 3.0
     assert ol["push_force_rms_error_true_n"] >= 2.0 * cl["push_force_rms_error_true_n"]
+
+
+@pytest.mark.slow
+def test_go1_stands(tmp_path_factory):
+    """3 s on four point feet under SEIKO: no fall, the feet carry the weight (measured
+    128.52 N of 128.52 N)."""
+    m, _ = _run("stand", tmp_path_factory)
+    assert m["fell"] is False
+    assert m["sole_normal_force_sum_n_mean_2nd_half"] == pytest.approx(
+        m["robot_weight_n"], rel=0.01)
