@@ -249,7 +249,8 @@ def test_go1_lift_leg_with_an_unmodelled_payload(tmp_path_factory):
 @pytest.mark.parametrize("payload", [False, True], ids=["model", "payload"])
 def test_go1_leg_push(tmp_path_factory, payload):
     """10 N plateau of the front-left foot on the wall: with the Controller <= 3 N RMS
-    (estimate and true force), without it at least twice worse."""
+    (estimate and true force), without it at least twice worse (measured, true force:
+    0.66 / 9.94 N; with the payload 1.89 / 4.80 N)."""
     cl, _ = _run("leg_push", tmp_path_factory, payload=payload)
     ol, _ = _run("leg_push", tmp_path_factory, no_controller=True, payload=payload)
     assert cl["fell"] is False and ol["fell"] is False

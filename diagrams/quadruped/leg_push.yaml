@@ -7,7 +7,7 @@
 # (tests/test_quadruped_scenarios.py). Open-loop counterpart: --no-controller.
 name: quadruped_leg_push
 description: Go1's front-left foot pushes a wall in front up to 10 N, on three legs.
-duration_s: 13.0
+duration_s: 12.0
 station:
   robot_file: go1
   props:
@@ -35,4 +35,4 @@ timeline:
   - !Velocity {effector: front_left_wall, start_s: 5.0, end_s: 6.0, twist: [0, 0, 0, 0.033, 0, 0]}
   - !Contact {effector: front_left_wall, time_s: 6.5, enable: true}
   - !PushTo {effector: front_left_wall, start_s: 7.0, end_s: 11.5, target_n: 10.0}
-  - !PushTo {effector: front_left_wall, start_s: 11.5, end_s: 13.0, target_n: 2.0}
+  - !PushTo {effector: front_left_wall, start_s: 11.5, end_s: 12.0, target_n: 2.0}
