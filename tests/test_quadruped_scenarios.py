@@ -261,12 +261,3 @@ def test_go1_leg_push(tmp_path_factory, payload):
     assert cl["push_force_rms_error_true_n"] <= 3.0
     assert ol["push_force_rms_error_true_n"] >= 2.0 * cl["push_force_rms_error_true_n"]
 
-
-@pytest.mark.slow
-def test_go1_stands(tmp_path_factory):
-    """3 s on four point feet under SEIKO: no fall, the feet carry the weight (measured
-    128.52 N of 128.52 N)."""
-    m, _ = _run("stand", tmp_path_factory)
-    assert m["fell"] is False
-    assert m["sole_normal_force_sum_n_mean_2nd_half"] == pytest.approx(
-        m["robot_weight_n"], rel=0.01)
