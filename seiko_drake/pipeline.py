@@ -54,7 +54,7 @@ def add_seiko_pipeline(builder, station_system, *, robot=None,
                        initial_theta=None, support_rotation=None) -> SeikoPipeline:
     """Adds and connects the SEIKO systems; ``station_system`` is the RobotStation diagram
     added to ``builder``. Command inputs of the Retargeting are left for the caller;
-    ``initial_contacts`` defaults to the robot's plane contacts (its soles);
+    ``initial_contacts`` defaults to the robot's feet (EffectorLayout.foot_names);
     ``period_s`` and ``lookahead_s`` are handed to every system (seiko_drake.timing);
     ``surfaces`` (seiko_drake.surfaces.ContactSurfaces): where the point contacts' frames
     come from at enabling, handed from the Retargeting to the Controller and the ReadModel
