@@ -108,6 +108,7 @@ class FaultTrial:
         s = load_scenario(self.spec.scenario)
         fault = make_fault(self.fault, self.spec, self.onset_s, self.fault_duration_s)
         s = replace_fields(s, [*SENSOR_NOISE, ("station.faults", [fault]),
+                               ("pipeline.health.enabled", True),
                                ("station.sensors.seed", int(self.seed))])
         s.validate()
         return s

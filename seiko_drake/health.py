@@ -68,7 +68,9 @@ ACTIONS = ("drop_ft", "readmit_ft", "stop_command", "refuse_contact", "end_push"
 @dataclasses.dataclass
 class HealthConfig:
     """Thresholds of the health monitor (``pipeline.health`` in a scenario)."""
-    enabled: bool = True
+    # Opt-in (docs/decisions.md#health-monitor-opt-in): on by default it changed runs
+    # whose effectors read no free-effector wrench (G1, Go1) and the far reach.
+    enabled: bool = False
     frozen_s: float = 0.1            # bit-identical readings this long: frozen
     readmit_s: float = 0.2           # a dropped F/T plausible this long comes back
     mismatch_n: float = 40.0         # F/T vs flexible model, normal force (N) ...

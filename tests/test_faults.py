@@ -236,9 +236,9 @@ def _nan_run(tmp_path, extra=""):
 
 
 def test_an_ft_nan_mid_run_is_dropped_by_the_health_monitor(tmp_path):
-    # With the health monitor (the default): the NaN foot F/T is replaced by the
+    # With the health monitor (opt-in): the NaN foot F/T is replaced by the
     # Controller's model of that contact the tick it arrives, the run goes on.
-    metrics, logs = _nan_run(tmp_path)
+    metrics, logs = _nan_run(tmp_path, "\npipeline: {health: {enabled: true}}")
     assert metrics["error"] is None and not metrics["fell"]
     first = metrics["health_events"][0]
     assert (first["what"], first["target"], first["action"]) == (
@@ -250,7 +250,7 @@ def test_an_ft_nan_mid_run_is_dropped_by_the_health_monitor(tmp_path):
 
 
 def test_an_ft_nan_without_the_monitor_stops_the_run_before_the_servos(tmp_path):
-    # Without it (pipeline.health.enabled: false): at the next 500 Hz tick a SEIKO
+    # Without it (pipeline.health.enabled: false, the default): at the next 500 Hz tick a SEIKO
     # system refuses the non-finite input (here the Retargeting, its
     # admittance_velocity) and run_scenario stops there.
     metrics, logs = _nan_run(tmp_path, "\npipeline: {health: {enabled: false}}")

@@ -76,7 +76,7 @@ def test_a_contact_enabled_in_the_air_is_refused_within_1_s(in_air):
 def dropout(tmp_path_factory):
     return _run(tmp_path_factory, "diagrams/wall_push.yaml", 16.5,
                 "station: {faults: [!FtDropout {ft_sensor: left_hand, start_s: 14.0, "
-                "duration_s: 0.5}]}")
+                "duration_s: 0.5}]}\npipeline: {health: {enabled: true}}")
 
 
 def test_an_ft_dropout_on_the_push_ends_it_safely(dropout):

@@ -7,6 +7,7 @@ description: A contact enabled on the free left hand in the air (operator mistak
 duration_s: 6.0
 pipeline:
   enabled: true
+  health: {enabled: true}     # the monitor is opt-in
   initial_contacts: [left_foot, right_foot]
 timeline:
   - !Contact {effector: left_hand, time_s: 3.0, enable: true}

@@ -10,6 +10,7 @@ station:
     - !Wall {distance: 0.48, height: 2.0, width: 1.5}
 pipeline:
   enabled: true
+  health: {enabled: true}     # the monitor is opt-in
   initial_contacts: [left_foot, right_foot]
 timeline:
   - !Velocity {effector: left_hand, start_s: 2.0, end_s: 3.0, twist: [0, 0, 0, 0.5, 0, 0]}
