@@ -69,7 +69,7 @@ ACTIONS = ("drop_ft", "readmit_ft", "stop_command", "refuse_contact", "end_push"
 class HealthConfig:
     """Thresholds of the health monitor (``pipeline.health`` in a scenario)."""
     # Opt-in (docs/decisions.md#health-monitor-opt-in): on by default it changed runs
-    # whose effectors read no free-effector wrench (G1, Go1) and the far reach.
+    # whose free effectors read no wrench (joint-torque estimates) and the far reach.
     enabled: bool = False
     frozen_s: float = 0.1            # bit-identical readings this long: frozen
     readmit_s: float = 0.2           # a dropped F/T plausible this long comes back
