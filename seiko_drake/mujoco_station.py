@@ -21,8 +21,6 @@ from seiko_drake.mujoco_model import build_mujoco_model
 from seiko_drake.mujoco_plant import MujocoPlant
 from seiko_drake.robot import RobotDescription, load_robot_description
 from seiko_drake.station import RobotStation, StationConfig
-from seiko_drake.urdf_adapter import add_robot_to_plant
-from seiko_drake.world import add_world
 
 __all__ = ["MujocoStation"]
 
@@ -69,13 +67,7 @@ class MujocoStation(RobotStation):
         plant.set_discrete_contact_approximation(DiscreteContactApproximation.kSap)
         self.scene_graph = SceneGraph()
         plant.RegisterAsSourceForSceneGraph(self.scene_graph)
-        self.instance = add_robot_to_plant(plant, self.robot, with_visuals=with_visuals)
-        add_world(plant, cfg.props, cfg.model_errors.friction)
-        self._add_contact_geometry()
-        self._add_actuators()
-        self._add_loads()
-        plant.Finalize()
-        self._set_default_pose()
+        self._populate_plant(with_visuals=with_visuals)
 
     def _add_meshcat(self, builder, meshcat) -> None:
         """The MuJoCo state drawn through the Drake plant's geometry."""

@@ -208,13 +208,7 @@ class RobotStation:
                 contact_model="hydroelastic_with_fallback"),
             builder)
         self.plant, self.scene_graph = plant, scene_graph
-        self.instance = add_robot_to_plant(plant, robot, with_visuals=meshcat is not None)
-        add_world(plant, cfg.props, cfg.model_errors.friction)
-        self._add_contact_geometry()
-        self._add_actuators()
-        self._add_loads()
-        plant.Finalize()
-        self._set_default_pose()
+        self._populate_plant(with_visuals=meshcat is not None)
 
         sensors = builder.AddSystem(RobotSensors(plant, robot, config=cfg.sensors,
                                                  period=cfg.time_step))
@@ -248,6 +242,18 @@ class RobotStation:
         self.diagram.set_name("robot_station")
 
     # -- construction helpers ---------------------------------------------------------
+    def _populate_plant(self, *, with_visuals: bool) -> None:
+        """The robot, props, contact geometry, servos and loads in ``self.plant``, then
+        Finalize and the default pose (the Drake station's and the MuJoCo station's plant)."""
+        plant = self.plant
+        self.instance = add_robot_to_plant(plant, self.robot, with_visuals=with_visuals)
+        add_world(plant, self.config.props, self.config.model_errors.friction)
+        self._add_contact_geometry()
+        self._add_actuators()
+        self._add_loads()
+        plant.Finalize()
+        self._set_default_pose()
+
     def _export_readings(self, builder, readings: list) -> None:
         """Exports the sensor ``readings`` (output ports), through SensorFaults if the
         config has sensor faults (kept as ``self.sensor_faults``, else None)."""
