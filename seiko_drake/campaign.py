@@ -9,6 +9,9 @@ one row of ``OUT/trials.csv``. Every trial has
 * ``target()``: the ``{column: value}`` of its row that must be the same when a folder is
   resumed (the grid: the hand target; the figure scripts: the scenario's digest).
 
+A trial may be a batch of several rows (the fault campaign's groups): its ``run_trial``
+returns a list of rows and its ``size`` says how many (the bar counts rows).
+
 :func:`run_campaign` resumes: ``trials.csv`` is append-only (one row per finished trial,
 flushed at once, so a killed run keeps every finished trial), trials whose key is
 already in it are skipped, and a row whose ``target()`` columns differ from the trial's
@@ -51,14 +54,15 @@ class Campaign:
     """What :func:`run_campaign` runs (see the module docstring for the trials)."""
     name: str                                   # the progress bar's label
     trials: typing.Sequence[typing.Any]         # in run order (``limit`` takes a prefix)
-    run_trial: typing.Callable[[typing.Any], dict]  # picklable: trial -> its CSV row
+    # picklable: trial -> its CSV row (a batch's: its rows)
+    run_trial: typing.Callable[[typing.Any], dict | list[dict]]
     columns: typing.Sequence[str]               # trials.csv header; columns[0] non-empty
     row_key: typing.Callable[[dict], typing.Hashable]   # a CSV row -> its trial's key
     summarize: typing.Callable[[Path], typing.Any] | None = None  # out -> the summary
     foreign_rows: bool = True   # False: a row of a key not in ``trials`` is refused
     # (trial, message) -> the row of a trial whose worker died twice (None: that stops
     # the campaign, seiko_drake.campaign_loop)
-    error_row: typing.Callable[[typing.Any, str], dict] | None = None
+    error_row: typing.Callable[[typing.Any, str], dict | list[dict]] | None = None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -209,7 +213,8 @@ def run_campaign(campaign: Campaign, out_dir: str | Path, *, workers: int = 1,
         todo = todo[:limit]
     if todo:
         _run_todo(campaign, todo, out, spec, executor, progress, max_pending,
-                  total=skipped + len(todo), skipped=skipped)
+                  total=skipped + sum(getattr(t, "size", 1) for t in todo),
+                  skipped=skipped)
     summary = campaign.summarize(out) if campaign.summarize is not None else None
     return CampaignResult(len(trials), skipped, len(todo),
                           len(trials) - skipped - len(todo), summary)
@@ -224,10 +229,12 @@ def _run_todo(campaign: Campaign, todo: list, out: Path, spec: ClusterSpec, exec
         appender = _CsvAppender(out / "trials.csv", campaign.columns)
         stack.callback(appender.close)
 
-        def on_row(row: dict) -> None:
-            appender.write(row)
+        def on_row(row: dict | list[dict]) -> None:
+            rows = row if isinstance(row, list) else [row]   # a batch: several rows
+            for r in rows:
+                appender.write(r)
             if bar is not None:
-                bar.update(1)
+                bar.update(len(rows))
 
         def notify(message: str) -> None:
             text = f"{campaign.name}: {message}"

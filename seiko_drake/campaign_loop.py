@@ -126,8 +126,8 @@ class _PoolBreaks:
 
 
 def run_on_backend(backend, run_trial: typing.Callable, todo: typing.Sequence, *,
-                   on_row: typing.Callable[[dict], None],
-                   error_row: typing.Callable[[typing.Any, str], dict] | None = None,
+                   on_row: typing.Callable[[typing.Any], None],
+                   error_row: typing.Callable[[typing.Any, str], typing.Any] | None = None,
                    bar=None, notify: typing.Callable[[str], None] = print,
                    window: int | None = None) -> None:
     """Runs ``run_trial`` on every trial of ``todo`` (submitted in order, at most

@@ -36,9 +36,9 @@ import numpy as np
 
 from seiko_drake.campaign import Campaign, git_commit, read_trials_csv, run_campaign
 
-__all__ = ["FaultTarget", "FaultTrial", "FAULT_KINDS", "COLUMNS", "OUTCOMES",
-           "make_fault", "fault_trials", "run_fault_trial", "classify",
-           "summarize_faults", "run_fault_campaign"]
+__all__ = ["FaultTarget", "FaultTrial", "FaultGroup", "FAULT_KINDS", "COLUMNS", "OUTCOMES",
+           "make_fault", "fault_trials", "fault_groups", "run_fault_trial",
+           "run_fault_group", "classify", "summarize_faults", "run_fault_campaign"]
 
 FAULT_KINDS = ("FtDropout", "FtFrozen", "FtSpike", "FtBias", "FtNaN", "EncoderFrozen",
                "EncoderOffset", "TorqueLost", "ImuDropout", "ServoStuck", "ServoEffortCap")
@@ -100,6 +100,12 @@ class FaultTrial:
     @property
     def label(self) -> str:
         return f"{self.fault} on {self.name} at {self.onset_s} s, seed {self.seed}"
+
+    @property
+    def duration_s(self) -> float:
+        """Where the trial ends: ``after_s`` after its onset (within the scenario)."""
+        from seiko_drake.scenario import load_scenario
+        return min(load_scenario(self.spec.scenario).duration_s, self.onset_s + self.after_s)
 
     def build_scenario(self):
         from seiko_drake.campaign import replace_fields
@@ -163,23 +169,17 @@ def _checks(logs: dict, robot, layout, onset_s: float, log_period_s: float) -> t
     return finite, max_step, rms
 
 
-def run_fault_trial(trial: FaultTrial) -> dict:
-    """Runs one trial (no record folder: the row is the result)."""
-    from seiko_drake.diagram import build_scenario
+def _row(trial: FaultTrial, built, root, outcome, wall_s: float,
+         keep: dict | None = None) -> dict:
+    """The CSV row of a finished trial (its Diagram ``built``, its context ``root``);
+    ``keep``: gets the trial's logs (``keep[trial.key]``, for tests)."""
     from seiko_drake.layout import EffectorLayout
     from seiko_drake.logs import collect_logs
-    from seiko_drake.run import _simulate
     from seiko_drake.run_metrics import run_metrics
-    from pydrake.systems.analysis import Simulator
-    wall0 = time.perf_counter()
-    s = trial.build_scenario()
-    built = build_scenario(s)
-    sim = Simulator(built.diagram)
-    sim.Initialize()
-    duration = min(s.duration_s, trial.onset_s + trial.after_s)
-    outcome = _simulate(built, sim, duration, None)
-    root = sim.get_mutable_context()
+    s = built.scenario
     logs = collect_logs(built, root)
+    if keep is not None:
+        keep[trial.key] = logs
     metrics = run_metrics(built, root, logs, outcome)
     finite, max_step, rms = _checks(logs, built.station.robot,
                                     EffectorLayout.from_robot(built.station.robot),
@@ -192,10 +192,115 @@ def run_fault_trial(trial: FaultTrial) -> dict:
             "first_event": (f"{events[0]['t']} {events[0]['what']} {events[0]['target']}"
                             if events else ""),
             "servo_finite": finite, "max_command_step": round(max_step, 4),
-            "rms_normal_error_n": round(rms, 3), "duration_s": duration,
-            "wall_s": round(time.perf_counter() - wall0, 1),
-            **trial.target_columns(), "commit": git_commit(),
+            "rms_normal_error_n": round(rms, 3), "duration_s": trial.duration_s,
+            "wall_s": round(wall_s, 1), **trial.target_columns(), "commit": git_commit(),
             "error": metrics.get("error") or ""}
+
+
+def run_fault_trial(trial: FaultTrial, keep: dict | None = None) -> dict:
+    """Runs one trial from t = 0 (no record folder: the row is the result); the campaign
+    runs its trials as branches of one prefix instead (:func:`run_fault_group`).
+    ``keep``: as :func:`run_fault_group`'s."""
+    from seiko_drake.diagram import build_scenario
+    from seiko_drake.run import _simulate
+    from pydrake.systems.analysis import Simulator
+    wall0 = time.perf_counter()
+    built = build_scenario(trial.build_scenario())
+    sim = Simulator(built.diagram)
+    sim.Initialize()
+    outcome = _simulate(built, sim, trial.duration_s, None)
+    return _row(trial, built, sim.get_mutable_context(), outcome,
+                time.perf_counter() - wall0, keep)
+
+
+@dataclasses.dataclass(frozen=True)
+class FaultGroup:
+    """Trials of one (scenario, seed), run as branches of one prefix: every trial's
+    fault is in the prefix's Diagram, disarmed until its branch (seiko_drake.branching)."""
+    spec: FaultTarget
+    seed: int
+    trials: tuple[FaultTrial, ...]
+
+    @property
+    def key(self) -> tuple:
+        return ("group", Path(self.spec.scenario).stem, self.seed,
+                tuple(t.key for t in self.trials))
+
+    @property
+    def label(self) -> str:
+        return f"{len(self.trials)} trials on {Path(self.spec.scenario).stem}, seed {self.seed}"
+
+    @property
+    def size(self) -> int:   # rows (seiko_drake.campaign)
+        return len(self.trials)
+
+    def target(self) -> dict:
+        return {}
+
+    def build_scenario(self):
+        """The prefix's scenario: a trial's, with every trial's fault."""
+        from seiko_drake.campaign import replace_fields
+        first = self.trials[0]
+        faults = [make_fault(t.fault, t.spec, t.onset_s, t.fault_duration_s)
+                  for t in self.trials]
+        s = replace_fields(first.build_scenario(), {"station.faults": faults})
+        s.validate()
+        return s
+
+
+def fault_groups(trials: typing.Sequence[FaultTrial]) -> list[FaultGroup]:
+    """The trials by (scenario, seed), in the order of their first trial."""
+    groups: dict = {}
+    for t in trials:
+        groups.setdefault((t.spec, t.seed), []).append(t)
+    return [FaultGroup(spec, seed, tuple(ts)) for (spec, seed), ts in groups.items()]
+
+
+def run_fault_group(group: FaultGroup, keep: dict | None = None) -> list[dict]:
+    """The rows of a group's trials: the prefix simulated once, paused
+    :data:`~seiko_drake.branching.BRANCH_LEAD_S` before each onset, each trial a branch
+    from that checkpoint. A branch is the trial run from t = 0 (tests/test_branching.py);
+    its ``wall_s`` is the branch's own (the prefix's is shared). ``keep``: gets each
+    trial's logs by its key (for tests)."""
+    from seiko_drake.branching import BRANCH_LEAD_S, BranchingRun
+    from seiko_drake.diagram import build_scenario
+    s = group.build_scenario()
+    built = build_scenario(s)
+    none = [False] * len(group.trials)
+    run = BranchingRun(built, none)
+    rows: list[dict] = []
+    for onset in sorted({t.onset_s for t in group.trials}):
+        at = [(i, t) for i, t in enumerate(group.trials) if t.onset_s == onset]
+        prefix = run.advance(s.duration_s, pause_s=onset - BRANCH_LEAD_S)
+        if prefix.fell_at is not None or prefix.error:
+            rows += [_prefix_row(t, prefix) for _, t in at]
+            continue   # (the later onsets come to the same end)
+        checkpoint = run.checkpoint()
+        for i, trial in at:
+            wall0 = time.perf_counter()
+            run.restore(checkpoint, [j == i for j in range(len(none))])
+            outcome = run.advance(trial.duration_s)
+            rows.append(_row(trial, built, run.context, outcome,
+                             time.perf_counter() - wall0, keep))
+        run.restore(checkpoint, none)   # on with the prefix
+    return rows
+
+
+def _prefix_row(trial: FaultTrial, prefix) -> dict:
+    """The row of a trial whose prefix fell or failed before its onset."""
+    why = prefix.error or f"the prefix fell at {prefix.fell_at} s, before the onset"
+    return {"fault": trial.fault, "scenario": trial.name, "onset_s": trial.onset_s,
+            "seed": trial.seed, "outcome": "fell" if prefix.fell_at is not None else "error",
+            "fell_at_s": prefix.fell_at, "actions": "", "first_event": "",
+            "servo_finite": "", "max_command_step": "", "rms_normal_error_n": "",
+            "duration_s": trial.duration_s, "wall_s": 0.0, **trial.target_columns(),
+            "commit": git_commit(), "error": why}
+
+
+def _group_error_rows(group: FaultGroup, message: str) -> list[dict]:
+    return [{"fault": t.fault, "scenario": t.name, "onset_s": t.onset_s, "seed": t.seed,
+             "outcome": "error", **t.target_columns(), "commit": git_commit(),
+             "error": message} for t in group.trials]
 
 
 def summarize_faults(out: Path) -> dict:
@@ -223,11 +328,29 @@ def summarize_faults(out: Path) -> dict:
     return summary
 
 
+def _row_key(r: dict) -> tuple:
+    return (r["fault"], r["scenario"], round(float(r["onset_s"]), 6), int(r["seed"]))
+
+
 def run_fault_campaign(trials: typing.Sequence[FaultTrial], out: str | Path, *,
                        workers: int = 1, limit: int | None = None, progress: bool = True):
-    campaign = Campaign(
-        name="fault campaign", trials=list(trials), run_trial=run_fault_trial,
-        columns=COLUMNS, summarize=summarize_faults,
-        row_key=lambda r: (r["fault"], r["scenario"], round(float(r["onset_s"]), 6),
-                           int(r["seed"])))
-    return run_campaign(campaign, out, workers=workers, limit=limit, progress=progress)
+    """Runs the trials not yet in ``out/trials.csv`` (at most ``limit`` of them, in
+    order) by (scenario, seed) groups, each a prefix and its branches
+    (:func:`run_fault_group`), then writes the table (:func:`summarize_faults`)."""
+    from seiko_drake.campaign import CampaignResult, check_resumed_rows
+    out = Path(out)
+    per_trial = Campaign(name="fault campaign", trials=list(trials),
+                         run_trial=run_fault_trial, columns=COLUMNS, row_key=_row_key)
+    rows = read_trials_csv(out / "trials.csv", "fault")
+    check_resumed_rows(rows, per_trial, where=str(out / "trials.csv"))
+    done = {_row_key(r) for r in rows}
+    todo = [t for t in trials if t.key not in done]
+    skipped = len(trials) - len(todo)
+    if limit is not None:
+        todo = todo[:max(0, limit)]
+    campaign = dataclasses.replace(
+        per_trial, trials=fault_groups(todo), run_trial=run_fault_group,
+        summarize=summarize_faults, error_row=_group_error_rows)
+    result = run_campaign(campaign, out, workers=workers, progress=progress)
+    return CampaignResult(len(trials), skipped, len(todo),
+                          len(trials) - skipped - len(todo), result.summary)

@@ -18,6 +18,11 @@ what a servo does with its command (:class:`ServoFaults`, between the station's
 a "frozen" fault are latched by a discrete update at ``start_s`` (one event per fault, no
 per-step cost); every other fault is a pure function of the time and the inputs. Without
 faults the station has neither system (no overhead). docs/scenarios.md#faults.
+
+Each fault is armed by a numeric parameter of its system (1 by default: it acts over its
+interval; 0: it never does), so a Diagram can hold several faults and a run choose in its
+Context which one acts (:func:`arm_faults`: the fault campaign's branches from one
+prefix, :mod:`seiko_drake.branching`).
 """
 
 import dataclasses
@@ -171,6 +176,33 @@ def _active(f, t: float) -> bool:
     return f.start_s - _EPS <= t < f.start_s + f.duration_s - _EPS
 
 
+class _Armed:
+    """The ``armed`` numeric parameters (size 1, default 1.0) of a fault system's faults,
+    with the faults' indices in the station's ``faults`` list."""
+
+    def __init__(self, system: LeafSystem, indices: typing.Sequence[int]):
+        self.indices = list(indices)
+        self.params = [system.DeclareNumericParameter(BasicVector([1.0])) for _ in indices]
+
+    def is_armed(self, ctx, k: int) -> bool:
+        return ctx.get_numeric_parameter(self.params[k]).GetAtIndex(0) > 0.5
+
+    def set(self, ctx, armed: typing.Sequence[bool]) -> None:
+        """``armed``: one flag per fault of the station's list."""
+        for k, i in enumerate(self.indices):
+            ctx.get_mutable_numeric_parameter(self.params[k]).SetAtIndex(
+                0, 1.0 if armed[i] else 0.0)
+
+
+def arm_faults(systems, root_context, armed: typing.Sequence[bool]) -> None:
+    """Arms (True) or disarms the faults of a station's ``faults`` list (one flag each) in
+    ``root_context``, a context of a Diagram that holds the fault ``systems``
+    (SensorFaults / ServoFaults; None entries are skipped)."""
+    for system in systems:
+        if system is not None:
+            system.set_armed(system.GetMyMutableContextFromRoot(root_context), armed)
+
+
 class SensorFaults(LeafSystem):
     """Passes the sensors' readings through, faulty while a fault is active.
 
@@ -181,13 +213,16 @@ class SensorFaults(LeafSystem):
     def __init__(self, ports: typing.Sequence[tuple[str, int]], faults,
                  joint_names: typing.Sequence[str]):
         super().__init__()
-        self._faults = [f for f in faults if isinstance(f, SENSOR_FAULTS)]
+        index = [i for i, f in enumerate(faults) if isinstance(f, SENSOR_FAULTS)]
+        self._faults = [faults[i] for i in index]
+        self._armed = _Armed(self, index)
         self._joint = {name: i for i, name in enumerate(joint_names)}
         self._inputs = {name: self.DeclareVectorInputPort(name, size) for name, size in ports}
         self._outputs = {}
-        # Per port: (fault, discrete state index or None) of the faults acting on it.
+        # Per port: (fault, discrete state index or None, fault number) of the faults
+        # acting on it.
         self._on: dict[str, list] = {name: [] for name, _ in ports}
-        for f in self._faults:
+        for k, f in enumerate(self._faults):
             for name in self._targets(f):
                 latch = None
                 if isinstance(f, (FtFrozen, EncoderFrozen)) or (
@@ -202,7 +237,7 @@ class SensorFaults(LeafSystem):
                         lambda ctx, state, name=name, latch=latch:
                             state.get_mutable_vector(latch).SetFromVector(
                                 self._inputs[name].Eval(ctx)))
-                self._on[name].append((f, latch))
+                self._on[name].append((f, latch, k))
         for name, size in ports:
             self._outputs[name] = self.DeclareVectorOutputPort(
                 name, BasicVector(size),
@@ -223,8 +258,8 @@ class SensorFaults(LeafSystem):
     def _calc(self, ctx, name: str) -> np.ndarray:
         value = np.array(self._inputs[name].Eval(ctx), dtype=float)
         t = ctx.get_time()
-        for f, latch in self._on[name]:
-            if not _active(f, t):
+        for f, latch, k in self._on[name]:
+            if not (_active(f, t) and self._armed.is_armed(ctx, k)):
                 continue
             held = ctx.get_discrete_state(latch).value() if latch is not None else None
             if held is not None and np.isnan(held).all():
@@ -248,6 +283,11 @@ class SensorFaults(LeafSystem):
                 else:  # TorqueLost
                     value[j] = 0.0
         return value
+
+    def set_armed(self, context, armed: typing.Sequence[bool]) -> None:
+        """Arms or disarms this system's faults in its ``context`` (``armed``: one flag
+        per fault of the station's ``faults`` list)."""
+        self._armed.set(context, armed)
 
     # -- typed port getters (the rule: seiko_drake.systems), as RobotSensors' ---------
     def _wrench(self, ports: dict, effector: str):
@@ -303,7 +343,9 @@ class ServoFaults(LeafSystem):
     def __init__(self, faults, *, joint_names, q_index, v_index, K, D, effort,
                  num_states: int):
         super().__init__()
-        self._faults = [f for f in faults if isinstance(f, SERVO_FAULTS)]
+        index = [i for i, f in enumerate(faults) if isinstance(f, SERVO_FAULTS)]
+        self._faults = [faults[i] for i in index]
+        self._armed = _Armed(self, index)
         n = len(joint_names)
         self._n = n
         self._joint = {name: i for i, name in enumerate(joint_names)}
@@ -324,6 +366,10 @@ class ServoFaults(LeafSystem):
             self._latches.append(latch)
         self._out = self.DeclareVectorOutputPort("servo_desired_state", 2 * n, self._calc)
 
+    def set_armed(self, context, armed: typing.Sequence[bool]) -> None:
+        """As :meth:`SensorFaults.set_armed`."""
+        self._armed.set(context, armed)
+
     def get_input_port_desired_state(self):
         return self._desired
 
@@ -336,8 +382,8 @@ class ServoFaults(LeafSystem):
     def _calc(self, ctx, out) -> None:
         x_d = np.array(self._desired.Eval(ctx), dtype=float)
         t, n = ctx.get_time(), self._n
-        active = [(f, latch) for f, latch in zip(self._faults, self._latches)
-                  if _active(f, t)]
+        active = [(f, latch) for k, (f, latch) in enumerate(zip(self._faults, self._latches))
+                  if _active(f, t) and self._armed.is_armed(ctx, k)]
         if active:
             x = self._state.Eval(ctx)
             q, v = x[self._q_index], x[self._v_index]

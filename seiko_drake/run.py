@@ -16,6 +16,7 @@ Outputs of ``run_scenario(..., record_dir=DIR)``:
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -35,8 +36,8 @@ from seiko_drake.scenario import Scenario, dump_scenario
 from seiko_drake.views import set_default_camera, set_page_title
 
 __all__ = [
-    "run_scenario", "LoopOutcome", "build_scenario", "graphviz", "BuiltScenario",
-    "StepTimer", "SENSOR_LOGS", "LOG_DESCRIPTIONS",
+    "run_scenario", "LoopOutcome", "LoopState", "start_loop", "build_scenario", "graphviz",
+    "BuiltScenario", "StepTimer", "SENSOR_LOGS", "LOG_DESCRIPTIONS",
 ]
 
 #: Simulated seconds between two checks of the robot (fall, progress bar).
@@ -75,35 +76,61 @@ class _ProgressCallback:
         pass
 
 
-def _simulate(built: BuiltScenario, simulator, duration: float, bar) -> LoopOutcome:
-    """Advances ``simulator`` to ``duration`` in chunks; attaches the station's loads at
-    their times; stops early on a fall or a simulator error (keeping what was logged)."""
-    scenario, station = built.scenario, built.station
-    root = simulator.get_mutable_context()
-    plant_ctx = station.plant_context(root)
-    fall = scenario.fall
-    h0 = station.base_height(plant_ctx)
+@dataclass
+class LoopState:
+    """Where :func:`_simulate`'s loop is, to resume it (the fault campaign's branches,
+    :mod:`seiko_drake.branching`): the last chunk end passed, the load events not yet
+    attached and the outcome so far. A pause (``pause_s``) between two chunk ends keeps
+    the chunk grid (and so the fall checks) of an uninterrupted run."""
+    t: float
+    events: list
+    outcome: LoopOutcome
+
+    def copy(self) -> "LoopState":
+        return LoopState(self.t, list(self.events), dataclasses.replace(self.outcome))
+
+
+def start_loop(built: BuiltScenario, simulator) -> LoopState:
+    """The loop state at the start of a run (the base's initial height)."""
+    plant_ctx = built.station.plant_context(simulator.get_mutable_context())
+    h0 = built.station.base_height(plant_ctx)
     o = LoopOutcome(t=0.0, wall=0.0, error=None, fell_at=None, h0=h0, min_height=h0,
                     max_tilt=0.0)
-    events = station.pending_load_events()
+    return LoopState(0.0, built.station.pending_load_events(), o)
+
+
+def _simulate(built: BuiltScenario, simulator, duration: float, bar, *,
+              loop: LoopState | None = None, pause_s: float | None = None) -> LoopOutcome:
+    """Advances ``simulator`` to ``duration`` in chunks; attaches the station's loads at
+    their times; stops early on a fall or a simulator error (keeping what was logged).
+    ``loop``: resume that loop state (updated in place; default: a new run); ``pause_s``:
+    stop there (the simulator's time; no fall check) if it comes before ``duration``."""
+    scenario, station = built.scenario, built.station
+    root = simulator.get_mutable_context()
+    fall = scenario.fall
+    loop = loop if loop is not None else start_loop(built, simulator)
+    o, events = loop.outcome, loop.events
     wall0 = time.perf_counter()
-    t = 0.0
+    t, pause = loop.t, False
     while t < duration - 1e-12:
         t_next = min(duration, t + _CHUNK_S)
         if t_next > duration - 1e-9:
             t_next = duration   # not 1e-16 short of it (t sums chunks): the last sample
         if events and events[0][0] <= t_next:
             t_next = max(t, events[0][0])
+        pause = pause_s is not None and pause_s < t_next
         try:
-            simulator.AdvanceTo(t_next)
+            simulator.AdvanceTo(pause_s if pause else t_next)
         except (RuntimeError, ValueError) as e:
             # Keep what was logged up to here: the outputs are written, the error reported.
             o.error = f"{type(e).__name__} at t = {root.get_time():.3f} s: {e}"
             t = root.get_time()
             break
+        if pause:
+            break   # (resumed by a call with this loop: on to t_next)
         while events and events[0][0] <= t_next + 1e-12:
             _, body, mass = events.pop(0)
-            station.attach_load(plant_ctx, body, mass)
+            station.attach_load(station.plant_context(root), body, mass)
         if bar is not None:
             bar.update(t_next - t)
         t = t_next
@@ -111,10 +138,12 @@ def _simulate(built: BuiltScenario, simulator, duration: float, bar) -> LoopOutc
         h = station.base_height(plant_ctx)
         tilt = station.base_tilt(plant_ctx)
         o.min_height, o.max_tilt = min(o.min_height, h), max(o.max_tilt, tilt)
-        if h0 - h > fall.base_drop_m or tilt > math.radians(fall.base_tilt_deg):
+        if o.h0 - h > fall.base_drop_m or tilt > math.radians(fall.base_tilt_deg):
             o.fell_at = t
             break  # nothing useful happens after a fall
-    o.t, o.wall = t, time.perf_counter() - wall0
+    loop.t = t
+    o.t = pause_s if pause and pause_s is not None else t
+    o.wall += time.perf_counter() - wall0
     return o
 
 
