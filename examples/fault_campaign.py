@@ -2,15 +2,20 @@
 times x 5 seeds, with the health monitor, through the resumable campaign runner.
 
     nice python examples/fault_campaign.py --out examples/results/faults [--limit N]
-        [--workers W] [--seeds 0 1 2 3 4]
+        [--workers W] [--seeds 0 1 2 3 4] [--stop-after-min M]
 
 Each trial: one fault from its onset for 0.5 s (an !FtSpike: 2 ms), the scenario cut at
-onset + 2 s. Trials run seed-major and shortest onset first, so a partial run covers
-every fault once before it repeats one; rerun the same command to resume (finished
-trials are kept in OUT/trials.csv). OUT/table.md: outcome counts per fault x scenario
-and the nothing-lost checks (seiko_drake.fault_campaign).
+onset + 2 s. The trials of a (scenario, seed) share one prefix: it is simulated once
+and each trial branches from a checkpoint 0.25 ms before its onset
+(seiko_drake.branching; a branch is the trial run from t = 0, tests/test_branching.py).
+Trials run seed-major and shortest onset first, so a partial run covers every fault
+once before it repeats one; rerun the same command to resume (finished trials are kept
+in OUT/trials.csv; --limit N runs the next N, by (scenario, seed) groups; --workers W
+runs W groups at a time). OUT/table.md: outcome counts per fault x scenario and the
+nothing-lost checks (seiko_drake.fault_campaign).
 """
 import argparse
+import time
 from pathlib import Path
 
 from seiko_drake.fault_campaign import (
@@ -37,9 +42,13 @@ def main(argv=None) -> None:
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     p.add_argument("--faults", nargs="+", default=list(FAULT_KINDS), choices=FAULT_KINDS)
+    p.add_argument("--stop-after-min", type=float, default=None,
+                   help="start no trial after M minutes (resume later for the rest)")
     a = p.parse_args(argv)
     trials = fault_trials(TARGETS, a.out, kinds=a.faults, seeds=a.seeds)
-    result = run_fault_campaign(trials, a.out, workers=a.workers, limit=a.limit)
+    stop_at = None if a.stop_after_min is None else time.time() + 60.0 * a.stop_after_min
+    result = run_fault_campaign(trials, a.out, workers=a.workers, limit=a.limit,
+                                stop_at=stop_at)
     print(result.as_dict())
 
 

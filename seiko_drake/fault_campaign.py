@@ -220,6 +220,9 @@ class FaultGroup:
     spec: FaultTarget
     seed: int
     trials: tuple[FaultTrial, ...]
+    # Wall-clock time (time.time()) after which no further branch starts (None: none):
+    # the group returns the rows it has, the others are left for a resumed run.
+    stop_at: float | None = None
 
     @property
     def key(self) -> tuple:
@@ -248,12 +251,14 @@ class FaultGroup:
         return s
 
 
-def fault_groups(trials: typing.Sequence[FaultTrial]) -> list[FaultGroup]:
+def fault_groups(trials: typing.Sequence[FaultTrial], stop_at: float | None = None
+                 ) -> list[FaultGroup]:
     """The trials by (scenario, seed), in the order of their first trial."""
     groups: dict = {}
     for t in trials:
         groups.setdefault((t.spec, t.seed), []).append(t)
-    return [FaultGroup(spec, seed, tuple(ts)) for (spec, seed), ts in groups.items()]
+    return [FaultGroup(spec, seed, tuple(ts), stop_at)
+            for (spec, seed), ts in groups.items()]
 
 
 def run_fault_group(group: FaultGroup, keep: dict | None = None) -> list[dict]:
@@ -264,12 +269,16 @@ def run_fault_group(group: FaultGroup, keep: dict | None = None) -> list[dict]:
     trial's logs by its key (for tests)."""
     from seiko_drake.branching import BRANCH_LEAD_S, BranchingRun
     from seiko_drake.diagram import build_scenario
+    if group.stop_at is not None and time.time() > group.stop_at:
+        return []
     s = group.build_scenario()
     built = build_scenario(s)
     none = [False] * len(group.trials)
     run = BranchingRun(built, none)
     rows: list[dict] = []
     for onset in sorted({t.onset_s for t in group.trials}):
+        if group.stop_at is not None and time.time() > group.stop_at:
+            break
         at = [(i, t) for i, t in enumerate(group.trials) if t.onset_s == onset]
         prefix = run.advance(s.duration_s, pause_s=onset - BRANCH_LEAD_S)
         if prefix.fell_at is not None or prefix.error:
@@ -277,6 +286,8 @@ def run_fault_group(group: FaultGroup, keep: dict | None = None) -> list[dict]:
             continue   # (the later onsets come to the same end)
         checkpoint = run.checkpoint()
         for i, trial in at:
+            if group.stop_at is not None and time.time() > group.stop_at:
+                break
             wall0 = time.perf_counter()
             run.restore(checkpoint, [j == i for j in range(len(none))])
             outcome = run.advance(trial.duration_s)
@@ -333,10 +344,13 @@ def _row_key(r: dict) -> tuple:
 
 
 def run_fault_campaign(trials: typing.Sequence[FaultTrial], out: str | Path, *,
-                       workers: int = 1, limit: int | None = None, progress: bool = True):
+                       workers: int = 1, limit: int | None = None, progress: bool = True,
+                       stop_at: float | None = None):
     """Runs the trials not yet in ``out/trials.csv`` (at most ``limit`` of them, in
     order) by (scenario, seed) groups, each a prefix and its branches
-    (:func:`run_fault_group`), then writes the table (:func:`summarize_faults`)."""
+    (:func:`run_fault_group`), then writes the table (:func:`summarize_faults`).
+    ``stop_at``: a wall-clock time (``time.time()``) after which no branch starts (the
+    trials not run are left for a resumed run; ``remaining`` counts them)."""
     from seiko_drake.campaign import CampaignResult, check_resumed_rows
     out = Path(out)
     per_trial = Campaign(name="fault campaign", trials=list(trials),
@@ -349,8 +363,10 @@ def run_fault_campaign(trials: typing.Sequence[FaultTrial], out: str | Path, *,
     if limit is not None:
         todo = todo[:max(0, limit)]
     campaign = dataclasses.replace(
-        per_trial, trials=fault_groups(todo), run_trial=run_fault_group,
+        per_trial, trials=fault_groups(todo, stop_at), run_trial=run_fault_group,
         summarize=summarize_faults, error_row=_group_error_rows)
     result = run_campaign(campaign, out, workers=workers, progress=progress)
-    return CampaignResult(len(trials), skipped, len(todo),
-                          len(trials) - skipped - len(todo), result.summary)
+    ran = len({_row_key(r) for r in read_trials_csv(out / "trials.csv", "fault")}
+              & {t.key for t in todo})
+    return CampaignResult(len(trials), skipped, ran, len(trials) - skipped - ran,
+                          result.summary)

@@ -109,3 +109,20 @@ def test_each_branch_has_its_own_fault_only(branched_and_direct):
     knee = RobotStation().robot.joint_names.index("leg_left_4_joint")
     q_b, q_s = bias["joint_position"][:, knee], stuck["joint_position"][:, knee]
     assert np.max(np.abs(q_b[t > ONSET_S] - q_s[t > ONSET_S])) > 0.0
+
+
+def test_the_campaign_resumes_by_trial_and_stops_at_its_wall_clock_limit(tmp_path):
+    import csv
+    import time
+    from seiko_drake.fault_campaign import COLUMNS, run_fault_campaign
+    done = {c: "" for c in COLUMNS} | {
+        "fault": "FtBias", "scenario": "wall_push", "onset_s": ONSET_S, "seed": 3,
+        "outcome": "tracked", "servo_finite": "True", "max_command_step": "0.1",
+        **TRIALS[0].target_columns()}
+    with (tmp_path / "trials.csv").open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=COLUMNS)
+        w.writeheader()
+        w.writerow(done)
+    result = run_fault_campaign(TRIALS, tmp_path, progress=False, stop_at=time.time() - 1)
+    assert (result.total, result.skipped, result.ran, result.remaining) == (2, 1, 0, 1)
+    assert result.summary["trials"] == 1
