@@ -149,6 +149,9 @@ class ControllerInput:
     lambda_read: np.ndarray      # (m,) filtered measured wrenches (eq. 13)
     lambda_read_rate: np.ndarray  # (m,) their derivative
     tau_read: np.ndarray         # (n,) measured joint torques
+    # (ne,) bool or None: contacts whose feedback (10) is held (the health monitor's
+    # freeze: a fault on their reading, docs/scenarios.md#health-monitor-pipelinehealth)
+    feedback_hold: np.ndarray | None = None
 
 
 @dataclasses.dataclass
@@ -383,8 +386,14 @@ class SeikoControllerCore:
     def effort_rate(self, inp: ControllerInput) -> np.ndarray:
         """Feedback law (10) in rate form."""
         c = self.config
-        return (inp.lambda_d_rate + c.Kp * (inp.lambda_d - inp.lambda_read)
+        rate = (inp.lambda_d_rate + c.Kp * (inp.lambda_d - inp.lambda_read)
                 + c.damping_sign * c.Kd * inp.lambda_read_rate)
+        if inp.feedback_hold is not None and np.any(inp.feedback_hold):
+            # Frozen integrators: a held contact's lambda_flex follows lambda_d's rate and
+            # keeps the correction it had integrated (no integration of a bad reading).
+            held = self.layout.axes(inp.feedback_hold)
+            rate[held] = inp.lambda_d_rate[held]
+        return rate
 
     # ---- one tick ---------------------------------------------------------------------
     def step(self, s: ControllerState, inp: ControllerInput

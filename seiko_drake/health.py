@@ -1,53 +1,68 @@
-"""Health monitor logic (issue 21): checks of the sensors and the QP status, and the
-policy that answers each fault. Pure numpy; the LeafSystem around it is
+"""Health monitor logic (issue 21): checks of the sensors, the servos and the QP status,
+and the policy that answers each fault. Pure numpy; the LeafSystem around it is
 :class:`seiko_drake.systems.health.HealthMonitor` (docs/scenarios.md#health-monitor).
 
 Every 500 Hz tick :meth:`HealthCore.step` reads what the pipeline reads (the ReadModel's
-wrenches, the encoders and joint torques), the Controller's flexible-model wrenches
-``lambda_flex`` (its prediction of each contact's wrench, eq. (5)), the Retargeting's
-``lambda_d`` and contact state, the operator's commands and both QPs' failure streaks.
-Checks and their policies (``HealthConfig`` holds every threshold):
+wrenches, the raw F/T readings, the encoders and joint torques), the servo command sent,
+the Controller's flexible-model wrenches ``lambda_flex`` (its prediction of each
+contact's wrench, eq. (5)), the Retargeting's ``lambda_d`` and contact state, the
+operator's commands and both QPs' failure streaks. What each effector can sense comes
+from the robot file (``wrench_source``): an F/T sensor (``ft_sensor``), and whether its
+wrench is measured while it is free (``free_sensed``: an F/T, or a foot estimated from
+the joint torques; a free hand without an F/T reads no wrench,
+docs/decisions.md#free-feet-estimated). Checks and their policies (``HealthConfig``
+holds every threshold):
 
 ===================  ==========================================  =======================
 check                fault                                       policy (action)
 ===================  ==========================================  =======================
-F/T finite           NaN / inf on one sensor                     ``drop_ft``
-F/T exact zeros      a loaded contact reads 0.0 x 6 (a dropout)  ``drop_ft``
-F/T frozen           loaded contact: bit-identical for           ``drop_ft``
-                     ``frozen_s``
+F/T finite           NaN / inf on one sensor                     ``drop_ft``, ``freeze``
+F/T exact zeros      a loaded contact reads 0.0 x 6 (a dropout)  ``drop_ft``, ``freeze``
+F/T frozen           loaded contact: the raw reading still       ``drop_ft``, ``freeze``
+                     (bit-identical, or changes below
+                     ``frozen_noise_fraction`` of the sensor's
+                     noise) for ``frozen_s`` while the model's
+                     normal force moved ``frozen_model_n``
 flex limit           enabled contact: flex normal above the      ``drop_ft`` (the
                      contact's limit (the Retargeting's f_max)   feedback then pulls
                                                                  flex back to lambda_d)
-F/T vs model         enabled contact, not being removed:         ``drop_ft``
-                     |read - flex| normal
-                     above ``mismatch_n + mismatch_fraction |flex|``
+F/T vs model         enabled contact, not being removed:         ``drop_ft``, ``freeze``
+                     |read - flex| normal above ``mismatch_n``
+                     + ``mismatch_fraction`` max(|read|, |flex|)
                      for ``mismatch_s``
-F/T spike            enabled contact: one-tick |delta f| >        ``drop_ft``
+F/T spike            enabled contact: one-tick |delta f| >        ``drop_ft``, ``freeze``
                      ``spike_n``
 impact: a free      force against the commanded twist (or |f|   ``stop_command``
 effector's F/T       with a pose command) > ``impact_n``          (the admittance complies)
 contact enable       no normal force >= ``confirm_n`` within     ``refuse_contact``
-                     ``confirm_timeout_s`` of the enable
+                     ``confirm_timeout_s`` of the enable; an
+                     effector not sensed while free: unchecked   ``report``
 pushing on a         the pushing effector's F/T dropped          ``end_push`` (ramp to
 dropped F/T                                                      ``touch_n``)
 encoders/torques     a position step > ``joint_jump_factor``     ``fade`` (to the
                      v_max dt, or bit-identical for ``frozen_s``  Retargeting-only command)
-                     (a torque at the effort limit: saturated)
+                     (a torque at the effort limit: saturated)   and ``freeze``
+servo tracking       |tau - servo law(command, encoders)| >      ``safe_stop``
+                     ``servo_residual_fraction`` effort for
+                     ``servo_s`` (stuck, or an effort cap)
 sum of normals       |sum f_z - m g| > ``weight_tolerance`` m g  ``report``
                      for ``weight_s``
 QP streak            ``qp_streak`` consecutive failures          ``safe_stop``
 ===================  ==========================================  =======================
 
 ``drop_ft``: the F/T is replaced in the feedback by the Controller's model of that
-contact (``lambda_flex``; zero for a free effector, also for the admittance), so the
-Controller's feedback (10) sees no error there and its model cannot wind up on a bad
-reading; it is readmitted after ``readmit_s`` of finite, moving readings. ``fade``:
-the servo command fades over ``fade_s`` to the Retargeting's own look-ahead command
-(the Retargeting-only variant, which reads no sensor). ``safe_stop``: ``fade`` plus every
-operator command stopped (no motion, pushes ended, no contact request): the
-Retargeting's quasi-static posture (its QP keeps the equilibrium (9g) of the contacts it
-has) is held. Each detection and action is an event ``{t, what, effector, why,
-action}``.
+contact (``lambda_flex``; zero for a free effector, also for the admittance, whose
+offset then stops moving), so the Controller's feedback (10) sees no error there; it
+is readmitted after ``readmit_s`` of finite, moving readings. ``freeze``: the
+Controller's feedback (10) on that contact is held (:meth:`HealthCore.feedback_hold`,
+its ``feedback_hold`` input): lambda_flex follows lambda_d's rate and keeps the
+correction it had integrated, until the F/T is readmitted; on ``fade`` every contact's
+is held. ``fade``: the servo command fades over ``fade_s`` to the Retargeting's own
+look-ahead command (the Retargeting-only variant, which reads no sensor).
+``safe_stop``: ``fade`` plus every operator command stopped (no motion, pushes ended,
+no contact request): the Retargeting's quasi-static posture (its QP keeps the
+equilibrium (9g) of the contacts it has) is held. Each detection and action is an
+event ``{t, what, target, why, action}``.
 """
 
 import copy
@@ -57,24 +72,25 @@ import math
 import numpy as np
 
 from seiko_drake.errors import ConfigError
+from seiko_drake.health_joints import check_joints, check_servos, check_weight
 from seiko_drake.layout import EffectorLayout
 
 __all__ = ["HealthConfig", "HealthInput", "HealthState", "HealthCore", "ACTIONS"]
 
-ACTIONS = ("drop_ft", "readmit_ft", "stop_command", "refuse_contact", "end_push", "fade",
-           "safe_stop", "report")
+ACTIONS = ("drop_ft", "readmit_ft", "freeze", "stop_command", "refuse_contact", "end_push",
+           "fade", "safe_stop", "report")
 
 
 @dataclasses.dataclass
 class HealthConfig:
     """Thresholds of the health monitor (``pipeline.health`` in a scenario)."""
-    # Opt-in (docs/decisions.md#health-monitor-opt-in): on by default it changed runs
-    # whose free effectors read no wrench (joint-torque estimates) and the far reach.
-    enabled: bool = False
-    frozen_s: float = 0.1            # bit-identical readings this long: frozen
+    enabled: bool = True             # docs/decisions.md#health-monitor-on-by-default
+    frozen_s: float = 0.1            # a still reading this long: frozen ...
+    frozen_model_n: float = 1.0      # ... while the flex model's normal moved this much
+    frozen_noise_fraction: float = 0.1   # still: changes below this x the F/T noise std
     readmit_s: float = 0.2           # a dropped F/T plausible this long comes back
     mismatch_n: float = 40.0         # F/T vs flexible model, normal force (N) ...
-    mismatch_fraction: float = 0.5   # ... + this fraction of |flex normal| ...
+    mismatch_fraction: float = 0.5   # ... + this fraction of max(|read|, |flex|) ...
     mismatch_s: float = 0.05         # ... for this long, from settle_s after the enable
     settle_s: float = 0.5            # a newly enabled contact's model starts at lambda_d
     # A free effector under command reading |f| above this has hit something: twice the
@@ -94,6 +110,11 @@ class HealthConfig:
     weight_s: float = 0.5            # ... for this long: reported
     qp_streak: int = 25              # consecutive QP failures (50 ms at 500 Hz): safe stop
     fade_s: float = 1.0              # fade to the Retargeting-only command
+    # A servo whose measured torque departs from its PD law (K (theta_cmd - theta) +
+    # D (rate_cmd - rate), clamped to the effort) by this fraction of its effort for
+    # servo_s does not do what it is sent (docs/decisions.md#servo-tracking-check).
+    servo_residual_fraction: float = 0.1
+    servo_s: float = 0.05
 
     def validate(self) -> None:
         for f in dataclasses.fields(self):
@@ -125,13 +146,15 @@ class HealthInput:
     push_mode: np.ndarray        # (ne) bool
     lambda_d: np.ndarray         # (m) the Retargeting's desired wrenches
     qp_streak: int               # max consecutive failures of the two QPs
+    raw_ft: np.ndarray | None = None          # (6 ne) raw F/T readings (NaN: no sensor)
+    joint_velocity: np.ndarray | None = None  # (n) encoder rates
+    command: np.ndarray | None = None         # (2n) the servo command sent [theta; rate]
 
 
 @dataclasses.dataclass
 class HealthState:
     """What the monitor remembers between ticks (times in s, NaN = not started)."""
     prev_read: np.ndarray        # (m) last reading
-    changed_at: np.ndarray       # (ne) last time each effector's reading changed
     dropped: np.ndarray          # (ne) bool: the F/T is out of the feedback
     good_since: np.ndarray       # (ne) plausible since (for readmission)
     mismatch_since: np.ndarray   # (ne)
@@ -143,6 +166,19 @@ class HealthState:
     prev_joint: np.ndarray       # (2n) last [position; torque]
     joint_changed_at: np.ndarray  # (2n)
     joint_flagged: np.ndarray    # (2n) bool: reported once
+    hold: np.ndarray             # (ne) bool: the Controller's feedback held (frozen)
+    prev_raw: np.ndarray         # (6 ne) last raw F/T reading
+    still_since: np.ndarray      # (ne) the raw reading last moved (above the noise)
+    flex_lo: np.ndarray          # (ne) flex normal's range since still_since
+    flex_hi: np.ndarray
+    servo_since: np.ndarray      # (n) servo residual above threshold since (NaN: not)
+    tau_lo: np.ndarray           # (n) measured torque's range since servo_since
+    tau_hi: np.ndarray
+    held_lo: np.ndarray          # (n) range of the command the servo acts on (its
+    held_hi: np.ndarray          # law solved for theta_cmd, rate 0) since servo_since
+    cmd_lo: np.ndarray           # (n) range of the command sent since servo_since
+    cmd_hi: np.ndarray
+    servo_flagged: np.ndarray    # (n) bool
     weight_since: float = math.nan
     weight_reported: bool = False
     fade_from: float = math.nan  # start time of the fade
@@ -156,7 +192,12 @@ class HealthCore:
     def __init__(self, layout: EffectorLayout, *, weight_n: float,
                  velocity_limit: np.ndarray, config: HealthConfig | None = None,
                  dt: float = 0.002, joint_names=None, effort_limit=None,
-                 normal_max=None):
+                 normal_max=None, stiffness=None, damping=None, ft_sensor=None,
+                 free_sensed=None, ft_noise_std: float = 0.0):
+        """``stiffness``, ``damping`` (n): the servos' K and D (None: no servo check);
+        ``ft_sensor`` (ne bool): the effector has an F/T (default all); ``free_sensed``
+        (ne bool): its wrench is measured while free (default: ``ft_sensor``);
+        ``ft_noise_std``: the F/T force noise std (N; 0: unknown or noise-free)."""
         self.layout = layout
         self.config = config if config is not None else HealthConfig()
         self.config.validate()
@@ -171,20 +212,30 @@ class HealthCore:
                        else np.asarray(effort_limit, dtype=float))
         self.joint_names = (list(joint_names) if joint_names is not None
                             else [f"joint {i}" for i in range(len(self.v_max))])
-        lay = layout
-        # Force rows of each effector: a sole's [torque; force] -> its last 3, a point's 3.
-        self._force_rows = [np.arange(s.offset + s.size - 3, s.offset + s.size) for s in lay]
+        self.K = None if stiffness is None else np.asarray(stiffness, dtype=float)
+        self.D = (None if self.K is None else np.zeros_like(self.K) if damping is None
+                  else np.asarray(damping, dtype=float))
+        self.ft_sensor = (np.ones(layout.count, bool) if ft_sensor is None
+                          else np.asarray(ft_sensor, dtype=bool))
+        self.free_sensed = (self.ft_sensor.copy() if free_sensed is None
+                            else np.asarray(free_sensed, dtype=bool))
+        self.ft_noise_std = float(ft_noise_std)
 
     def initial_state(self) -> HealthState:
         ne, m, n = self.layout.count, self.layout.wrench_size, len(self.v_max)
         nan = np.full(ne, np.nan)
         return HealthState(
-            prev_read=np.zeros(m), changed_at=np.zeros(ne), dropped=np.zeros(ne, bool),
+            prev_read=np.zeros(m), dropped=np.zeros(ne, bool),
             good_since=nan.copy(), mismatch_since=nan.copy(), enabled_at=np.zeros(ne),
             stopped=np.zeros(ne, bool),
             request_at=nan.copy(), refused=np.zeros(ne, bool),
             push_ended=np.zeros(ne, bool), prev_joint=np.zeros(2 * n),
-            joint_changed_at=np.zeros(2 * n), joint_flagged=np.zeros(2 * n, bool))
+            joint_changed_at=np.zeros(2 * n), joint_flagged=np.zeros(2 * n, bool),
+            hold=np.zeros(ne, bool), prev_raw=np.zeros(6 * ne), still_since=np.zeros(ne),
+            flex_lo=nan.copy(), flex_hi=nan.copy(), servo_since=np.full(n, np.nan),
+            tau_lo=np.zeros(n), tau_hi=np.zeros(n), held_lo=np.zeros(n),
+            held_hi=np.zeros(n), cmd_lo=np.zeros(n), cmd_hi=np.zeros(n),
+            servo_flagged=np.zeros(n, bool))
 
     # -- outputs (functions of the state and this tick's inputs) -----------------------
     def feedback_wrench(self, s: HealthState, read, lambda_flex, enabled) -> np.ndarray:
@@ -228,6 +279,12 @@ class HealthCore:
                                         -c.push_max_rate_n_per_s, c.push_max_rate_n_per_s))
         return v.reshape(6 * ne), active, desired, mode, rate
 
+    def feedback_hold(self, s: HealthState) -> np.ndarray:
+        """(ne) bool: contacts whose feedback (10) the Controller holds (``freeze``)."""
+        if not math.isnan(s.fade_from):
+            return np.ones(self.layout.count, bool)
+        return s.hold.copy()
+
     def fade_ratio(self, s: HealthState, t: float) -> float:
         """0: the Controller's command; 1: the Retargeting-only command."""
         if math.isnan(s.fade_from):
@@ -242,7 +299,9 @@ class HealthCore:
         joints = np.concatenate([inp.joint_position, inp.joint_torque])
         if not s.initialized:
             s.prev_read = np.where(np.isfinite(inp.read), inp.read, 0.0)
-            s.changed_at[:] = inp.t
+            s.still_since[:] = inp.t
+            if inp.raw_ft is not None:
+                s.prev_raw = np.where(np.isfinite(inp.raw_ft), inp.raw_ft, 0.0)
             s.prev_joint, s.joint_changed_at[:] = joints.copy(), inp.t
             s.initialized = True
             return s, events
@@ -251,6 +310,7 @@ class HealthCore:
             events.append({"t": round(float(inp.t), 4), "what": what, "target": target,
                            "why": why, "action": action})
 
+        fading = not math.isnan(s.fade_from)
         for slot in self.layout:
             self._check_request(s, inp, slot, event)
             self._check_ft(s, inp, slot, event)
@@ -258,15 +318,42 @@ class HealthCore:
             r = inp.read[slot.wrench]
             if np.isfinite(r).all():
                 s.prev_read[slot.wrench] = r
-        self._check_joints(s, inp.t, joints, event)
-        self._check_weight(s, inp, event)
+        check_joints(self, s, inp.t, joints, event)
+        check_servos(self, s, inp, event)
+        check_weight(self, s, inp, event)
         if inp.qp_streak >= self.config.qp_streak and not s.safe_stop:
             s.safe_stop = True
             if math.isnan(s.fade_from):
                 s.fade_from = inp.t
             event("qp_failures", "qp", f"{inp.qp_streak} consecutive QP failures",
                   "safe_stop")
+        if not fading and not math.isnan(s.fade_from):
+            event("integrators_frozen", "controller", "faded to the Retargeting-only "
+                  "command: the feedback (10) of every contact is held", "freeze")
         return s, events
+
+    def _raw_still(self, s: HealthState, inp: HealthInput, slot) -> float:
+        """How long the effector's reading has been still (0 while it moves). The raw
+        F/T (sensor frame) where there is one, else the ReadModel's reading; still: no
+        component changed by more than frozen_noise_fraction x the F/T noise std (0:
+        bit-identical). The flex model's normal-force range over that time is kept."""
+        c, k, t = self.config, slot.index, inp.t
+        rows = slice(6 * k, 6 * k + 6)
+        if inp.raw_ft is not None and self.ft_sensor[k] and np.isfinite(
+                inp.raw_ft[rows]).all():
+            r, prev = inp.raw_ft[rows], s.prev_raw[rows].copy()
+            s.prev_raw[rows] = r
+        else:
+            r, prev = inp.read[slot.wrench], s.prev_read[slot.wrench]
+        tol = c.frozen_noise_fraction * self.ft_noise_std
+        n_flex = float(inp.lambda_flex[slot.normal])
+        if np.any(np.abs(r - prev) > tol) or (tol == 0.0 and not np.array_equal(r, prev)) \
+                or math.isnan(s.flex_lo[k]):
+            s.still_since[k] = t
+            s.flex_lo[k] = s.flex_hi[k] = n_flex
+            return 0.0
+        s.flex_lo[k], s.flex_hi[k] = min(s.flex_lo[k], n_flex), max(s.flex_hi[k], n_flex)
+        return t - s.still_since[k]
 
     def _ft_fault(self, s: HealthState, inp: HealthInput, slot) -> str | None:
         """Why the effector's reading is implausible this tick (None: plausible)."""
@@ -276,17 +363,18 @@ class HealthCore:
             s.enabled_at[k] = t if inp.enabled[k] else math.nan
         if not np.isfinite(r).all():
             return "ft_nonfinite: the reading is not finite"
-        if not np.array_equal(r, prev):
-            s.changed_at[k] = t
+        still = self._raw_still(s, inp, slot)
         # A loaded contact (enabled, not an unconfirmed request) never reads exact zeros
         # nor bit-identical values; a free effector (noise-free simulation) reads 0.0.
         if not inp.enabled[k] or np.isfinite(s.request_at[k]):
             s.mismatch_since[k] = math.nan
             return None
-        if not np.any(r):
+        if not np.any(r) and self.ft_sensor[k]:
             return "ft_dropout: all components read exactly 0 on a loaded contact"
-        if t - s.changed_at[k] >= c.frozen_s - 1e-9:
-            return f"ft_frozen: bit-identical for {t - s.changed_at[k]:.3f} s"
+        moved = s.flex_hi[k] - s.flex_lo[k]
+        if still >= c.frozen_s - 1e-9 and moved >= c.frozen_model_n:
+            return (f"ft_frozen: still for {still:.3f} s while the flexible model's normal "
+                    f"force moved {moved:.1f} N")
         if not inp.integrating:
             s.mismatch_since[k] = math.nan
             return None
@@ -304,7 +392,10 @@ class HealthCore:
             # 0.1 N modelled, 50 ms after the enable at 23.0 s): not sensor faults.
             s.mismatch_since[k] = math.nan
             return None
-        if abs(n_read - n_flex) <= c.mismatch_n + c.mismatch_fraction * abs(n_flex):
+        # Relative to the larger of the two: an unmodelled load the feedback (10)
+        # compensates separates them both ways (docs/decisions.md#health-monitor-on-by-default).
+        tolerance = c.mismatch_n + c.mismatch_fraction * max(abs(n_flex), abs(n_read))
+        if abs(n_read - n_flex) <= tolerance:
             s.mismatch_since[k] = math.nan
             return None
         if math.isnan(s.mismatch_since[k]):
@@ -322,7 +413,7 @@ class HealthCore:
                 if math.isnan(s.good_since[k]):
                     s.good_since[k] = inp.t
                 if inp.t - s.good_since[k] >= self.config.readmit_s - 1e-9:
-                    s.dropped[k], s.good_since[k] = False, math.nan
+                    s.dropped[k], s.good_since[k], s.hold[k] = False, math.nan, False
                     event("ft_readmitted", slot.name, f"plausible for "
                           f"{self.config.readmit_s:.3f} s", "readmit_ft")
             return
@@ -332,6 +423,12 @@ class HealthCore:
         what, why = fault.split(": ", 1)
         s.dropped[k] = True
         event(what, slot.name, why, "drop_ft")
+        # The Controller's integrator on this contact stops (but a wound-up model,
+        # flex_limit, is pulled back to lambda_d by the feedback on lambda_flex).
+        s.hold[k] = what != "flex_limit"
+        if s.hold[k]:
+            event("integrators_frozen", slot.name, "the Controller's feedback (10) on "
+                  "this contact is held while its F/T is dropped", "freeze")
         if inp.push_mode[k] > 0.5 and inp.enabled[k] and not s.push_ended[k]:
             s.push_ended[k] = True
             event("push_ended", slot.name, f"its F/T is dropped ({what}): lambda_d "
@@ -371,6 +468,12 @@ class HealthCore:
             return
         if s.refused[k] or s.request_at[k] == math.inf:
             return   # refused, or confirmed: until the request changes
+        if not self.free_sensed[k]:
+            s.request_at[k] = math.inf
+            event("contact_unchecked", slot.name, "no F/T sensor: a free effector's "
+                  "wrench is not measured (estimated from the joint torques only once in "
+                  "contact); the enable is accepted unchecked", "report")
+            return
         if math.isnan(s.request_at[k]):
             s.request_at[k] = t
         r = inp.read[slot.wrench]
@@ -381,39 +484,3 @@ class HealthCore:
             event("contact_refused", slot.name, f"normal force {r[-1]:.1f} N < "
                   f"{c.confirm_n:.0f} N {t - s.request_at[k]:.3f} s after the enable",
                   "refuse_contact")
-
-    def _check_joints(self, s: HealthState, t: float, joints, event) -> None:
-        """Encoder steps, frozen encoders or torque readings: fade to Retargeting-only."""
-        c, n = self.config, len(self.v_max)
-        changed = joints != s.prev_joint
-        s.joint_changed_at[changed] = t
-        step = np.zeros(2 * n)
-        step[:n] = np.abs(joints[:n] - s.prev_joint[:n]) / (self.v_max * self.dt)
-        bad_step = (step > c.joint_jump_factor) | ~np.isfinite(joints)
-        frozen = t - s.joint_changed_at >= c.frozen_s - 1e-9
-        frozen[n:] &= np.abs(joints[n:]) < self.effort * (1.0 - 1e-6)
-        s.prev_joint = np.where(np.isfinite(joints), joints, s.prev_joint)
-        for i in np.flatnonzero((bad_step | frozen) & ~s.joint_flagged):
-            s.joint_flagged[i] = True
-            kind = ("encoder" if i < n else "joint_torque")
-            why = (f"a step of {step[i]:.1f} x v_max dt" if bad_step[i]
-                   else f"bit-identical for {t - s.joint_changed_at[i]:.3f} s")
-            if math.isnan(s.fade_from):
-                s.fade_from = t
-            event(f"{kind}_{'jump' if bad_step[i] else 'frozen'}", self.joint_names[i % n], why,
-                  "fade")
-
-    def _check_weight(self, s: HealthState, inp: HealthInput, event) -> None:
-        c = self.config
-        fz = inp.force_W[:, 2][np.isfinite(inp.force_W[:, 2])]
-        total = float(fz.sum())
-        if abs(total - self.weight_n) <= c.weight_tolerance * self.weight_n:
-            s.weight_since, s.weight_reported = math.nan, False
-            return
-        if math.isnan(s.weight_since):
-            s.weight_since = inp.t
-        if inp.t - s.weight_since >= c.weight_s - 1e-9 and not s.weight_reported:
-            s.weight_reported = True
-            event("weight_mismatch", "contacts", f"sum of measured normal forces "
-                  f"{total:.0f} N vs weight {self.weight_n:.0f} N for "
-                  f"{inp.t - s.weight_since:.3f} s", "report")

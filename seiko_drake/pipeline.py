@@ -143,16 +143,24 @@ def _connect_read_model(builder, st, rt, read, filt, mon) -> None:
 def _add_health(builder, st, rt, ctrl, read, config: HealthConfig, *, robot,
                 period_s: float) -> HealthMonitor:
     """The HealthMonitor with its sensor, model and QP inputs connected."""
-    model = rt.core.model
+    model, lay = rt.core.model, rt.layout
     weight = model.total_mass * float(np.linalg.norm(model.gravity_W))
+    # What each effector senses (the robot file's wrench_source): an F/T, and a wrench
+    # while free (an F/T, or a foot estimated from the joint torques; not a hand).
+    ft = np.array([robot.effector_wrench_source(e) == "ft" for e in lay.names])
+    sensors = getattr(getattr(st, "config", None), "sensors", None)
     mon = builder.AddSystem(HealthMonitor(
-        rt.layout, n=model.n, weight_n=weight, velocity_limit=robot.velocity_limit,
+        lay, n=model.n, weight_n=weight, velocity_limit=robot.velocity_limit,
         config=config, dt=period_s, joint_names=robot.joint_names,
-        effort_limit=robot.effort, normal_max=rt.core.f_max))
+        effort_limit=robot.effort, normal_max=rt.core.f_max, stiffness=robot.K,
+        damping=robot.damping, ft_sensor=ft, free_sensed=ft | lay.is_foot,
+        ft_noise_std=sensors.ft_force.std if sensors is not None else 0.0))
     mon.set_name("health_monitor")
-    for e in rt.layout.names:
+    for k, e in enumerate(lay.names):
         builder.Connect(read.get_output_port_wrench(e), mon.get_input_port_wrench(e))
         builder.Connect(read.get_output_port_wrench_W(e), mon.get_input_port_wrench_W(e))
+        if ft[k]:
+            builder.Connect(st.GetOutputPort(f"wrench_{e}"), mon.get_input_port_ft(e))
     for src, dst in (
             (ctrl.get_output_port_lambda_flex(), mon.get_input_port_lambda_flex()),
             (rt.get_output_port_lambda_d(), mon.get_input_port_lambda_d()),
@@ -162,6 +170,8 @@ def _add_health(builder, st, rt, ctrl, read, config: HealthConfig, *, robot,
             (rt.get_output_port_diagnostics(), mon.get_input_port_retargeting_diagnostics()),
             (st.GetOutputPort("joint_position"), mon.get_input_port_joint_position()),
             (st.GetOutputPort("joint_torque"), mon.get_input_port_joint_torque()),
+            (st.GetOutputPort("joint_velocity"), mon.get_input_port_joint_velocity()),
+            (mon.get_output_port_feedback_hold(), ctrl.get_input_port_feedback_hold()),
             (ctrl.get_output_port_desired_state(),
              mon.get_input_port_controller_desired_state()),
             (rt.get_output_port_desired_state(),

@@ -63,6 +63,20 @@ def test_feedback_law_and_its_sign(model):
     np.testing.assert_allclose(core_paper.effort_rate(inp), 1.0 + 5.0 - 2.0)
 
 
+def test_a_held_contact_stops_integrating_its_feedback(model):
+    # The health monitor's freeze: the held contact's rows get lambda_dot_d only, so
+    # lambda_flex keeps the correction it had; the others keep their feedback (10).
+    core = SeikoControllerCore(model, ControllerConfig(Kp=0.5, Kd=0.02))
+    inp = standing_input(model)
+    inp.lambda_read = inp.lambda_d - 10.0
+    inp.lambda_read_rate = np.full(18, 100.0)
+    inp.lambda_d_rate = np.full(18, 1.0)
+    inp.feedback_hold = np.array([False, True, False, False])
+    eff = core.effort_rate(inp)
+    np.testing.assert_allclose(eff[6:12], 1.0)                    # right foot: held
+    np.testing.assert_allclose(eff[:6], 1.0 + 5.0 + 2.0)          # left foot: (10)
+
+
 def test_torque_law_tightens_and_recovers(model):
     cfg = ControllerConfig(torque_trigger_ratio=0.6)
     core = SeikoControllerCore(model, cfg)

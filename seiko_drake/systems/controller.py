@@ -32,6 +32,7 @@ class SeikoController(LeafSystem):
         - lambda_read_rate
         - joint_torque
         - contact_frames (optional)
+        - feedback_hold (optional)
         output_ports:
         - desired_state
         - lambda_flex
@@ -45,7 +46,9 @@ class SeikoController(LeafSystem):
     the stacked wrench of the effector layout), contact_state (3 ne); the complementary
     filter's lambda_filtered and lambda_read_rate (m, eq. (13)); the measured joint
     torques (n); the Retargeting's contact_frames (9 ne, set on this model's point
-    contacts every tick; unconnected: the robot file's contact_rpy).
+    contacts every tick; unconnected: the robot file's contact_rpy); ``feedback_hold`` (ne,
+    > 0.5: that contact's feedback (10) is held, its integrator frozen; the health
+    monitor's; unconnected: none held).
 
     Control law (docs/algorithm.md#controller): feedback (10) -> effort rates; adaptive
     torque limits (12); QP (11) on the flexible model (eq. (5), + S K S^T); offset rate
@@ -81,7 +84,7 @@ class SeikoController(LeafSystem):
         self._ports = {name: self.DeclareVectorInputPort(name, size) for name, size in (
             ("q_d", nq), ("theta_d_rate", n), ("lambda_d", nw), ("lambda_d_rate", nw),
             ("contact_state", 3 * ne), ("lambda_filtered", nw), ("lambda_read_rate", nw),
-            ("joint_torque", n), ("contact_frames", 9 * ne))}
+            ("joint_torque", n), ("contact_frames", 9 * ne), ("feedback_hold", ne))}
         sl = self._codec.slices
         state_only = {self.xd_ticket()}
         self._out: dict[str, OutputPort] = {}
@@ -164,18 +167,25 @@ class SeikoController(LeafSystem):
         """The Retargeting's contact_frames (9 ne; unconnected: the robot file's)."""
         return self._ports["contact_frames"]
 
+    def get_input_port_feedback_hold(self):
+        """Per contact, > 0.5: its feedback (10) held (unconnected: none)."""
+        return self._ports["feedback_hold"]
+
     def _input(self, context) -> ControllerInput:
+        optional = ("contact_frames", "feedback_hold")
         p = {name: port.Eval(context) for name, port in self._ports.items()
-             if name != "contact_frames"}
+             if name not in optional}
         frames = self._ports["contact_frames"]
         if frames.HasValue(context):
             apply_contact_frames(self._core.model, self.layout, frames.Eval(context))
+        hold = self._ports["feedback_hold"]
         return ControllerInput(
             q_d=p["q_d"], theta_d_rate=p["theta_d_rate"], lambda_d=p["lambda_d"],
             lambda_d_rate=p["lambda_d_rate"],
             enabled=p["contact_state"][:self.layout.count] > 0.5,
             lambda_read=p["lambda_filtered"], lambda_read_rate=p["lambda_read_rate"],
-            tau_read=p["joint_torque"])
+            tau_read=p["joint_torque"],
+            feedback_hold=hold.Eval(context) > 0.5 if hold.HasValue(context) else None)
 
     def _update(self, context, discrete_state):
         if context.get_time() < self._core.config.start_time_s - 1e-9:

@@ -11,6 +11,8 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 from seiko_drake.health import HealthConfig, HealthCore, HealthInput
 from seiko_drake.layout import EffectorLayout
 from seiko_drake.qp import kDiagnosticsNames
+from seiko_drake.systems.command_ports import (COMMAND_PORTS, CommandInputPorts,
+                                                CommandOutputPorts)
 from seiko_drake.systems.controller import DIAGNOSTICS_NAMES
 from seiko_drake.systems.retargeting import diagnostics_names
 
@@ -18,8 +20,7 @@ __all__ = ["HealthMonitor", "status_names"]
 
 _LOG = logging.getLogger("seiko_drake.health")
 _STREAK = kDiagnosticsNames.index("consecutive_failures")
-_COMMANDS = ("velocity_command", "pose_command_active", "contact_desired", "push_mode",
-             "push_force_rate")
+_COMMANDS = COMMAND_PORTS
 
 
 def status_names(layout: EffectorLayout) -> tuple[str, ...]:
@@ -28,7 +29,7 @@ def status_names(layout: EffectorLayout) -> tuple[str, ...]:
                  for e in layout.names) + ("fade", "safe_stop", "events")
 
 
-class HealthMonitor(LeafSystem):
+class HealthMonitor(CommandInputPorts, CommandOutputPorts, LeafSystem):
     """Checks the sensors and the QPs every tick and applies the policies of
     :mod:`seiko_drake.health` to what the pipeline reads and sends.
 
@@ -38,6 +39,7 @@ class HealthMonitor(LeafSystem):
         input_ports:
         - wrench_<e> (per effector)
         - wrench_<e>_W (per effector)
+        - ft_<e> (per effector, optional)
         - lambda_flex
         - lambda_d
         - contact_state
@@ -46,6 +48,7 @@ class HealthMonitor(LeafSystem):
         - retargeting_diagnostics
         - joint_position
         - joint_torque
+        - joint_velocity (optional)
         - controller_desired_state
         - retargeting_desired_state
         - velocity_command (optional)
@@ -62,25 +65,33 @@ class HealthMonitor(LeafSystem):
         - push_mode
         - push_force_rate
         - desired_state
+        - feedback_hold
         - status
 
     Between the ReadModel and its consumers (the complementary filter reads
     ``wrench_<e>``, the admittance ``wrench_<e>_W``), between the operator's commands and
     the Retargeting, and between the Controller and the servos (``desired_state``: the
     Controller's command faded to the Retargeting's look-ahead command on ``fade`` and
-    ``safe_stop``; never non-finite). ``status``: :func:`status_names`. The state (the
+    ``safe_stop``; never non-finite). ``ft_<e>``: the raw F/T reading (sensor frame) of
+    an effector with an F/T sensor, for the frozen check (unconnected: the ReadModel's
+    reading is checked); ``joint_velocity`` with the command it sends and the robot's K
+    and D, for the servo-tracking check (unconnected: no servo check).
+    ``feedback_hold`` (ne, to the Controller): 1 for a contact whose feedback (10) is held
+    (``freeze``). ``status``: :func:`status_names`. The state (the
     HealthState and the events so far) is one abstract state updated at the 500 Hz tick;
     :meth:`events` reads the events of a context.
     """
 
     def __init__(self, layout: EffectorLayout, *, n: int, weight_n: float,
                  velocity_limit, config: HealthConfig | None = None, dt: float = 0.002,
-                 joint_names=None, effort_limit=None, normal_max=None):
+                 **robot):
+        """``robot``: the HealthCore's keyword arguments of what the robot is and senses
+        (joint_names, effort_limit, normal_max, stiffness, damping, ft_sensor,
+        free_sensed, ft_noise_std)."""
         super().__init__()
         self.layout = lay = layout
         self._core = core = HealthCore(lay, weight_n=weight_n, velocity_limit=velocity_limit,
-                                       config=config, dt=dt, joint_names=joint_names,
-                                       effort_limit=effort_limit, normal_max=normal_max)
+                                       config=config, dt=dt, **robot)
         ne, nw = lay.count, lay.wrench_size
         self._state = self.DeclareAbstractState(
             AbstractValue.Make((core.initial_state(), ())))
@@ -90,7 +101,7 @@ class HealthMonitor(LeafSystem):
             ("lambda_flex", nw), ("lambda_d", nw), ("contact_state", 3 * ne),
             ("integrating", 1), ("controller_diagnostics", len(DIAGNOSTICS_NAMES)),
             ("retargeting_diagnostics", len(diagnostics_names(lay))), ("joint_position", n),
-            ("joint_torque", n), ("controller_desired_state", 2 * n),
+            ("joint_torque", n), ("joint_velocity", n), ("controller_desired_state", 2 * n),
             ("retargeting_desired_state", 2 * n), ("velocity_command", 6 * ne),
             ("pose_command_active", ne), ("contact_desired", ne), ("push_mode", ne),
             ("push_force_rate", ne))}
@@ -102,6 +113,7 @@ class HealthMonitor(LeafSystem):
             for suffix in ("", "_W"):
                 name = f"wrench_{slot.name}{suffix}"
                 self._in[name] = vec(name, slot.size)
+            self._in[f"ft_{slot.name}"] = vec(f"ft_{slot.name}", 6)
         self._declare_outputs(n)
 
     def _declare_outputs(self, n: int) -> None:
@@ -128,6 +140,11 @@ class HealthMonitor(LeafSystem):
             prerequisites_of_calc=st | {self._in["controller_desired_state"].ticket(),
                                         self._in["retargeting_desired_state"].ticket(),
                                         self.time_ticket()})
+        self._out["feedback_hold"] = self.DeclareVectorOutputPort(
+            "feedback_hold", lay.count,
+            lambda ctx, out: out.SetFromVector(
+                self._core.feedback_hold(self._value(ctx)[0]).astype(float)),
+            prerequisites_of_calc=st)
         self._out["status"] = self.DeclareVectorOutputPort(
             "status", len(status_names(lay)), self._status,
             prerequisites_of_calc=st | {self.time_ticket()})
@@ -148,6 +165,16 @@ class HealthMonitor(LeafSystem):
 
     def get_output_port_wrench_W(self, effector: str):
         return self._out[f"wrench_{self.layout.slot(effector).name}_W"]
+
+    def get_input_port_ft(self, effector: str):
+        """The raw F/T reading of ``effector`` (connect only where it has a sensor)."""
+        return self._in[f"ft_{self.layout.slot(effector).name}"]
+
+    def get_input_port_joint_velocity(self):
+        return self._in["joint_velocity"]
+
+    def get_output_port_feedback_hold(self):
+        return self._out["feedback_hold"]
 
     def get_input_port_lambda_flex(self):
         return self._in["lambda_flex"]
@@ -179,36 +206,6 @@ class HealthMonitor(LeafSystem):
     def get_input_port_retargeting_desired_state(self):
         return self._in["retargeting_desired_state"]
 
-    def get_input_port_velocity_command(self):
-        return self._in["velocity_command"]
-
-    def get_input_port_pose_command_active(self):
-        return self._in["pose_command_active"]
-
-    def get_input_port_contact_desired(self):
-        return self._in["contact_desired"]
-
-    def get_input_port_push_mode(self):
-        return self._in["push_mode"]
-
-    def get_input_port_push_force_rate(self):
-        return self._in["push_force_rate"]
-
-    def get_output_port_velocity_command(self):
-        return self._out["velocity_command"]
-
-    def get_output_port_pose_command_active(self):
-        return self._out["pose_command_active"]
-
-    def get_output_port_contact_desired(self):
-        return self._out["contact_desired"]
-
-    def get_output_port_push_mode(self):
-        return self._out["push_mode"]
-
-    def get_output_port_push_force_rate(self):
-        return self._out["push_force_rate"]
-
     def get_output_port_desired_state(self):
         return self._out["desired_state"]
 
@@ -232,6 +229,17 @@ class HealthMonitor(LeafSystem):
     def _enabled(self, context):
         return self._read(context, "contact_state")[:self.layout.count] > 0.5
 
+    def _optional(self, context, name):
+        port = self._in[name]
+        return port.Eval(context) if port.HasValue(context) else None
+
+    def _raw_ft(self, context):
+        """(6 ne) the connected raw F/T readings, NaN rows for the others (or None)."""
+        raw = [self._optional(context, f"ft_{e}") for e in self.layout.names]
+        if all(r is None for r in raw):
+            return None
+        return np.concatenate([np.full(6, np.nan) if r is None else r for r in raw])
+
     def _input(self, context) -> HealthInput:
         lay, r = self.layout, lambda name: self._read(context, name)
         ne = lay.count
@@ -247,7 +255,9 @@ class HealthMonitor(LeafSystem):
             joint_position=r("joint_position"), joint_torque=r("joint_torque"),
             velocity=r("velocity_command"), pose_active=r("pose_command_active") > 0.5,
             contact_desired=r("contact_desired"), push_mode=r("push_mode"),
-            lambda_d=r("lambda_d"), qp_streak=int(streak))
+            lambda_d=r("lambda_d"), qp_streak=int(streak), raw_ft=self._raw_ft(context),
+            joint_velocity=self._optional(context, "joint_velocity"),
+            command=self._command(context))
 
     def _update(self, context, state):
         s, events = self._value(context)
@@ -279,6 +289,10 @@ class HealthMonitor(LeafSystem):
                                    r("push_force_rate"), r("lambda_d"))
 
     def _desired_state(self, context, output) -> None:
+        output.SetFromVector(self._command(context))
+
+    def _command(self, context) -> np.ndarray:
+        """What the servos are sent: the Controller's command, faded on fade."""
         s = self._value(context)[0]
         ctrl = self._in["controller_desired_state"].Eval(context)
         rt = self._in["retargeting_desired_state"].Eval(context)
@@ -286,7 +300,7 @@ class HealthMonitor(LeafSystem):
         cmd = (1.0 - a) * ctrl + a * rt if a > 0.0 else np.array(ctrl)
         if not np.isfinite(cmd).all():   # never a NaN to the servos
             cmd = np.array(rt) if np.isfinite(rt).all() else np.array(ctrl)
-        output.SetFromVector(cmd)
+        return cmd
 
     def _status(self, context, output) -> None:
         s, events = self._value(context)

@@ -11,6 +11,7 @@ from seiko_drake.model import WholeBodyModel
 from seiko_drake.qp import kDiagnosticsNames, kDiagnosticsSize
 from seiko_drake.errors import InputError
 from seiko_drake.layout import EffectorLayout
+from seiko_drake.systems.command_ports import CommandInputPorts
 from seiko_drake.timing import LOOKAHEAD_S, PERIOD_S
 from seiko_drake.retargeting import (
     RetargetingCommand, RetargetingConfig, SeikoRetargetingCore,
@@ -30,7 +31,7 @@ def diagnostics_names(layout: EffectorLayout) -> tuple[str, ...]:
         f"stalled_{name}" for name in layout.names)
 
 
-class SeikoRetargeting(LeafSystem):
+class SeikoRetargeting(CommandInputPorts, LeafSystem):
     """Integrates the desired quasi-static state (q_d, lambda_d, tau_d) at 500 Hz.
 
     .. pydrake_system::
@@ -149,26 +150,11 @@ class SeikoRetargeting(LeafSystem):
         return self._diagnostics_names
 
     # Typed port getters (the rule: seiko_drake.systems).
-    def get_input_port_velocity_command(self):
-        return self._in["velocity_command"]
-
     def get_input_port_admittance_velocity(self):
         return self._in["admittance_velocity"]
 
     def get_input_port_pose_command(self):
         return self._in["pose_command"]
-
-    def get_input_port_pose_command_active(self):
-        return self._in["pose_command_active"]
-
-    def get_input_port_contact_desired(self):
-        return self._in["contact_desired"]
-
-    def get_input_port_push_mode(self):
-        return self._in["push_mode"]
-
-    def get_input_port_push_force_rate(self):
-        return self._in["push_force_rate"]
 
     def get_output_port_q_d(self):
         return self._out["q_d"]

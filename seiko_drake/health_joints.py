@@ -1,0 +1,119 @@
+"""The health monitor's joint, servo and load checks (issue 21), split from
+:mod:`seiko_drake.health` (its :class:`~seiko_drake.health.HealthCore` calls them each
+tick with its state and an ``event(what, target, why, action)`` callback).
+
+* Encoders and joint torques: a position step above ``joint_jump_factor`` v_max dt or a
+  reading bit-identical for ``frozen_s`` (a torque at the effort limit is a saturated
+  servo, not a frozen sensor): ``fade``.
+* Servo tracking: each servo's measured torque against its PD law at what the robot
+  measures, ``clip(K (theta_cmd - theta) + D (rate_cmd - rate), +-effort)`` with the
+  command the monitor sent. A healthy servo of the station reads its law (the residual
+  is 0 to rounding, docs/decisions.md#servo-tracking-check); a residual above
+  ``servo_residual_fraction`` x effort for ``servo_s`` is a servo that does not do what it
+  is sent: ``servo_effort_capped`` if the torque sits still at a level below the law's
+  (saturating under its effort), else ``servo_stuck``: ``safe_stop``.
+* The sum of the measured normal forces against the robot's weight: ``report``.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["check_joints", "check_servos", "check_weight"]
+
+#: A torque range below this fraction of the effort over the window: a torque sitting at
+#: a level (an effort cap), not following the servo's own law.
+_FLAT_FRACTION = 0.02
+
+
+def _start_fade(s, t: float) -> None:
+    if math.isnan(s.fade_from):
+        s.fade_from = t
+
+
+def check_joints(core, s, t: float, joints, event) -> None:
+    """Encoder steps, frozen encoders or torque readings: fade to Retargeting-only."""
+    c, n = core.config, len(core.v_max)
+    changed = joints != s.prev_joint
+    s.joint_changed_at[changed] = t
+    step = np.zeros(2 * n)
+    step[:n] = np.abs(joints[:n] - s.prev_joint[:n]) / (core.v_max * core.dt)
+    bad_step = (step > c.joint_jump_factor) | ~np.isfinite(joints)
+    frozen = t - s.joint_changed_at >= c.frozen_s - 1e-9
+    frozen[n:] &= np.abs(joints[n:]) < core.effort * (1.0 - 1e-6)
+    s.prev_joint = np.where(np.isfinite(joints), joints, s.prev_joint)
+    for i in np.flatnonzero((bad_step | frozen) & ~s.joint_flagged):
+        s.joint_flagged[i] = True
+        kind = ("encoder" if i < n else "joint_torque")
+        why = (f"a step of {step[i]:.1f} x v_max dt" if bad_step[i]
+               else f"bit-identical for {t - s.joint_changed_at[i]:.3f} s")
+        _start_fade(s, t)
+        event(f"{kind}_{'jump' if bad_step[i] else 'frozen'}", core.joint_names[i % n], why,
+              "fade")
+
+
+def _track_range(lo, hi, x, start, on) -> None:
+    """Per joint: [lo, hi] restarts at x where ``start``, widens with x where ``on``."""
+    lo[start] = hi[start] = x[start]
+    lo[on] = np.minimum(lo[on], x[on])
+    hi[on] = np.maximum(hi[on], x[on])
+
+
+def check_servos(core, s, inp, event) -> None:
+    """Servo tracking: the measured torque against the PD law of the command sent."""
+    if core.K is None or inp.command is None or inp.joint_velocity is None:
+        return
+    c, n, t = core.config, len(core.K), inp.t
+    theta, rate = inp.joint_position, inp.joint_velocity
+    theta_cmd, tau = inp.command[:n], inp.joint_torque
+    law = np.clip(core.K * (theta_cmd - theta) + core.D * (inp.command[n:] - rate),
+                  -core.effort, core.effort)
+    residual = np.abs(tau - law)
+    # Non-finite readings are the encoder / torque checks' (fade), not a servo's fault.
+    bad = (residual > c.servo_residual_fraction * core.effort) & np.isfinite(residual)
+    start = bad & np.isnan(s.servo_since)
+    s.servo_since[start] = t
+    s.servo_since[~bad] = math.nan
+    held = theta + (tau + core.D * rate) / core.K   # the command its law is obeying
+    for lo, hi, x in ((s.tau_lo, s.tau_hi, tau), (s.held_lo, s.held_hi, held),
+                      (s.cmd_lo, s.cmd_hi, theta_cmd)):
+        _track_range(lo, hi, x, start, bad)
+    late = bad & (t - s.servo_since >= c.servo_s - 1e-9) & ~s.servo_flagged
+    for i in np.flatnonzero(late):
+        s.servo_flagged[i] = True
+        event(*_servo_fault(core, s, i, tau[i], law[i]),
+              f"measured torque {tau[i]:.1f} N m vs its servo law {law[i]:.1f} N m for "
+              f"{t - s.servo_since[i]:.3f} s", "safe_stop")
+        s.safe_stop = True
+        _start_fade(s, t)
+
+
+def _servo_fault(core, s, i: int, tau: float, law: float) -> tuple[str, str]:
+    """(what, target) of a servo that does not follow its law: stuck if the command its
+    law obeys stood still while the sent one moved; capped if its torque sat at a level
+    below the law's; else not tracking."""
+    name = core.joint_names[i]
+    if s.held_hi[i] - s.held_lo[i] < 0.5 * (s.cmd_hi[i] - s.cmd_lo[i]):
+        return "servo_stuck", name
+    if (s.tau_hi[i] - s.tau_lo[i] < _FLAT_FRACTION * core.effort[i]
+            and abs(tau) < abs(law) and tau * law > 0):
+        return "servo_effort_capped", name
+    return "servo_not_tracking", name
+
+
+def check_weight(core, s, inp, event) -> None:
+    """|sum of measured normal forces - m g| above the tolerance for weight_s: reported."""
+    c = core.config
+    fz = inp.force_W[:, 2][np.isfinite(inp.force_W[:, 2])]
+    total = float(fz.sum())
+    if abs(total - core.weight_n) <= c.weight_tolerance * core.weight_n:
+        s.weight_since, s.weight_reported = math.nan, False
+        return
+    if math.isnan(s.weight_since):
+        s.weight_since = inp.t
+    if inp.t - s.weight_since >= c.weight_s - 1e-9 and not s.weight_reported:
+        s.weight_reported = True
+        event("weight_mismatch", "contacts", f"sum of measured normal forces "
+              f"{total:.0f} N vs weight {core.weight_n:.0f} N for "
+              f"{inp.t - s.weight_since:.3f} s", "report")
