@@ -113,7 +113,7 @@ class HealthConfig:
     # A servo whose measured torque departs from its PD law (K (theta_cmd - theta) +
     # D (rate_cmd - rate), clamped to the effort) by this fraction of its effort for
     # servo_s does not do what it is sent (docs/decisions.md#servo-tracking-check).
-    servo_residual_fraction: float = 0.1
+    servo_residual_fraction: float = 0.05
     servo_s: float = 0.05
 
     def validate(self) -> None:

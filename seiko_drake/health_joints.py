@@ -9,9 +9,10 @@ tick with its state and an ``event(what, target, why, action)`` callback).
   measures, ``clip(K (theta_cmd - theta) + D (rate_cmd - rate), +-effort)`` with the
   command the monitor sent. A healthy servo of the station reads its law (the residual
   is 0 to rounding, docs/decisions.md#servo-tracking-check); a residual above
-  ``servo_residual_fraction`` x effort for ``servo_s`` is a servo that does not do what it
-  is sent: ``servo_effort_capped`` if the torque sits still at a level below the law's
-  (saturating under its effort), else ``servo_stuck``: ``safe_stop``.
+  ``servo_residual_fraction`` x effort + K |rate| dt for ``servo_s`` is a servo that does
+  not do what it is sent: ``servo_stuck`` if the command its law obeys stood still while
+  the one sent moved, ``servo_effort_capped`` if its torque sat at a level below the
+  law's (saturating under its effort), else ``servo_not_tracking``: ``safe_stop``.
 * The sum of the measured normal forces against the robot's weight: ``report``.
 """
 from __future__ import annotations
@@ -70,8 +71,11 @@ def check_servos(core, s, inp, event) -> None:
     law = np.clip(core.K * (theta_cmd - theta) + core.D * (inp.command[n:] - rate),
                   -core.effort, core.effort)
     residual = np.abs(tau - law)
+    # A simulator that reads the torque of the step's start and the encoders of its end
+    # (MuJoCo) differs from the law by the step's motion: K |rate| dt is allowed for.
+    tolerance = c.servo_residual_fraction * core.effort + core.K * np.abs(rate) * core.dt
     # Non-finite readings are the encoder / torque checks' (fade), not a servo's fault.
-    bad = (residual > c.servo_residual_fraction * core.effort) & np.isfinite(residual)
+    bad = (residual > tolerance) & np.isfinite(residual)
     start = bad & np.isnan(s.servo_since)
     s.servo_since[start] = t
     s.servo_since[~bad] = math.nan
