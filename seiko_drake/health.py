@@ -72,7 +72,8 @@ import math
 import numpy as np
 
 from seiko_drake.errors import ConfigError
-from seiko_drake.health_joints import check_joints, check_servos, check_weight
+from seiko_drake.health_checks import (check_free, check_joints, check_request,
+                                       check_servos, check_weight)
 from seiko_drake.layout import EffectorLayout
 
 __all__ = ["HealthConfig", "HealthInput", "HealthState", "HealthCore", "ACTIONS"]
@@ -312,9 +313,9 @@ class HealthCore:
 
         fading = not math.isnan(s.fade_from)
         for slot in self.layout:
-            self._check_request(s, inp, slot, event)
+            check_request(self, s, inp, slot, event)
             self._check_ft(s, inp, slot, event)
-            self._check_free(s, inp, slot, event)
+            check_free(self, s, inp, slot, event)
             r = inp.read[slot.wrench]
             if np.isfinite(r).all():
                 s.prev_read[slot.wrench] = r
@@ -433,54 +434,3 @@ class HealthCore:
             s.push_ended[k] = True
             event("push_ended", slot.name, f"its F/T is dropped ({what}): lambda_d "
                   f"ramps to {self.config.touch_n:.0f} N", "end_push")
-
-    def _check_free(self, s: HealthState, inp: HealthInput, slot, event) -> None:
-        """Impact guard: a free effector under command that hits something. With a twist
-        command, the measured force opposing the commanded motion counts (a carried load
-        pulls across it: far_reach's 9 kg under a forward twist); with a pose command
-        only (no direction here), the force's magnitude."""
-        c, k = self.config, slot.index
-        v = inp.velocity[6 * k + 3:6 * k + 6]
-        commanded = bool(np.any(inp.velocity[6 * k:6 * k + 6] != 0.0)) or bool(
-            inp.pose_active[k])
-        if s.stopped[k] and not commanded:
-            s.stopped[k] = False   # the operator's command ended: re-armed
-        if inp.enabled[k] or s.dropped[k] or s.stopped[k] or not commanded:
-            return
-        f_W = inp.force_W[k]
-        if not np.isfinite(f_W).all():
-            return
-        speed = float(np.linalg.norm(v))
-        f = -float(f_W @ v) / speed if speed > 0 else float(np.linalg.norm(f_W))
-        if f > c.impact_n:
-            s.stopped[k] = True
-            event("impact", slot.name, f"{f:.1f} N against the commanded motion > "
-                  f"{c.impact_n:.0f} N on a free effector", "stop_command")
-
-    def _check_request(self, s: HealthState, inp: HealthInput, slot, event) -> None:
-        """Contact guard: an enable must meet a measured contact; ended pushes clear."""
-        c, k, t = self.config, slot.index, inp.t
-        if s.push_ended[k] and (not inp.enabled[k] or (
-                inp.push_mode[k] < 0.5 and inp.lambda_d[slot.normal] <= c.touch_n + 1.0)):
-            s.push_ended[k] = False
-        if inp.contact_desired[k] <= 0.5:
-            s.request_at[k], s.refused[k] = math.nan, False
-            return
-        if s.refused[k] or s.request_at[k] == math.inf:
-            return   # refused, or confirmed: until the request changes
-        if not self.free_sensed[k]:
-            s.request_at[k] = math.inf
-            event("contact_unchecked", slot.name, "no F/T sensor: a free effector's "
-                  "wrench is not measured (estimated from the joint torques only once in "
-                  "contact); the enable is accepted unchecked", "report")
-            return
-        if math.isnan(s.request_at[k]):
-            s.request_at[k] = t
-        r = inp.read[slot.wrench]
-        if not s.dropped[k] and np.isfinite(r).all() and r[-1] >= c.confirm_n:
-            s.request_at[k] = math.inf
-        elif t - s.request_at[k] >= c.confirm_timeout_s - 1e-9:
-            s.refused[k] = True
-            event("contact_refused", slot.name, f"normal force {r[-1]:.1f} N < "
-                  f"{c.confirm_n:.0f} N {t - s.request_at[k]:.3f} s after the enable",
-                  "refuse_contact")

@@ -1,6 +1,12 @@
-"""The health monitor's joint, servo and load checks (issue 21), split from
-:mod:`seiko_drake.health` (its :class:`~seiko_drake.health.HealthCore` calls them each
-tick with its state and an ``event(what, target, why, action)`` callback).
+"""The health monitor's guards and its joint, servo and load checks (issue 21), split
+from :mod:`seiko_drake.health` (its :class:`~seiko_drake.health.HealthCore` calls them
+each tick with its state and an ``event(what, target, why, action)`` callback).
+
+* Impact guard (a free effector under command hitting something): ``stop_command``.
+* Contact guard (an enable must meet a measured contact within ``confirm_timeout_s``):
+  ``refuse_contact``; an effector whose wrench is not measured while it is free (no F/T,
+  not a foot estimated from the joint torques) cannot be checked: accepted with a
+  ``contact_unchecked`` event (``report``).
 
 * Encoders and joint torques: a position step above ``joint_jump_factor`` v_max dt or a
   reading bit-identical for ``frozen_s`` (a torque at the effort limit is a saturated
@@ -21,7 +27,7 @@ import math
 
 import numpy as np
 
-__all__ = ["check_joints", "check_servos", "check_weight"]
+__all__ = ["check_free", "check_request", "check_joints", "check_servos", "check_weight"]
 
 #: A torque range below this fraction of the effort over the window: a torque sitting at
 #: a level (an effort cap), not following the servo's own law.
@@ -86,7 +92,7 @@ def check_servos(core, s, inp, event) -> None:
     late = bad & (t - s.servo_since >= c.servo_s - 1e-9) & ~s.servo_flagged
     for i in np.flatnonzero(late):
         s.servo_flagged[i] = True
-        event(*_servo_fault(core, s, i, tau[i], law[i]),
+        event(*_servo_fault(core, s, int(i), float(tau[i]), float(law[i])),
               f"measured torque {tau[i]:.1f} N m vs its servo law {law[i]:.1f} N m for "
               f"{t - s.servo_since[i]:.3f} s", "safe_stop")
         s.safe_stop = True
@@ -121,3 +127,55 @@ def check_weight(core, s, inp, event) -> None:
         event("weight_mismatch", "contacts", f"sum of measured normal forces "
               f"{total:.0f} N vs weight {core.weight_n:.0f} N for "
               f"{inp.t - s.weight_since:.3f} s", "report")
+
+
+def check_free(core, s, inp, slot, event) -> None:
+    """Impact guard: a free effector under command that hits something. With a twist
+    command, the measured force opposing the commanded motion counts (a carried load
+    pulls across it: far_reach's 9 kg under a forward twist); with a pose command
+    only (no direction here), the force's magnitude."""
+    c, k = core.config, slot.index
+    v = inp.velocity[6 * k + 3:6 * k + 6]
+    commanded = bool(np.any(inp.velocity[6 * k:6 * k + 6] != 0.0)) or bool(
+        inp.pose_active[k])
+    if s.stopped[k] and not commanded:
+        s.stopped[k] = False   # the operator's command ended: re-armed
+    if inp.enabled[k] or s.dropped[k] or s.stopped[k] or not commanded:
+        return
+    f_W = inp.force_W[k]
+    if not np.isfinite(f_W).all():
+        return
+    speed = float(np.linalg.norm(v))
+    f = -float(f_W @ v) / speed if speed > 0 else float(np.linalg.norm(f_W))
+    if f > c.impact_n:
+        s.stopped[k] = True
+        event("impact", slot.name, f"{f:.1f} N against the commanded motion > "
+              f"{c.impact_n:.0f} N on a free effector", "stop_command")
+
+def check_request(core, s, inp, slot, event) -> None:
+    """Contact guard: an enable must meet a measured contact; ended pushes clear."""
+    c, k, t = core.config, slot.index, inp.t
+    if s.push_ended[k] and (not inp.enabled[k] or (
+            inp.push_mode[k] < 0.5 and inp.lambda_d[slot.normal] <= c.touch_n + 1.0)):
+        s.push_ended[k] = False
+    if inp.contact_desired[k] <= 0.5:
+        s.request_at[k], s.refused[k] = math.nan, False
+        return
+    if s.refused[k] or s.request_at[k] == math.inf:
+        return   # refused, or confirmed: until the request changes
+    if not core.free_sensed[k]:
+        s.request_at[k] = math.inf
+        event("contact_unchecked", slot.name, "no F/T sensor: a free effector's "
+              "wrench is not measured (estimated from the joint torques only once in "
+              "contact); the enable is accepted unchecked", "report")
+        return
+    if math.isnan(s.request_at[k]):
+        s.request_at[k] = t
+    r = inp.read[slot.wrench]
+    if not s.dropped[k] and np.isfinite(r).all() and r[-1] >= c.confirm_n:
+        s.request_at[k] = math.inf
+    elif t - s.request_at[k] >= c.confirm_timeout_s - 1e-9:
+        s.refused[k] = True
+        event("contact_refused", slot.name, f"normal force {r[-1]:.1f} N < "
+              f"{c.confirm_n:.0f} N {t - s.request_at[k]:.3f} s after the enable",
+              "refuse_contact")
