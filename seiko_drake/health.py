@@ -173,8 +173,6 @@ class HealthState:
     flex_lo: np.ndarray          # (ne) flex normal's range since still_since
     flex_hi: np.ndarray
     servo_since: np.ndarray      # (n) servo residual above threshold since (NaN: not)
-    tau_lo: np.ndarray           # (n) measured torque's range since servo_since
-    tau_hi: np.ndarray
     held_lo: np.ndarray          # (n) range of the command the servo acts on (its
     held_hi: np.ndarray          # law solved for theta_cmd, rate 0) since servo_since
     cmd_lo: np.ndarray           # (n) range of the command sent since servo_since
@@ -234,8 +232,8 @@ class HealthCore:
             joint_changed_at=np.zeros(2 * n), joint_flagged=np.zeros(2 * n, bool),
             hold=np.zeros(ne, bool), prev_raw=np.zeros(6 * ne), still_since=np.zeros(ne),
             flex_lo=nan.copy(), flex_hi=nan.copy(), servo_since=np.full(n, np.nan),
-            tau_lo=np.zeros(n), tau_hi=np.zeros(n), held_lo=np.zeros(n),
-            held_hi=np.zeros(n), cmd_lo=np.zeros(n), cmd_hi=np.zeros(n),
+            held_lo=np.zeros(n), held_hi=np.zeros(n), cmd_lo=np.zeros(n),
+            cmd_hi=np.zeros(n),
             servo_flagged=np.zeros(n, bool))
 
     # -- outputs (functions of the state and this tick's inputs) -----------------------

@@ -17,8 +17,9 @@ each tick with its state and an ``event(what, target, why, action)`` callback).
   is 0 to rounding, docs/decisions.md#servo-tracking-check); a residual above
   ``servo_residual_fraction`` x effort + K |rate| dt for ``servo_s`` is a servo that does
   not do what it is sent: ``servo_stuck`` if the command its law obeys stood still while
-  the one sent moved, ``servo_effort_capped`` if its torque sat at a level below the
-  law's (saturating under its effort), else ``servo_not_tracking``: ``safe_stop``.
+  the one sent moved, ``servo_effort_capped`` if its torque stays under the law's, in its
+  direction, below its effort (it saturates lower), else ``servo_not_tracking``:
+  ``safe_stop``.
 * The sum of the measured normal forces against the robot's weight: ``report``.
 """
 from __future__ import annotations
@@ -28,11 +29,6 @@ import math
 import numpy as np
 
 __all__ = ["check_free", "check_request", "check_joints", "check_servos", "check_weight"]
-
-#: A torque range below this fraction of the effort over the window: a torque sitting at
-#: a level (an effort cap), not following the servo's own law.
-_FLAT_FRACTION = 0.02
-
 
 def _start_fade(s, t: float) -> None:
     if math.isnan(s.fade_from):
@@ -86,8 +82,7 @@ def check_servos(core, s, inp, event) -> None:
     s.servo_since[start] = t
     s.servo_since[~bad] = math.nan
     held = theta + (tau + core.D * rate) / core.K   # the command its law is obeying
-    for lo, hi, x in ((s.tau_lo, s.tau_hi, tau), (s.held_lo, s.held_hi, held),
-                      (s.cmd_lo, s.cmd_hi, theta_cmd)):
+    for lo, hi, x in ((s.held_lo, s.held_hi, held), (s.cmd_lo, s.cmd_hi, theta_cmd)):
         _track_range(lo, hi, x, start, bad)
     late = bad & (t - s.servo_since >= c.servo_s - 1e-9) & ~s.servo_flagged
     for i in np.flatnonzero(late):
@@ -101,13 +96,13 @@ def check_servos(core, s, inp, event) -> None:
 
 def _servo_fault(core, s, i: int, tau: float, law: float) -> tuple[str, str]:
     """(what, target) of a servo that does not follow its law: stuck if the command its
-    law obeys stood still while the sent one moved; capped if its torque sat at a level
-    below the law's; else not tracking."""
+    law obeys stood still while the sent one moved; capped if its torque stays under
+    the law's, in its direction, below the effort (it saturates lower); else not
+    tracking."""
     name = core.joint_names[i]
     if s.held_hi[i] - s.held_lo[i] < 0.5 * (s.cmd_hi[i] - s.cmd_lo[i]):
         return "servo_stuck", name
-    if (s.tau_hi[i] - s.tau_lo[i] < _FLAT_FRACTION * core.effort[i]
-            and abs(tau) < abs(law) and tau * law > 0):
+    if tau * law > 0 and abs(tau) < abs(law) and abs(tau) < core.effort[i] * (1 - 1e-6):
         return "servo_effort_capped", name
     return "servo_not_tracking", name
 

@@ -84,15 +84,16 @@ def test_an_ft_dropout_on_the_push_ends_it_safely(dropout):
     assert metrics["error"] is None and not metrics["fell"]
     ev = metrics["health_events"]
     assert all(e["t"] >= 14.0 for e in ev)        # nothing before the fault
-    assert [(e["what"], e["action"]) for e in ev[:2]] == [
-        ("ft_dropout", "drop_ft"), ("push_ended", "end_push")]
+    assert [(e["what"], e["action"]) for e in ev[:3]] == [
+        ("ft_dropout", "drop_ft"), ("integrators_frozen", "freeze"),
+        ("push_ended", "end_push")]
     assert ev[0]["t"] == pytest.approx(14.0, abs=0.0041)
     t, n = logs["time"], HAND.normal
     after = t > 14.0
     # No wind-up on the blind contact: the flexible model stays within 8 N above
     # lambda_d (measured 5.1 N, after the F/T is readmitted at 14.7 s; 1.9 N before the
     # fault). Without the monitor: 19.0 N (77 -> 85 N during the dropout, 94 N after).
-    assert ev[2]["what"] == "ft_readmitted" and ev[2]["t"] == pytest.approx(14.7, abs=0.01)
+    assert ev[3]["what"] == "ft_readmitted" and ev[3]["t"] == pytest.approx(14.7, abs=0.01)
     assert np.max(logs["lambda_flex"][after, n] - logs["lambda_d"][after, n]) < 8.0
     # The push ramps down toward the 15 N touch (at <= 10 N/s: measured 51.2 N at
     # 16.5 s) and the hand stays on the wall.
@@ -101,3 +102,51 @@ def test_an_ft_dropout_on_the_push_ends_it_safely(dropout):
     assert logs["lambda_read"][end, n].min() > 30.0
     assert (logs["contact_state"][t > 14.0, HAND.index] > 0.5).all()
     assert np.isfinite(logs["servo_command"]).all()
+
+
+@pytest.fixture(scope="module")
+def frozen_and_servos(tmp_path_factory):
+    # wall_push's push ramp (lambda_d rising at 10 N/s from 6.0 s): the pushing hand's
+    # F/T frozen for 0.5 s, then the left elbow's servo stuck, then the right (free)
+    # elbow's effort capped at 5 % (3.5 N m; it holds ~8 N m).
+    return _run(tmp_path_factory, "diagrams/wall_push.yaml", 7.7, (
+        "station: {faults: [!FtFrozen {ft_sensor: left_hand, start_s: 6.5, duration_s: 0.5},"
+        " !ServoStuck {joint: arm_left_4_joint, start_s: 7.2},"
+        " !ServoEffortCap {joint: arm_right_4_joint, start_s: 7.45, effort_fraction: 0.05}]}"
+        "\npipeline: {health: {enabled: true}}"))
+
+
+def test_a_frozen_ft_is_dropped_and_its_integrator_held(frozen_and_servos):
+    metrics, logs = frozen_and_servos
+    assert metrics["error"] is None and not metrics["fell"]
+    ev = metrics["health_events"]
+    assert all(e["t"] >= 6.5 for e in ev)         # nothing before the first fault
+    assert [(e["what"], e["target"], e["action"]) for e in ev[:3]] == [
+        ("ft_frozen", "left_hand", "drop_ft"), ("integrators_frozen", "left_hand", "freeze"),
+        ("push_ended", "left_hand", "end_push")]
+    # Still from 6.5 s; the model's normal force moves ~10 N/s: 1 N (frozen_model_n)
+    # and 0.1 s (frozen_s) later (measured 6.684 s).
+    assert 6.6 <= ev[0]["t"] <= 6.8
+    readmitted = _events(metrics, "ft_readmitted")
+    assert readmitted and readmitted[0]["t"] == pytest.approx(7.0 + 0.2, abs=0.01)
+    # Held: the hand's lambda_flex - lambda_d stands still while the F/T is dropped
+    # (measured -6.75 N from 6.7 to 7.2 s), the feedback (10) not integrating.
+    t, n = logs["time"], HAND.normal
+    held = (t > ev[0]["t"] + 0.01) & (t < readmitted[0]["t"] - 0.01)
+    gap = logs["lambda_flex"][held, n] - logs["lambda_d"][held, n]
+    assert held.sum() > 30 and np.ptp(gap) < 0.05
+
+
+def test_stuck_and_capped_servos_are_told_apart_and_safe_stop(frozen_and_servos):
+    metrics, logs = frozen_and_servos
+    stuck = _events(metrics, "servo_stuck")
+    assert [(e["target"], e["action"]) for e in stuck] == [("arm_left_4_joint", "safe_stop")]
+    assert 7.2 < stuck[0]["t"] <= 7.35             # measured 7.276 s
+    capped = _events(metrics, "servo_effort_capped")
+    assert [e["target"] for e in capped] == ["arm_right_4_joint"]
+    assert 7.45 < capped[0]["t"] <= 7.6          # measured 7.502 s
+    # Safe stop: faded to the Retargeting-only command, nothing non-finite sent.
+    fade = logs["health_status"][:, -3]
+    assert fade[logs["time"] > stuck[0]["t"] + 0.1].min() > 0.0
+    assert np.isfinite(logs["servo_command"]).all()
+    assert not _events(metrics, "servo_not_tracking")
