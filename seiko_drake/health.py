@@ -85,7 +85,9 @@ ACTIONS = ("drop_ft", "readmit_ft", "freeze", "stop_command", "refuse_contact", 
 @dataclasses.dataclass
 class HealthConfig:
     """Thresholds of the health monitor (``pipeline.health`` in a scenario)."""
-    enabled: bool = True             # docs/decisions.md#health-monitor-on-by-default
+    # Opt-in (docs/decisions.md#health-monitor-opt-in): on by default, its impact guard
+    # stops the open-loop contact switch's foot descent at 40 N (the paper's comparison).
+    enabled: bool = False
     frozen_s: float = 0.1            # a still reading this long: frozen ...
     frozen_model_n: float = 1.0      # ... while the flex model's normal moved this much
     frozen_noise_fraction: float = 0.1   # still: changes below this x the F/T noise std
@@ -392,7 +394,7 @@ class HealthCore:
             s.mismatch_since[k] = math.nan
             return None
         # Relative to the larger of the two: an unmodelled load the feedback (10)
-        # compensates separates them both ways (docs/decisions.md#health-monitor-on-by-default).
+        # compensates separates them both ways (docs/decisions.md#model-mismatch-tolerance).
         tolerance = c.mismatch_n + c.mismatch_fraction * max(abs(n_flex), abs(n_read))
         if abs(n_read - n_flex) <= tolerance:
             s.mismatch_since[k] = math.nan
