@@ -7,7 +7,7 @@
 #   seiko-drake run diagrams/slope_step.yaml [--no-controller]
 name: slope_step
 description: Right foot onto a 15 deg slope, weight shared by both feet.
-duration_s: 32.0
+duration_s: 38.0
 station:
   props:
     # Rises along +x from x = 0.20 (the toes are at x = 0.10); 15 deg, 1 m long.
@@ -15,16 +15,22 @@ station:
 pipeline:
   enabled: true
   retargeting:
-    foot_force_rate: 45.0     # measured transfer <= 60 N/s (diagrams/contact_switch.yaml)
+    # 45 N/s (contact_switch.yaml's) measured 80 N/s for 0.3 s at the release's start;
+    # 30 N/s measured <= 57 N/s (docs/decisions.md#slope-step).
+    foot_force_rate: 30.0
 timeline:
   # After the Retargeting's 2 s start-up ramp (released at 1.0 s, the transfer started
   # when the ramp ended, at full rate at once: measured 71 N/s for 0.5 s).
   - !Contact {effector: right_foot, time_s: 3.0, enable: false}
-  # Latched when the foot is released (~14 s): up and forward to 5 cm above the slope
+  # Latched when the foot is released (~18 s): up and forward to 5 cm above the slope
   # at x = 0.33 (the sole's centre; its toe then at x = 0.43), already tilted 15 deg.
   - !MoveTo {effector: right_foot, start_s: 3.0, pose: [0.33, -0.085, 0.05],
              onto_surface: true, max_speed: 0.08}
-  # Down onto it, 3 mm into the compliant contact.
-  - !MoveTo {effector: right_foot, start_s: 19.0, pose: [0.33, -0.085, -0.003],
-             onto_surface: true, max_speed: 0.02}
-  - !Contact {effector: right_foot, time_s: 19.0, enable: true, when: {normal_force_n: 30.0}}
+  # Then (once there) down onto it, 3 mm into the compliant contact.
+  - !MoveTo {effector: right_foot, start_s: 3.0, pose: [0.33, -0.085, -0.003],
+             onto_surface: true, max_speed: 0.02, after_previous_m: 0.005}
+  # Enabled once the foot is at that target (2 cm: the compliant contact stops it above)
+  # and pressing (30 N measured); before the release no !MoveTo is latched, so the
+  # still-loaded foot cannot fire it.
+  - !Contact {effector: right_foot, time_s: 3.0, enable: true,
+              when: {near_target_m: 0.02, normal_force_n: 30.0}}

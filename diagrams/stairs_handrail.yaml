@@ -1,17 +1,17 @@
 # Paper abstract / Fig. 1 / video: stair climbing with a handrail. Two 10 cm steps, 30 cm
 # deep; the right ball hand rests on a handrail (a point contact whose frame comes from the
 # rail's top, normal +z, docs/decisions.md#contact-frames-from-surfaces). Each foot in turn:
-# released (its load ramps to the other foot and the hand at <= 45 N/s), lifted 18 cm,
+# released (its load ramps to the other foot and the hand at <= 30 N/s), lifted 18 cm,
 # moved forward over the step (!MoveTo onto_surface: 8 cm above its top, sole level),
 # lowered 3 mm into it, and enabled once it is there and its measured normal force reaches
-# 30 N (each MoveTo waits for the previous one: after_previous_m). Between
-# the steps the hand is released and put back on the rail 30 cm further forward.
-# Meant to end with both feet on the second step at ~120 s; what was run:
-# docs/results.md#stairs-slope-and-handrail-issue-20.
+# 30 N (each MoveTo waits for the previous one: after_previous_m). The next foot is
+# released once the placed one carries 300 N (when.of). Between the steps the hand is
+# released and put back on the rail 30 cm further forward. The pelvis is kept upright
+# (base_tilt_weight). Measured: docs/results.md#stairs-slope-and-handrail-issue-20.
 #   seiko-drake run diagrams/stairs_handrail.yaml [--no-controller]
 name: stairs_handrail
 description: Two 10 cm steps climbed, right hand on a handrail, ending with both feet on top.
-duration_s: 128.0
+duration_s: 190.0
 station:
   props:
     # The toes are at x = 0.10: the first riser 10 cm in front of them.
@@ -24,14 +24,20 @@ pipeline:
   enabled: true
   initial_contacts: [left_foot, right_foot, right_hand]
   retargeting:
-    foot_force_rate: 45.0     # measured transfer <= 60 N/s (diagrams/contact_switch.yaml)
+    # 45 N/s: the measured transfer reached 110 / 193 N/s (lagging lambda_d, then
+    # catching up); docs/decisions.md#stairs-sequencing.
+    foot_force_rate: 30.0
+    # Without it the planned pelvis pitched back 18-21 deg and the robot fell backwards
+    # at 50.95 s (docs/decisions.md#base-tilt-task).
+    base_tilt_weight: 100.0
 timeline:
-  # Each foot: released (time-based), then lift -> over the step -> down, each MoveTo
-  # waiting for the previous one (after_previous_m), enabled when it is at its target
-  # (2 cm) and pressing (30 N measured). The release takes ~9 s for ~420 N and ~18 s for
-  # the whole weight at 45 N/s: the next foot's release is timed after that.
-  # -- right foot onto step 1 (its centre at x = 0.35); released after the Retargeting's
-  # 2 s start-up ramp (diagrams/slope_step.yaml)
+  # Each effector's conditional !Contact events fire in file order (each waits for the
+  # previous one), and a when.near_target_m counts only a !MoveTo latched since then
+  # (docs/scenarios.md#state-sequenced-contact-when). A MoveTo latches when its effector
+  # is free (and, with after_previous_m, its previous MoveTo is done); the step-2 moves
+  # have start_s after the step-1 enables (measured ~31 s and ~75 s) so that they cannot
+  # latch while the foot waits to be enabled on step 1.
+  # -- right foot onto step 1 (its centre at x = 0.35), after the 2 s start-up ramp
   - !Contact {effector: right_foot, time_s: 3.0, enable: false}
   - !MoveTo {effector: right_foot, start_s: 3.0, offset: [0.0, 0.0, 0.18], max_speed: 0.06}
   - !MoveTo {effector: right_foot, start_s: 3.0, pose: [0.35, -0.085, 0.08], onto_surface: true,
@@ -40,39 +46,43 @@ timeline:
              max_speed: 0.02, after_previous_m: 0.005}
   - !Contact {effector: right_foot, time_s: 3.0, enable: true,
               when: {near_target_m: 0.02, normal_force_n: 30.0}}
-  # -- left foot onto step 1 (the right foot enabled at ~27 s)
-  - !Contact {effector: left_foot, time_s: 30.0, enable: false}
-  - !MoveTo {effector: left_foot, start_s: 30.0, offset: [0.0, 0.0, 0.18], max_speed: 0.06}
-  - !MoveTo {effector: left_foot, start_s: 30.0, pose: [0.35, 0.085, 0.08], onto_surface: true,
+  # -- left foot onto step 1, released once the right foot is there carrying 300 N
+  - !Contact {effector: left_foot, time_s: 3.0, enable: false,
+              when: {of: right_foot, near_target_m: 0.02, normal_force_n: 300.0}}
+  - !MoveTo {effector: left_foot, start_s: 3.0, offset: [0.0, 0.0, 0.18], max_speed: 0.06}
+  - !MoveTo {effector: left_foot, start_s: 3.0, pose: [0.35, 0.085, 0.08], onto_surface: true,
              max_speed: 0.06, after_previous_m: 0.005}
-  - !MoveTo {effector: left_foot, start_s: 30.0, pose: [0.35, 0.085, -0.003], onto_surface: true,
+  - !MoveTo {effector: left_foot, start_s: 3.0, pose: [0.35, 0.085, -0.003], onto_surface: true,
              max_speed: 0.02, after_previous_m: 0.005}
-  - !Contact {effector: left_foot, time_s: 30.0, enable: true,
+  - !Contact {effector: left_foot, time_s: 3.0, enable: true,
               when: {near_target_m: 0.02, normal_force_n: 30.0}}
-  # -- the hand 30 cm further along the rail (the left foot enabled at ~58 s)
-  - !Contact {effector: right_hand, time_s: 61.0, enable: false}
-  - !MoveTo {effector: right_hand, start_s: 61.0, offset: [0.0, 0.0, 0.03], max_speed: 0.05}
-  - !MoveTo {effector: right_hand, start_s: 61.0, offset: [0.30, 0.0, 0.0], max_speed: 0.06,
+  # -- the hand 30 cm further along the rail, once the left foot carries 250 N
+  - !Contact {effector: right_hand, time_s: 3.0, enable: false,
+              when: {of: left_foot, near_target_m: 0.02, normal_force_n: 250.0}}
+  - !MoveTo {effector: right_hand, start_s: 3.0, offset: [0.0, 0.0, 0.03], max_speed: 0.05}
+  - !MoveTo {effector: right_hand, start_s: 3.0, offset: [0.30, 0.0, 0.0], max_speed: 0.06,
              after_previous_m: 0.005}
-  - !MoveTo {effector: right_hand, start_s: 61.0, offset: [0.0, 0.0, -0.035], max_speed: 0.02,
+  - !MoveTo {effector: right_hand, start_s: 3.0, offset: [0.0, 0.0, -0.035], max_speed: 0.02,
              after_previous_m: 0.005}
-  - !Contact {effector: right_hand, time_s: 61.0, enable: true,
+  - !Contact {effector: right_hand, time_s: 3.0, enable: true,
               when: {near_target_m: 0.02, normal_force_n: 5.0}}
-  # -- right foot onto step 2 (centre x = 0.65)
-  - !Contact {effector: right_foot, time_s: 71.0, enable: false}
-  - !MoveTo {effector: right_foot, start_s: 71.0, offset: [0.0, 0.0, 0.18], max_speed: 0.06}
-  - !MoveTo {effector: right_foot, start_s: 71.0, pose: [0.65, -0.085, 0.08], onto_surface: true,
+  # -- right foot onto step 2 (centre x = 0.65), once the hand is back on the rail
+  - !Contact {effector: right_foot, time_s: 3.0, enable: false,
+              when: {of: right_hand, near_target_m: 0.02, normal_force_n: 20.0}}
+  - !MoveTo {effector: right_foot, start_s: 50.0, offset: [0.0, 0.0, 0.18], max_speed: 0.06}
+  - !MoveTo {effector: right_foot, start_s: 50.0, pose: [0.65, -0.085, 0.08], onto_surface: true,
              max_speed: 0.06, after_previous_m: 0.005}
-  - !MoveTo {effector: right_foot, start_s: 71.0, pose: [0.65, -0.085, -0.003], onto_surface: true,
+  - !MoveTo {effector: right_foot, start_s: 50.0, pose: [0.65, -0.085, -0.003], onto_surface: true,
              max_speed: 0.02, after_previous_m: 0.005}
-  - !Contact {effector: right_foot, time_s: 71.0, enable: true,
+  - !Contact {effector: right_foot, time_s: 3.0, enable: true,
               when: {near_target_m: 0.02, normal_force_n: 30.0}}
-  # -- left foot onto step 2
-  - !Contact {effector: left_foot, time_s: 94.0, enable: false}
-  - !MoveTo {effector: left_foot, start_s: 94.0, offset: [0.0, 0.0, 0.18], max_speed: 0.06}
-  - !MoveTo {effector: left_foot, start_s: 94.0, pose: [0.65, 0.085, 0.08], onto_surface: true,
+  # -- left foot onto step 2, released once the right foot is there carrying 300 N
+  - !Contact {effector: left_foot, time_s: 3.0, enable: false,
+              when: {of: right_foot, near_target_m: 0.02, normal_force_n: 300.0}}
+  - !MoveTo {effector: left_foot, start_s: 100.0, offset: [0.0, 0.0, 0.18], max_speed: 0.06}
+  - !MoveTo {effector: left_foot, start_s: 100.0, pose: [0.65, 0.085, 0.08], onto_surface: true,
              max_speed: 0.06, after_previous_m: 0.005}
-  - !MoveTo {effector: left_foot, start_s: 94.0, pose: [0.65, 0.085, -0.003], onto_surface: true,
+  - !MoveTo {effector: left_foot, start_s: 100.0, pose: [0.65, 0.085, -0.003], onto_surface: true,
              max_speed: 0.02, after_previous_m: 0.005}
-  - !Contact {effector: left_foot, time_s: 94.0, enable: true,
+  - !Contact {effector: left_foot, time_s: 3.0, enable: true,
               when: {near_target_m: 0.02, normal_force_n: 30.0}}

@@ -172,11 +172,14 @@ def contact_switch_metrics(scenario, logs: dict, *, slope_window_s: float = 0.5,
         if i0 >= len(t):
             continue
         if e.enable and getattr(e, "when", None) is not None:
-            # A conditional enable: its transfer starts when it fired, not at time_s.
-            on = np.flatnonzero(enabled[i0:, k])
-            if not len(on):
+            # A conditional enable: its transfer starts when it fired (the contact's
+            # first rising edge at or after time_s), not at time_s; the contact may
+            # still be enabled at time_s (a release under way).
+            on = enabled[:, k]
+            rise = np.flatnonzero(on[max(i0, 1):] & ~on[max(i0, 1) - 1:-1])
+            if not len(rise):
                 continue
-            i0 += int(on[0])
+            i0 = max(i0, 1) + int(rise[0])
         if not e.enable:
             i1 = _disable_window_end(t, enabled[:, k], i0)
         else:

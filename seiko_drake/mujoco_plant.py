@@ -28,15 +28,14 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from seiko_drake.errors import ConfigError
 from seiko_drake.mujoco_model import import_mujoco, set_load_inertia
 from seiko_drake.mujoco_state import StateMap
-from seiko_drake.sensors import NoiseConfig, SensorConfig, noisy
+from seiko_drake.sensors import NoiseConfig, SensorConfig, SensorOutputPorts, noisy
 
 __all__ = ["MujocoPlant"]
 
 
-class MujocoPlant(LeafSystem):
+class MujocoPlant(SensorOutputPorts, LeafSystem):
     """Steps ``model`` (an ``mujoco.MjModel`` of :func:`~seiko_drake.mujoco_model.
     build_mujoco_model`) every ``period`` s; ``plant`` is the Drake plant of the same robot
     (its state layout and bodies), ``x0`` its initial state.
@@ -123,19 +122,21 @@ class MujocoPlant(LeafSystem):
                 f"wrench_{e}", 6, lambda c, o, k=k: self._calc_wrench(c, o, k),
                 prerequisites_of_calc=deps)
             for k, e in enumerate(self._effectors)}
-        out = self.DeclareVectorOutputPort
-        self._q_port = out("joint_position", n, self._calc_q, prerequisites_of_calc=deps)
-        self._v_port = out("joint_velocity", n, self._calc_v, prerequisites_of_calc=deps)
-        self._tau_port = out("joint_torque", n, self._calc_tau, prerequisites_of_calc=deps)
-        self._gyro_port = out("imu_angular_velocity", 3, self._calc_gyro,
-                              prerequisites_of_calc=deps)
-        self._quat_port = out("imu_orientation", 4, self._calc_quat, prerequisites_of_calc=deps)
-        self._state_port = out("plant_state", nx, self._calc_state, prerequisites_of_calc=deps)
+
+        def out(name, size, calc):
+            return self.DeclareVectorOutputPort(name, size, calc, prerequisites_of_calc=deps)
+
+        self._joint_position_port = out("joint_position", n, self._calc_q)
+        self._joint_velocity_port = out("joint_velocity", n, self._calc_v)
+        self._joint_torque_port = out("joint_torque", n, self._calc_tau)
+        self._gyro_port = out("imu_angular_velocity", 3, self._calc_gyro)
+        self._imu_orientation_port = out("imu_orientation", 4, self._calc_quat)
+        self._state_port = out("plant_state", nx, self._calc_state)
         self._poses_port = self.DeclareAbstractOutputPort(
             "body_poses", lambda: AbstractValue.Make([RigidTransform()]), self._calc_poses,
             prerequisites_of_calc=deps)
         self._contact_port = out("contact_results", 6 * len(self._effectors),
-                                 self._calc_contact, prerequisites_of_calc=deps)
+                                 self._calc_contact)
 
     # -- typed port getters ---------------------------------------------------------
     def get_input_port_desired_state(self):
@@ -143,29 +144,6 @@ class MujocoPlant(LeafSystem):
 
     def get_input_port_applied_spatial_force(self):
         return self._forces
-
-    def get_output_port_wrench(self, effector: str):
-        """The F/T reading of ``effector`` (6 = [torque; force] in the effector frame)."""
-        try:
-            return self._wrench_ports[effector]
-        except (KeyError, TypeError):
-            raise ConfigError(f"unknown effector {effector!r}; known: "
-                              f"{list(self._wrench_ports)}") from None
-
-    def get_output_port_joint_position(self):
-        return self._q_port
-
-    def get_output_port_joint_velocity(self):
-        return self._v_port
-
-    def get_output_port_joint_torque(self):
-        return self._tau_port
-
-    def get_output_port_imu_angular_velocity(self):
-        return self._gyro_port
-
-    def get_output_port_imu_orientation(self):
-        return self._quat_port
 
     def get_output_port_plant_state(self):
         return self._state_port

@@ -68,6 +68,9 @@ class RetargetingConfig:
     joint_rate_weight: float = 1000.0
     posture_weight: float = 10.0
     posture_clamp_rad: float = math.radians(10.0)
+    # An addition to QP (9): the pelvis kept upright (0: off, the paper's QP;
+    # docs/decisions.md#base-tilt-task).
+    base_tilt_weight: float = 0.0
     foot_position_weight: float = 1e5
     foot_orientation_weight: float = 1e4
     hand_position_weight: float = 5e3
@@ -320,10 +323,13 @@ class SeikoRetargetingCore:
         c = self.config
         self._wrench_task = T.WrenchTask(self.base_weights, self.enabled_scale,
                                          c.disabling_scale, c.push_scale)
+        tilt = ([T.BaseTiltTask(c.base_tilt_weight, c.pose_clamp_rad)]
+                if c.base_tilt_weight > 0.0 else [])
         return [
             T.MomentumRegularization(c.momentum_weight),
             T.JointRateRegularization(c.joint_rate_weight),
             T.PostureTask(c.posture_weight, c.posture_clamp_rad),
+            *tilt,
             T.EffectorPoseTask(self.pose_weights, c.pose_clamp_rad, c.pose_clamp_m,
                                c.hand_orientation_weight),
             T.JointTorqueTask(self.w_tau),

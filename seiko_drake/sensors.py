@@ -18,6 +18,7 @@ no hidden state.
 """
 
 import dataclasses
+import typing
 import zlib
 
 import numpy as np
@@ -69,7 +70,43 @@ def noisy(seed: int, step: int, value: np.ndarray, noise: NoiseConfig,
     return out
 
 
-class RobotSensors(LeafSystem):
+class SensorOutputPorts:
+    """The typed getters of a station's sensor outputs (the ports the ReadModel, the
+    health monitor and the logs read): :class:`RobotSensors` (Drake station) and
+    :class:`~seiko_drake.mujoco_plant.MujocoPlant` declare the same ports under these
+    attribute names, so either station feeds the pipeline."""
+    _wrench_ports: dict
+    _joint_position_port: typing.Any
+    _joint_velocity_port: typing.Any
+    _joint_torque_port: typing.Any
+    _gyro_port: typing.Any
+    _imu_orientation_port: typing.Any
+
+    def get_output_port_wrench(self, effector: str):
+        """The F/T reading of ``effector`` (6 = [torque; force] in the effector frame)."""
+        try:
+            return self._wrench_ports[effector]
+        except (KeyError, TypeError):
+            raise ConfigError(f"unknown effector {effector!r}; known: "
+                              f"{list(self._wrench_ports)}") from None
+
+    def get_output_port_joint_position(self):
+        return self._joint_position_port
+
+    def get_output_port_joint_velocity(self):
+        return self._joint_velocity_port
+
+    def get_output_port_joint_torque(self):
+        return self._joint_torque_port
+
+    def get_output_port_imu_angular_velocity(self):
+        return self._gyro_port
+
+    def get_output_port_imu_orientation(self):
+        return self._imu_orientation_port
+
+
+class RobotSensors(SensorOutputPorts, LeafSystem):
     """Encoders, joint torque sensors, F/T sensors and IMU of the simulated robot.
 
     .. pydrake_system::
@@ -195,29 +232,6 @@ class RobotSensors(LeafSystem):
 
     def get_input_port_body_spatial_velocities(self):
         return self._velocities_port
-
-    def get_output_port_wrench(self, effector: str):
-        """The F/T reading of ``effector`` (6 = [torque; force] in the effector frame)."""
-        try:
-            return self._wrench_ports[effector]
-        except (KeyError, TypeError):
-            raise ConfigError(f"unknown effector {effector!r}; known: "
-                              f"{list(self._wrench_ports)}") from None
-
-    def get_output_port_joint_position(self):
-        return self._joint_position_port
-
-    def get_output_port_joint_velocity(self):
-        return self._joint_velocity_port
-
-    def get_output_port_joint_torque(self):
-        return self._joint_torque_port
-
-    def get_output_port_imu_angular_velocity(self):
-        return self._gyro_port
-
-    def get_output_port_imu_orientation(self):
-        return self._imu_orientation_port
 
     # ------------------------------------------------------------------------------
     def _noisy(self, ctx, value: np.ndarray, noise: NoiseConfig, port_tag: str) -> np.ndarray:

@@ -64,9 +64,12 @@ class When:
     - ``near_target_m``: the effector (in q_d) is within this distance of the target of
       its latest latched ``!MoveTo``;
     - ``normal_force_n``: its measured normal force (the wrench filter's lambda_filtered,
-      from the sensors) is at least this."""
+      from the sensors) is at least this;
+    - ``of``: the effector whose state the conditions read (default: the event's own),
+      e.g. release the left foot once the right foot is placed and loaded."""
     near_target_m: typing.Optional[float] = None
     normal_force_n: typing.Optional[float] = None
+    of: typing.Optional[str] = None
 
 
 @dataclasses.dataclass
@@ -187,7 +190,7 @@ def validate_timeline(events, *, where: str = "timeline",
         elif isinstance(ev, Contact):
             if not isinstance(ev.enable, bool):
                 fail("enable", "must be true or false", ev.enable)
-            _validate_when(tag, ev, events[:i] + events[i + 1:])
+            _validate_when(tag, ev, events[:i] + events[i + 1:], names)
         elif isinstance(ev, MoveTo):
             _validate_move(tag, ev)
             if ev.after_previous_m is not None and not any(
@@ -223,10 +226,20 @@ def validate_timeline(events, *, where: str = "timeline",
             seen[key] = i
 
 
-def _validate_when(tag, ev, others) -> None:
+def _previous_contact(contacts, e):
+    """The Contact event of e's effector just before e in ``contacts``, or None."""
+    same = [c for c in contacts if c.effector == e.effector]
+    i = next(k for k, c in enumerate(same) if c is e)
+    return same[i - 1] if i > 0 else None
+
+
+def _validate_when(tag, ev, others, names) -> None:
     w = ev.when
     if w is None:
         return
+    if w.of is not None and w.of not in names:
+        raise ConfigError(f"{tag}.when.of must be one of {names}, got {w.of!r}")
+    whose = ev.effector if w.of is None else w.of
     for field in ("near_target_m", "normal_force_n"):
         v = getattr(w, field)
         if not (finite_or_none(v) and (v is None or v >= 0)):
@@ -234,9 +247,9 @@ def _validate_when(tag, ev, others) -> None:
     if w.near_target_m is None and w.normal_force_n is None:
         raise ConfigError(f"{tag}.when needs near_target_m and/or normal_force_n")
     if w.near_target_m is not None and not any(
-            isinstance(e, MoveTo) and e.effector == ev.effector
+            isinstance(e, MoveTo) and e.effector == whose
             and e.start_s <= ev.time_s + _EPS for e in others):
-        raise ConfigError(f"{tag}.when.near_target_m: {ev.effector} has no !MoveTo "
+        raise ConfigError(f"{tag}.when.near_target_m: {whose} has no !MoveTo "
                           f"starting at or before time_s = {ev.time_s}")
 
 
@@ -409,6 +422,9 @@ class CommandTimeline(CommandSourcePorts, LeafSystem):
         self._contact = sorted([e for e in events if isinstance(e, Contact)],
                                key=lambda e: e.time_s)
         self._conditional = [e for e in self._contact if e.when is not None]
+        # A conditional Contact is armed once its effector's previous Contact event (in
+        # time, then file order) has taken effect: a chain of them fires in order.
+        self._armed_after = [_previous_contact(self._contact, e) for e in self._conditional]
         self._move = [e for e in events if isinstance(e, MoveTo)]
         self._push = [e for e in events if isinstance(e, Push)]
         self._push_to = [e for e in events if isinstance(e, PushTo)]
@@ -614,10 +630,24 @@ class CommandTimeline(CommandSourcePorts, LeafSystem):
                 X_0[:3, :3], X_0[:3, 3] = R, p
                 x[sl] = pack_move_state(t, X_0)
         base = MOVE_STATE_SIZE * len(self._move)
+        x_start = x.copy()          # armed by what had fired before this tick
         for j, e in enumerate(self._conditional):
-            if x[base + j] < 0.0 and t >= e.time_s - _EPS and self._holds(ctx, e, x, q):
+            since = self._armed_since(j, x_start, t)
+            if x[base + j] < 0.0 and t >= e.time_s - _EPS and since is not None \
+                    and self._holds(ctx, e, x, q, since):
                 x[base + j] = t
         discrete_state.set_value(self._state_index, x)
+
+    def _armed_since(self, j: int, x, t: float) -> float | None:
+        """Conditional Contact j is armed once its effector's previous Contact event has
+        taken effect: the time it did (-inf without one), or None (not yet)."""
+        prev = self._armed_after[j]
+        if prev is None:
+            return -math.inf
+        if prev.when is None:
+            return prev.time_s if t >= prev.time_s - _EPS else None
+        t_prev = float(x[MOVE_STATE_SIZE * len(self._move) + self._conditional.index(prev)])
+        return t_prev if t_prev >= 0.0 else None
 
     def _previous_done(self, i: int, e: MoveTo, x, q, t: float) -> bool:
         """MoveTo i's ``after_previous_m``: the effector's previous MoveTo has ended its
@@ -649,14 +679,18 @@ class CommandTimeline(CommandSourcePorts, LeafSystem):
             sl = slice(MOVE_STATE_SIZE * i + 13, MOVE_STATE_SIZE * (i + 1))
             x[sl] = settle_step(off, X_1[:3, 3] - p, self._dt)
 
-    def _holds(self, ctx, e: Contact, x, q) -> bool:
+    def _holds(self, ctx, e: Contact, x, q, since: float) -> bool:
+        """``e.when`` holds; near_target_m counts only a MoveTo latched at or after
+        ``since`` (when e was armed), not one that ended before its previous Contact."""
         w = e.when
         assert w is not None
+        whose = e.effector if w.of is None else w.of
         if w.near_target_m is not None:
-            target = self.move_targets(x).get(e.effector)
-            if target is None:
+            latest = self._latched_moves(x).get(whose)
+            if latest is None or latest[1] < since - _EPS:
                 return False
-            _, p = self._model.effector_pose(e.effector, q)
+            target = latest[3]
+            _, p = self._model.effector_pose(whose, q)
             if np.linalg.norm(p - target[:3, 3]) > w.near_target_m:
                 return False
         if w.normal_force_n is not None:
@@ -664,7 +698,7 @@ class CommandTimeline(CommandSourcePorts, LeafSystem):
                 raise ConfigError("CommandTimeline: when.normal_force_n needs the "
                                   "lambda_measured input connected")
             lam = self._measured_port.Eval(ctx)
-            if lam[self.layout.slot(e.effector).normal] < w.normal_force_n:
+            if lam[self.layout.slot(whose).normal] < w.normal_force_n:
                 return False
         return True
 

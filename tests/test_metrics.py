@@ -77,6 +77,26 @@ def test_contact_switch_rates_and_touchdown_peak():
     assert w[1]["end_s"] == pytest.approx(23.0 + 420.0 / 50.0, abs=0.05)
 
 
+def test_a_conditional_enable_window_starts_when_the_contact_comes_back():
+    """diagrams/stairs_handrail.yaml's pattern: the disable and the ``when:`` enable share
+    time_s = 3 s, the foot is still enabled then (its release under way until 10 s) and
+    the enable fires at 20 s; its window starts at 20 s, not at 3 s."""
+    sc = load_scenario(DIAGRAMS / "stairs_handrail.yaml")
+    L = _logs(30.0)
+    t = L["time"]
+    L["contact_state"][:, 0] = 1.0
+    L["contact_state"][(t < 10.0) | (t >= 20.0), 1] = 1.0
+    f = np.where(t < 10.0, np.clip(420.0 - 60.0 * (t - 3.0), 0.0, 420.0),
+                 np.where(t >= 20.0, np.minimum(50.0 * (t - 20.0), 420.0), 0.0))
+    L["lambda_d"][:, 11] = L["lambda_read"][:, 11] = f
+    w = [x for x in metrics.contact_switch_metrics(sc, L)["transfer_windows"]
+         if x["effector"] == "right_foot"]
+    assert [x["enable"] for x in w] == [False, True]
+    assert w[0]["end_s"] == pytest.approx(10.0, abs=DT)
+    assert w[1]["start_s"] == pytest.approx(20.0, abs=DT)
+    assert w[1]["end_s"] == pytest.approx(20.0 + 420.0 / 50.0, abs=0.05)
+
+
 def test_log_decrement_of_a_damped_sine():
     zeta, f_n = 0.08, 1.3
     w_n = 2 * math.pi * f_n

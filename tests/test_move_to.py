@@ -46,6 +46,9 @@ def test_move_target_frames():
     (Contact(effector="right_foot", when=When()), "needs near_target_m"),
     (Contact(effector="right_foot", when=When(normal_force_n=-1.0)), "normal_force_n"),
     (Contact(effector="left_hand", when=When(near_target_m=0.01)), "has no !MoveTo"),
+    (Contact(effector="left_hand", when=When(normal_force_n=1.0, of="tail")), r"when\.of"),
+    (Contact(effector="left_hand", when=When(near_target_m=0.01, of="left_foot")),
+     "left_foot has no !MoveTo"),
 ])
 def test_bad_sequenced_events_are_rejected(event, match):
     with pytest.raises(ConfigError, match=match):
@@ -109,6 +112,51 @@ def test_move_waits_for_a_free_effector_and_normal_force_triggers(model):
     np.testing.assert_allclose(pose[4:], p0 + [0, 0, 0.02], atol=1e-12)
     np.testing.assert_array_equal(tl.GetOutputPort("contact_desired").Eval(ctx),
                                   [-1, -1, 1, -1])   # fired at t = 2.0 on 21 N
+
+
+def test_when_of_reads_another_effectors_force(model):
+    """``when: {of: right_foot, normal_force_n: 300}`` on the left foot's release: it
+    waits for the right foot's measured normal force, not the left's."""
+    events = [Contact(effector="left_foot", time_s=0.5, enable=False,
+                      when=When(normal_force_n=300.0, of="right_foot"))]
+    tl, ctx, _ = _timeline_alone(model, events)
+    cs = np.zeros(12)
+    cs[:2] = 1.0
+    tl.get_input_port_contact_state().FixValue(ctx, cs)
+    lam = np.zeros(18)
+    lam[5], lam[11] = 800.0, 299.0                 # left carries 800 N, right 299 N
+    tl.get_input_port_lambda_measured().FixValue(ctx, lam)
+    _tick(tl, ctx, 1.0)
+    assert tl.GetOutputPort("contact_desired").Eval(ctx)[0] == -1.0
+    lam[11] = 301.0
+    tl.get_input_port_lambda_measured().FixValue(ctx, lam)
+    _tick(tl, ctx, 1.002)
+    assert tl.GetOutputPort("contact_desired").Eval(ctx)[0] == 0.0
+
+
+def test_conditional_contacts_of_one_effector_fire_in_order(model):
+    """A conditional Contact waits for its effector's previous Contact event: the second
+    one (enable on 20 N) holds already at t = 0.5 but fires only after the first
+    (disable, when the right foot reads 300 N)."""
+    events = [Contact(effector="left_hand", time_s=0.5, enable=False,
+                      when=When(normal_force_n=300.0, of="right_foot")),
+              Contact(effector="left_hand", time_s=0.5, enable=True,
+                      when=When(normal_force_n=20.0))]
+    tl, ctx, _ = _timeline_alone(model, events)
+    tl.get_input_port_contact_state().FixValue(ctx, np.zeros(12))
+    lam = np.zeros(18)
+    lam[14] = 25.0                                 # the left hand reads 25 N
+    tl.get_input_port_lambda_measured().FixValue(ctx, lam)
+    _tick(tl, ctx, 1.0)
+    assert tl.GetOutputPort("contact_desired").Eval(ctx)[2] == -1.0   # neither fired
+    lam[11] = 301.0
+    tl.get_input_port_lambda_measured().FixValue(ctx, lam)
+    _tick(tl, ctx, 1.002)
+    ctx.SetTime(1.003)
+    assert tl.GetOutputPort("contact_desired").Eval(ctx)[2] == 0.0    # the first
+    _tick(tl, ctx, 1.004)
+    ctx.SetTime(1.005)
+    assert tl.GetOutputPort("contact_desired").Eval(ctx)[2] == 1.0    # then the second
 
 
 def test_move_to_ends_within_1_mm_through_the_command_filters(model):

@@ -1,7 +1,8 @@
 """Closed loop: diagrams/slope_step.yaml (issue 20, item 5), run once (a module fixture)
 and several outcomes asserted on it. Measured (noise-free, deterministic): released at
-13.14 s, enabled at 21.52 s, no fall, no QP failure, at 32 s the right foot carries 171 N
-(19 % of the weight) and lies within 0.2 deg of the slope's frame."""
+17.92 s, enabled at 24.58 s, no fall, no QP failure, at 38 s the right foot carries 174 N
+(20 % of the weight), the soles 885.2 N of 885.6 N; the release's measured rates 57.4 /
+55.1 N/s (left / right foot) with lambda_d at 30 N/s."""
 import math
 from pathlib import Path
 
@@ -59,9 +60,9 @@ def test_the_sole_lies_in_the_slope_frame(slope_step):
     assert angle < 1.0
 
 
-@pytest.mark.xfail(strict=True, reason="measured 80 N/s for 0.3 s at the start of the "
-                   "release (lambda_d at 45 N/s): docs/decisions.md#slope-step")
 def test_the_release_stays_within_the_rate_limit(slope_step):
+    """The issue's 60 N/s on both feet while the right foot is released (at 45 N/s it
+    measured 80 N/s: docs/decisions.md#slope-step)."""
     m, logs = slope_step
     t = logs["time"]
     windows = [dict(w, i=(int(np.searchsorted(t, w["start_s"])),

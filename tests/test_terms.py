@@ -1,5 +1,6 @@
 """Each QP term of seiko_drake.terms on a small synthetic problem: the rows, bounds and
 cost it writes, against the formula in its docstring."""
+import math
 import types
 
 import numpy as np
@@ -11,6 +12,7 @@ from seiko_drake.contact_cones import ContactConeParams
 from seiko_drake.contacts import make_contacts
 from seiko_drake.layout import EffectorLayout
 from seiko_drake.qp import DenseQp
+from seiko_drake.terms.retargeting import base_tilt_error
 
 NV, N, DT = 9, 3, 0.002          # 6 base + 3 joint velocities
 LAYOUT = EffectorLayout([("foot", "plane"), ("hand", "point")])
@@ -135,6 +137,22 @@ def test_posture_task_clamps_the_error():
     np.testing.assert_allclose(np.diag(H)[VJ], 10.0)
     np.testing.assert_allclose(g[VJ], -10.0 * err / DT)
     assert np.max(np.abs(err)) == pytest.approx(clamp)   # the random error was clamped
+
+
+def test_base_tilt_task_rotates_z_b_onto_the_vertical():
+    """The base pitched 0.3 rad about y (the clamp 0.2 rad): the cost pulls the world
+    angular velocity's x, y towards -0.2 / dt about y (rotating z_B back up)."""
+    ctx = context()
+    a = 0.3
+    ctx.s.q = np.r_[math.cos(a / 2), 0.0, math.sin(a / 2), 0.0, rng.normal(size=3)]
+    H, g = cost(T.BaseTiltTask(7.0, 0.2), ctx)
+    np.testing.assert_allclose(np.diag(H)[:3], [7.0, 7.0, 0.0])
+    np.testing.assert_allclose(g[:2], -7.0 * np.array([0.0, -0.2]) / DT, atol=1e-9)
+    assert np.count_nonzero(H) == 2 and np.count_nonzero(g) <= 2
+    # Unclamped, the error's angle is the tilt; upright gives no pull.
+    e = base_tilt_error(ctx.s.q[:4], 1.0)
+    np.testing.assert_allclose(e, [0.0, -a, 0.0], atol=1e-12)
+    np.testing.assert_allclose(base_tilt_error(np.array([1.0, 0, 0, 0]), 1.0), 0.0)
 
 
 def test_effector_pose_task_free_and_enabled_point():

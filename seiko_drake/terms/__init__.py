@@ -5,7 +5,7 @@ from seiko_drake.terms.controller import (
     FlexTorqueLimits, FreeEffectorTracking,
 )
 from seiko_drake.terms.retargeting import (
-    ContactStability, EffectorPoseTask, JointRateRegularization, JointStepBounds,
+    BaseTiltTask, ContactStability, EffectorPoseTask, JointRateRegularization, JointStepBounds,
     JointTorqueLimits, JointTorqueTask, MomentumRegularization, PostureTask,
     SwitchingRateBounds, WrenchTask,
 )
@@ -14,7 +14,8 @@ from seiko_drake.terms.shared import BaseEquilibrium, FixedContacts, WrenchRateB
 __all__ = [
     "QpAssembly", "QpTerm", "assemble",
     "BaseEquilibrium", "FixedContacts", "WrenchRateBounds",
-    "MomentumRegularization", "JointRateRegularization", "PostureTask", "EffectorPoseTask",
+    "MomentumRegularization", "JointRateRegularization", "PostureTask", "BaseTiltTask",
+    "EffectorPoseTask",
     "JointTorqueTask", "WrenchTask", "JointStepBounds", "SwitchingRateBounds",
     "JointTorqueLimits", "ContactStability",
     "BaseRegularization", "EffortTracking", "CommandRate", "CommandOffset",

@@ -17,7 +17,8 @@ from seiko_drake.terms.base import QpAssembly
 from seiko_drake.terms.shared import add_disabled_wrench_cost
 
 __all__ = [
-    "MomentumRegularization", "JointRateRegularization", "PostureTask", "EffectorPoseTask",
+    "MomentumRegularization", "JointRateRegularization", "PostureTask", "BaseTiltTask",
+    "EffectorPoseTask",
     "JointTorqueTask", "WrenchTask", "JointStepBounds", "SwitchingRateBounds",
     "JointTorqueLimits", "ContactStability",
 ]
@@ -52,6 +53,34 @@ class PostureTask:
         err = np.minimum(np.maximum(ctx.s.posture_target - ctx.theta, -self.clamp_rad),
                          self.clamp_rad)
         qp.ls.AddDiagonal(ctx.vJ, err / ctx.dt, self.weight)
+
+
+@dataclasses.dataclass(frozen=True)
+class BaseTiltTask:
+    """An addition to QP (9): the floating base's z axis towards the world vertical,
+    ``weight |P u_w - P e / dt|^2`` on the horizontal components (P) of the base's world
+    angular velocity u_w = u[0:3], with e the rotation vector taking z_B to z_W, its
+    angle clamped to ``clamp_rad``. Yaw is left free. Added only when weight > 0
+    (docs/decisions.md#base-tilt-task)."""
+    weight: float
+    clamp_rad: float
+
+    def add_to(self, qp: QpAssembly, ctx) -> None:
+        qp.ls.AddDiagonal(slice(0, 2), base_tilt_error(ctx.s.q[:4], self.clamp_rad)[:2]
+                          / ctx.dt, self.weight)
+
+
+def base_tilt_error(quat_wxyz: np.ndarray, clamp_rad: float) -> np.ndarray:
+    """Rotation vector (world) taking the base's z axis z_B onto z_W = (0, 0, 1):
+    axis z_B x z_W, angle between them, clamped to ``clamp_rad``."""
+    w, x, y, z = quat_wxyz / math.sqrt(float(quat_wxyz @ quat_wxyz))
+    z_B = np.array([2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y)])
+    axis = np.array([z_B[1], -z_B[0], 0.0])          # z_B x (0, 0, 1)
+    s = math.sqrt(float(axis @ axis))
+    if s < 1e-12:
+        return np.zeros(3)
+    angle = min(math.atan2(s, float(z_B[2])), clamp_rad)
+    return axis * (angle / s)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
