@@ -39,6 +39,7 @@ from seiko_drake.qp import (
 )
 from seiko_drake.state import Field, StateCodec
 from seiko_drake.terms import QpAssembly, assemble
+from seiko_drake.terms.kernel import ControllerKernel, check_assembly
 from seiko_drake.timing import LOOKAHEAD_S, PERIOD_S
 
 __all__ = ["ControllerConfig", "ControllerInput", "ControllerState", "ControllerTick",
@@ -75,6 +76,9 @@ class ControllerConfig:
     """Weights, gains and limits; defaults from docs/algorithm.md#controllerconfig unless said."""
     solver: str = "daqp"
     derivative: str = "closed_form"    # or "autodiff" (the slow reference path)
+    # QP (11) filled by one compiled kernel, or "terms" (the term objects, the reference;
+    # seiko_drake.terms.kernel)
+    assembly: str = "compiled"
     enabled: bool = True               # False: theta_cmd = theta_d (Retargeting only)
     torque_limits: bool = True         # False: drop (11i) and law (12) (robustness grid)
     # Feedback law (10), rate form (docs/algorithm.md#feedback-law): Kp in 1/s, Kd
@@ -131,6 +135,7 @@ class ControllerConfig:
         if self.derivative not in ("closed_form", "autodiff"):
             raise ConfigError(f"ControllerConfig.derivative must be 'closed_form' or "
                               f"'autodiff', got {self.derivative!r}")
+        check_assembly("ControllerConfig", self.assembly)
         if self.damping_sign not in (1.0, -1.0):
             raise ConfigError(f"ControllerConfig.damping_sign must be +1 or -1, got "
                               f"{self.damping_sign!r}")
@@ -250,6 +255,7 @@ class SeikoControllerCore:
         sel_uJ[np.arange(self.n), self.vJ] = 1.0
         self._K_sel_uJ = self.K[:, None] * sel_uJ       # K S^T on x = [u; w]
         self.terms = self._make_terms()
+        self._kernel = ControllerKernel(self) if c.assembly == "compiled" else None
         self._alpha_tau = _lowpass_alpha(c.torque_filter_hz, self.dt)
         self._ctx = ControllerQpContext()
         self._ctx.contacts, self._ctx.dt, self._ctx.u_cols = self.contacts, self.dt, \
@@ -533,7 +539,10 @@ class SeikoControllerCore:
             s.q[m.q_index]
         ctx.eq_A, ctx.eq_b = T_, t
         ctx.enabled, ctx.contact_target = s.enabled, s.contact_target
-        assemble(self._asm, self.terms, ctx)
+        if self._kernel is not None:
+            self._kernel.assemble(ctx)
+        else:
+            assemble(self._asm, self.terms, ctx)
         self.timing["assembly"] = time.perf_counter() - t0
         return T_, t
 

@@ -508,11 +508,13 @@ class WholeBodyModel:
             raise ConfigError(f"effector {name!r} is a plane contact; its contact frame is "
                               "the moving sole frame")
         R = np.asarray(R_WC, dtype=float).reshape(3, 3)
+        # The current frame (the Retargeting sets it every tick) was checked when set:
+        # the bitwise test first (the rotation check is ~30 us, issue #24).
+        if R.tobytes() == self._R_WC[e].tobytes():
+            return
         if not np.isfinite(R).all() or not np.allclose(R.T @ R, np.eye(3), atol=1e-6) \
                 or np.linalg.det(R) < 0.0:
             raise ConfigError(f"effector {name!r}: contact frame is not a rotation: {R!r}")
-        if np.array_equal(R, self._R_WC[e]):
-            return
         self._R_WC[e] = R
         self._k_R_WC[e] = R
         self._JC: np.ndarray | None = None   # the contact Jacobians follow the frame

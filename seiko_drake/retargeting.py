@@ -51,6 +51,7 @@ from seiko_drake.state import Field, StateCodec
 from seiko_drake.static_solve import solve_static_equilibrium
 from seiko_drake.surfaces import ContactSurfaces
 from seiko_drake.terms import QpAssembly, assemble
+from seiko_drake.terms.kernel import RetargetingKernel, check_assembly
 from seiko_drake.timing import LOOKAHEAD_S, PERIOD_S
 
 __all__ = ["RetargetingConfig", "RetargetingCommand", "RetargetingState", "TickInfo",
@@ -63,6 +64,9 @@ class RetargetingConfig:
     """Weights, limits and thresholds; default robot's (docs/algorithm.md#retargetingconfig)."""
     solver: str = "daqp"                   # or "clarabel" (reference), "osqp", ...
     derivative: str = "closed_form"        # or "autodiff" (the slow reference path)
+    # QP (9) filled by one compiled kernel, or "terms" (the term objects, the reference;
+    # seiko_drake.terms.kernel)
+    assembly: str = "compiled"
     # Costs, paper (9b)-(9e) (docs/algorithm.md#retargeting-costs).
     momentum_weight: float = 1e-6
     joint_rate_weight: float = 1000.0
@@ -127,6 +131,7 @@ class RetargetingConfig:
         if self.derivative not in ("closed_form", "autodiff"):
             raise ConfigError(f"RetargetingConfig.derivative must be 'closed_form' or "
                               f"'autodiff', got {self.derivative!r}")
+        check_assembly("RetargetingConfig", self.assembly)
         if len(self.plane_wrench_weights) != 6 or len(self.point_wrench_weights) != 3:
             raise ConfigError("RetargetingConfig: plane_wrench_weights needs 6 entries and "
                               "point_wrench_weights 3")
@@ -278,6 +283,7 @@ class SeikoRetargetingCore:
                           self.n + sum(ct.cone_size for ct in self.contacts), solver=c.solver)
         self._asm = QpAssembly(self.qp, 6 + 6 * lay.count + self.n)
         self.terms = self._make_terms()
+        self._kernel = RetargetingKernel(self) if c.assembly == "compiled" else None
         self.diagnostics = QpDiagnostics()
         #: Wall time (s) of the phases of the last tick: model (kinematics and the
         #: equilibrium derivative), assembly, solve, integration. For benchmarks.
@@ -596,7 +602,10 @@ class SeikoRetargetingCore:
         ctx.R_E, ctx.p_E = m.effector_poses()
         ctx.eq_A, ctx.eq_b, ctx.A_J, ctx.b_J = A, b, A[vJ], b[vJ]
         ctx.enabled, ctx.contact_target = s.enabled, s.contact_target
-        assemble(self._asm, self.terms, ctx)
+        if self._kernel is not None:
+            self._kernel.assemble(ctx)
+        else:
+            assemble(self._asm, self.terms, ctx)
         self.timing["assembly"] = time.perf_counter() - t1
         return A, b
 

@@ -162,6 +162,20 @@ class LeastSquaresStack:
             self._dt[index] += wt
             self._c_diag += 0.5 * float(wt @ target)
 
+    def Buffers(self) -> tuple[np.ndarray, ...]:
+        """(M, b, w, d, d∘t): the row, target and weight buffers and the diagonal terms'
+        weights and weighted targets, for a compiled assembly that fills them in place
+        (seiko_drake.terms.kernel), then calls :meth:`SetFilled`."""
+        return self._M, self._b, self._w, self._d, self._dt
+
+    def SetFilled(self, rows: int, c_diag: float) -> None:
+        """After filling :meth:`Buffers` directly: ``rows`` dense rows are in use and
+        the diagonal terms' constant ``½ Σ d t²`` is ``c_diag``."""
+        if not 0 <= rows <= self._M.shape[0]:
+            raise ConfigError(f"LeastSquaresStack: {rows} rows of {self._M.shape[0]}")
+        self._rows = int(rows)
+        self._c_diag = float(c_diag)
+
     def AccumulateInto(self, qp: "DenseQp") -> None:
         """Sets the cost of ``qp`` (H, g, c) to the collected terms."""
         r = self._rows
