@@ -721,3 +721,68 @@ def warm_up() -> None:
     bangbang_scalar(0.0, 0.0, 1.0, 0.2, 2.0, 0.002)   # the Python-called filters
     bangbang_plan(0.0, 0.0, 1.0, 0.2, 2.0)
     _warm = True
+
+
+# --------------------------------------------------------------------------- Retargeting
+@njit(cache=True)
+def base_projection(Jc, g, lam, axes):
+    """The Retargeting's base-equilibrium projection (SeikoRetargetingCore.
+    _project_base_equilibrium): the minimum-norm change dlam of the enabled wrench rows
+    (``axes``) with J_B^T (lam + dlam) = g_B, J_B = Jc[axes, :6], through the 6x6 normal
+    equations (Gaussian elimination, partial pivoting). Returns (dlam (m,), the base
+    residual g_B - Jc[:, :6]^T (lam + dlam), ok); ok is False (nothing computed) with
+    fewer than 6 enabled rows or a singular J_B^T J_B: the caller's least squares."""
+    m = Jc.shape[0]
+    dlam = np.zeros(m)
+    res = np.zeros(6)
+    cnt = 0
+    for i in range(m):
+        if axes[i]:
+            cnt += 1
+    if cnt < 6:
+        return dlam, res, False
+    N = np.zeros((6, 7))                       # [J_B^T J_B | r_B]
+    for a in range(6):
+        r = g[a]
+        for i in range(m):
+            if axes[i]:
+                r -= Jc[i, a] * lam[i]
+        N[a, 6] = r
+        for b in range(6):
+            acc = 0.0
+            for i in range(m):
+                if axes[i]:
+                    acc += Jc[i, a] * Jc[i, b]
+            N[a, b] = acc
+    for col in range(6):
+        piv = col
+        for r in range(col + 1, 6):
+            if abs(N[r, col]) > abs(N[piv, col]):
+                piv = r
+        if N[piv, col] == 0.0:
+            return dlam, res, False
+        if piv != col:
+            for j in range(7):
+                N[col, j], N[piv, j] = N[piv, j], N[col, j]
+        for r in range(col + 1, 6):
+            f = N[r, col] / N[col, col]
+            for j in range(col, 7):
+                N[r, j] -= f * N[col, j]
+    y = np.zeros(6)
+    for a in range(5, -1, -1):
+        acc = N[a, 6]
+        for b in range(a + 1, 6):
+            acc -= N[a, b] * y[b]
+        y[a] = acc / N[a, a]
+    for i in range(m):
+        if axes[i]:
+            acc = 0.0
+            for a in range(6):
+                acc += Jc[i, a] * y[a]
+            dlam[i] = acc
+    for a in range(6):
+        r = g[a]
+        for i in range(m):
+            r -= Jc[i, a] * (lam[i] + dlam[i])
+        res[a] = r
+    return dlam, res, True

@@ -256,6 +256,8 @@ class SeikoControllerCore:
         self._K_sel_uJ = self.K[:, None] * sel_uJ       # K S^T on x = [u; w]
         self.terms = self._make_terms()
         self._kernel = ControllerKernel(self) if c.assembly == "compiled" else None
+        if self._kernel is not None:
+            self._kernel.warm_up(ControllerKernel.zero_tick(self))
         self._alpha_tau = _lowpass_alpha(c.torque_filter_hz, self.dt)
         self._ctx = ControllerQpContext()
         self._ctx.contacts, self._ctx.dt, self._ctx.u_cols = self.contacts, self.dt, \
@@ -527,9 +529,10 @@ class SeikoControllerCore:
         self.timing["model"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         ctx = self._ctx
-        ctx.T_J, ctx.t_J = T_[vJ], t[vJ]
-        ctx.O = self.K_inv[:, None] * ctx.T_J          # o_dot = O x + o0
-        ctx.o0 = self.K_inv * ctx.t_J / dt
+        if self._kernel is None:           # the terms' own inputs (the kernel forms them)
+            ctx.T_J, ctx.t_J = T_[vJ], t[vJ]
+            ctx.O = self.K_inv[:, None] * ctx.T_J          # o_dot = O x + o0
+            ctx.o0 = self.K_inv * ctx.t_J / dt
         # Kinematics of the flex model (cached read-only views) and the effector poses
         # of the goal model q_d (poses only: no full forward-kinematics pass).
         ctx.J_W = m.frame_jacobians()

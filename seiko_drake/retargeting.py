@@ -34,6 +34,7 @@ from typing import Sequence
 
 import numpy as np
 
+from seiko_drake import compiled as compiled_kernels
 from seiko_drake import se3
 from seiko_drake import terms as T
 from seiko_drake.contact_cones import ContactConeParams
@@ -284,6 +285,11 @@ class SeikoRetargetingCore:
         self._asm = QpAssembly(self.qp, 6 + 6 * lay.count + self.n)
         self.terms = self._make_terms()
         self._kernel = RetargetingKernel(self) if c.assembly == "compiled" else None
+        if self._kernel is not None:
+            self._kernel.warm_up(RetargetingKernel.zero_tick(self))
+        if m.compiled:   # the projection's kernel compiled (or loaded) now, not in a tick
+            compiled_kernels.base_projection(m.contact_jacobians(), m.gravity_vector(),
+                                             np.zeros(self.m), np.zeros(self.m, bool))
         self.diagnostics = QpDiagnostics()
         #: Wall time (s) of the phases of the last tick: model (kinematics and the
         #: equilibrium derivative), assembly, solve, integration. For benchmarks.
@@ -671,6 +677,15 @@ class SeikoRetargetingCore:
         m.set_configuration(s.q)
         if not axes.any():
             return self._base_residual(s)
+        if m.compiled:
+            # The same normal equations in one compiled call (the numpy below is the
+            # reference, and the path with fewer than 6 enabled rows).
+            dlam, residual, ok = compiled_kernels.base_projection(
+                m.contact_jacobians(), m.gravity_vector(), s.lam, axes)
+            if ok:
+                s.lam += dlam
+                s.projection[0] = math.sqrt(float(dlam @ dlam))
+                return residual
         J_B = m.contact_jacobians()[axes, :6]                      # (m_enabled, 6)
         r_B = m.gravity_vector()[:6] - J_B.T @ s.lam[axes]
         if J_B.shape[0] >= 6:

@@ -12,6 +12,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from seiko_drake import compiled as compiled_kernels
 from seiko_drake import se3
 from seiko_drake.controller import ControllerConfig, ControllerInput, SeikoControllerCore
 from seiko_drake.errors import ConfigError
@@ -184,3 +185,38 @@ def test_assembly_path_is_checked():
         RetargetingConfig(assembly="fast").validate()
     with pytest.raises(ConfigError, match="ControllerConfig.assembly"):
         dataclasses.replace(ControllerConfig(), assembly="numpy").validate()
+
+
+def test_base_projection_kernel_matches_numpy(model):
+    """The Retargeting's base-equilibrium projection (seiko_drake.compiled.base_projection)
+    against its numpy normal equations, at random configurations and contact sets
+    (those where J_B has full column rank: every humanoid set with a sole, three point
+    feet)."""
+    core = _retargeting(model)
+    s0 = core.initial_state()
+    rng = np.random.default_rng(5)
+    checked = 0
+    for _ in range(TICKS):
+        s, _ = _random_retargeting_state(core, s0, rng)
+        axes = core.layout.axes(s.enabled)
+        s.lam *= axes
+        m = core.model
+        m.set_configuration(s.q)
+        Jc, g = m.contact_jacobians(), m.gravity_vector()
+        dlam, residual, ok = compiled_kernels.base_projection(Jc, g, s.lam, axes)
+        if axes.sum() < 6:
+            assert not ok
+            continue
+        J_B = Jc[axes, :6]
+        if np.linalg.cond(J_B) > 1e6:     # e.g. two point contacts only: rank 5
+            continue
+        r_B = g[:6] - J_B.T @ s.lam[axes]
+        ref = np.zeros(core.m)
+        ref[axes] = J_B @ np.linalg.solve(J_B.T @ J_B, r_B)
+        ref_residual = g[:6] - Jc[:, :6].T @ (s.lam + ref)
+        assert ok
+        assert np.allclose(dlam, ref, rtol=1e-9, atol=1e-12 * max(1.0, np.abs(ref).max()))
+        assert np.allclose(residual, ref_residual, rtol=0.0, atol=1e-9)
+        assert np.abs(residual).max() < 1e-8          # the projection did its job
+        checked += 1
+    assert checked > TICKS // 4

@@ -10,6 +10,8 @@ both paths agree to ~1e-15, tests/test_qp_assembly_kernels.py).
 """
 from __future__ import annotations
 
+import types
+
 import numpy as np
 
 from seiko_drake import se3
@@ -52,6 +54,11 @@ def _cones(contacts) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return C, c0, dt_C
 
 
+def _identity_rows(ne: int) -> np.ndarray:
+    """(ne, 12) pose rows of the identity (contacts.pose_row)."""
+    return np.tile(np.concatenate([np.eye(3).ravel(), np.zeros(3)]), (ne, 1))
+
+
 class _Kernel:
     """The QP arrays a kernel writes, from a core's QpAssembly."""
 
@@ -61,6 +68,12 @@ class _Kernel:
                      qp.x_lb, qp.x_ub)
         self.vJ = np.ascontiguousarray(vJ, dtype=np.int64)
         self.eff_i = _effector_ints(contacts)
+
+    def warm_up(self, ctx) -> None:
+        """One call on ``ctx`` (zero data of a tick's types) when the core is built, so
+        that numba compiles or loads the kernel then, not inside a simulation tick; the
+        QP is refilled from scratch by every tick."""
+        self.assemble(ctx)
 
     def _finish(self, rows: int, c_diag: float) -> None:
         self.asm.ls.SetFilled(rows, c_diag)
@@ -88,6 +101,20 @@ class RetargetingKernel(_Kernel):
                              c.posture_weight, c.posture_clamp_rad, c.pose_clamp_rad,
                              c.pose_clamp_m, c.hand_orientation_weight, se3.LOG_ZERO_BELOW,
                              c.disabling_scale, c.push_scale])
+
+    @staticmethod
+    def zero_tick(core):
+        """A tick of zeros with the types of a real one (for :meth:`warm_up`)."""
+        m, ne, z = core.model, core.layout.count, np.zeros
+        s = types.SimpleNamespace(
+            posture_target=z(m.n), enabled=z(ne, dtype=bool), disabling=z(ne, dtype=bool),
+            pushing=z(ne, dtype=bool), f_min=z(ne), lam=z(core.m), w=z(core.m),
+            push_target=z(core.m), contact_target=_identity_rows(ne))
+        J_W = m.frame_jacobians()
+        R_E, p_E = m.effector_poses()
+        return types.SimpleNamespace(
+            s=s, model=m, J_W=J_W, R_E=R_E, p_E=p_E, eq_A=z((core.nv, core.nx)),
+            eq_b=z(core.nv), theta=z(m.n), targets=np.tile(np.eye(4), (ne, 1, 1)))
 
     def assemble(self, ctx) -> None:
         """Fills the QP for the tick ``ctx`` (a RetargetingQpContext)."""
@@ -117,6 +144,19 @@ class ControllerKernel(_Kernel):
                              c.command_offset_weight, c.hand_position_weight,
                              c.enabled_hand_orientation_weight, se3.LOG_ZERO_BELOW,
                              c.offset_max])
+
+    @staticmethod
+    def zero_tick(core):
+        """A tick of zeros with the types of a real one (for :meth:`warm_up`)."""
+        m, ne, z = core.model, core.layout.count, np.zeros
+        s = types.SimpleNamespace(o=z(m.n), tau_max=z(m.n), enabled=z(ne, dtype=bool),
+                                  contact_target=_identity_rows(ne))
+        R_E, p_E = m.effector_poses()
+        R_d, p_d = m.effector_poses_at(m.default_configuration(core.layout.support_name()))
+        return types.SimpleNamespace(
+            s=s, eq_A=z((core.nv, core.nx)), eq_b=z(core.nv), J_W=m.frame_jacobians(),
+            R_E=R_E, p_E=p_E, R_d=R_d, p_d=p_d, effort=z(core.m), theta_cmd=z(m.n),
+            theta_flex=z(m.n))
 
     def assemble(self, ctx) -> None:
         """Fills the QP for the tick ``ctx`` (a ControllerQpContext)."""
