@@ -786,3 +786,30 @@ def base_projection(Jc, g, lam, axes):
             r -= Jc[i, a] * (lam[i] + dlam[i])
         res[a] = r
     return dlam, res, True
+
+
+# --------------------------------------------------------------------------- Controller
+@njit(cache=True)
+def torque_law(filtered, tau_read, alpha, tau_f, tau_max, tau_urdf, trigger, eps1,
+               eps2_step, eps3, limits_on):
+    """Torque law (12) of SeikoControllerCore._torque_law, elementwise in the same
+    operations (bit-identical): the low-pass of |tau_read|, then (if ``limits_on``) the
+    lowered or recovering limits. Returns (filtered, tau_max) as new arrays."""
+    n = filtered.shape[0]
+    f_new = np.empty(n)
+    t_new = tau_max.copy()
+    b = 1 - alpha
+    for i in range(n):
+        f_new[i] = alpha * filtered[i] + b * abs(tau_read[i])
+    if not limits_on:
+        return f_new, t_new
+    low = trigger - eps3
+    for i in range(n):
+        rho = f_new[i] / tau_urdf[i]
+        lowered = abs(tau_f[i]) + eps1
+        tighten = rho > trigger and lowered < tau_max[i]
+        if tighten:
+            t_new[i] = lowered
+        elif rho < low and tau_max[i] < tau_urdf[i]:
+            t_new[i] = tau_max[i] + eps2_step
+    return f_new, t_new

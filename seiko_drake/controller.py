@@ -27,6 +27,7 @@ import typing
 
 import numpy as np
 
+from seiko_drake import compiled as compiled_kernels
 from seiko_drake import se3
 from seiko_drake import terms as T
 from seiko_drake.contact_cones import ContactConeParams
@@ -175,8 +176,9 @@ class ControllerState:
     diagnostics: np.ndarray
 
     def copy(self) -> "ControllerState":
-        return ControllerState(**{f.name: getattr(self, f.name).copy()
-                                  for f in dataclasses.fields(self)})
+        # The fields in order (a dataclass's __dict__ keeps them in __init__ order; no
+        # dataclasses.fields per tick).
+        return ControllerState(*[v.copy() for v in self.__dict__.values()])
 
 
 @dataclasses.dataclass
@@ -259,6 +261,10 @@ class SeikoControllerCore:
         if self._kernel is not None:
             self._kernel.warm_up(ControllerKernel.zero_tick(self))
         self._alpha_tau = _lowpass_alpha(c.torque_filter_hz, self.dt)
+        if m.compiled:   # compiled (or loaded) now, not in a tick
+            z = np.zeros(self.n)
+            compiled_kernels.torque_law(z, z, 0.5, z, z, self.tau_urdf, 0.7, 1.0, 0.02, 0.1,
+                                        True)
         self._ctx = ControllerQpContext()
         self._ctx.contacts, self._ctx.dt, self._ctx.u_cols = self.contacts, self.dt, \
             slice(0, self.nv)
@@ -463,6 +469,13 @@ class SeikoControllerCore:
         passes the trigger gets its limit lowered to |tau_flex| + eps1; below the trigger
         minus the band, the limit recovers at eps2_rate."""
         c = self.config
+        if self.model.compiled:   # the same operations in one call (bit-identical)
+            s.tau_read_filtered, s.tau_max = compiled_kernels.torque_law(
+                s.tau_read_filtered, np.array(inp.tau_read, dtype=float),
+                self._alpha_tau, s.tau_f, s.tau_max, self.tau_urdf,
+                c.torque_trigger_ratio, c.torque_eps1, c.torque_eps2_rate * self.dt,
+                c.torque_eps3_ratio, c.torque_limits)
+            return
         a = self._alpha_tau
         s.tau_read_filtered = a * s.tau_read_filtered + (1 - a) * np.abs(inp.tau_read)
         if not c.torque_limits:

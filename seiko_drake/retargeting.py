@@ -191,8 +191,9 @@ class RetargetingState:
     diagnostics: np.ndarray      # QP diagnostics (seiko_drake.qp)
 
     def copy(self) -> "RetargetingState":
-        return RetargetingState(**{f.name: getattr(self, f.name).copy()
-                                   for f in dataclasses.fields(self)})
+        # The fields in order (a dataclass's __dict__ keeps them in __init__ order; no
+        # dataclasses.fields per tick).
+        return RetargetingState(*[v.copy() for v in self.__dict__.values()])
 
 
 def _state_fields(m: WholeBodyModel, layout: EffectorLayout) -> list[Field]:

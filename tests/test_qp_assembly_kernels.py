@@ -220,3 +220,38 @@ def test_base_projection_kernel_matches_numpy(model):
         assert np.abs(residual).max() < 1e-8          # the projection did its job
         checked += 1
     assert checked > TICKS // 4
+
+
+def test_torque_law_kernel_is_bit_identical(model):
+    """Torque law (12): the compiled step against the numpy one, on random torques
+    around the trigger (both lowering and recovering joints)."""
+    core = SeikoControllerCore(model=model)
+    rng = np.random.default_rng(3)
+    n, u = model.n, core.tau_urdf
+    inp = _controller_input(core, model)
+    s0 = core.initial_state(inp)
+    for _ in range(TICKS):
+        s = dataclasses.replace(s0, tau_read_filtered=rng.uniform(0.4, 1.0, n) * u,
+                                tau_f=rng.uniform(-0.8, 0.8, n) * u,
+                                tau_max=rng.uniform(0.3, 1.0, n) * u)
+        inp.tau_read = rng.uniform(-1.0, 1.0, n) * u
+        out = []
+        for compiled in (True, False):
+            t = s.copy()
+            model.compiled = compiled
+            try:
+                core._torque_law(t, inp)
+            finally:
+                model.compiled = True
+            out.append((t.tau_read_filtered, t.tau_max))
+        assert np.array_equal(out[0][0], out[1][0])
+        assert np.array_equal(out[0][1], out[1][1])
+        assert not np.array_equal(out[0][1], s.tau_max)      # the law did act
+
+
+def _controller_input(core, model):
+    rs = _retargeting(model).initial_state()
+    return ControllerInput(
+        q_d=rs.q, theta_d_rate=np.zeros(model.n), lambda_d=rs.lam,
+        lambda_d_rate=np.zeros(core.m), enabled=rs.enabled, lambda_read=rs.lam,
+        lambda_read_rate=np.zeros(core.m), tau_read=np.zeros(model.n))
