@@ -286,8 +286,9 @@ def state_difference(new_runs, base_runs) -> dict:
 
 
 def reference_check(ticks) -> dict:
-    """The fast path against the reference path (AutoDiffXd, Clarabel, numpy model) of
-    the current code on the recorded ticks: the largest next-state difference."""
+    """The fast path against the reference path (AutoDiffXd, Clarabel, numpy model, the
+    QP terms' assembly) of the current code on the recorded ticks: the largest
+    next-state difference."""
     from seiko_drake.controller import ControllerConfig, SeikoControllerCore
     from seiko_drake.model import WholeBodyModel
     from seiko_drake.qp import kClarabelReferenceOptions
@@ -295,12 +296,14 @@ def reference_check(ticks) -> dict:
     fast = (SeikoRetargetingCore(), SeikoControllerCore())
     ref_rt = SeikoRetargetingCore(model=WholeBodyModel(compiled=False),
                                   config=RetargetingConfig(solver="clarabel",
-                                                           derivative="autodiff"))
+                                                           derivative="autodiff",
+                                                           assembly="terms"))
     ref_rt.qp.SetSolverOptions("clarabel", {**kClarabelReferenceOptions,
                                             "tol_gap_abs": 1e-14, "tol_gap_rel": 1e-14})
     ref_c = SeikoControllerCore(model=WholeBodyModel(compiled=False),
                                 config=ControllerConfig(solver="clarabel",
-                                                        derivative="autodiff"))
+                                                        derivative="autodiff",
+                                                        assembly="terms"))
     # kClarabelReferenceOptions (1e-12) stall on most Controller ticks (Clarabel
     # "InsufficientProgress", the tick then holds its state); at 1e-10 it solves them
     # and agrees with daqp to ~5e-11.
