@@ -11,6 +11,7 @@ both paths agree to ~1e-15, tests/test_qp_assembly_kernels.py).
 from __future__ import annotations
 
 import types
+from typing import Any, Callable
 
 import numpy as np
 
@@ -20,6 +21,10 @@ from seiko_drake.terms import compiled as K
 from seiko_drake.terms.base import QpAssembly
 
 __all__ = ["ASSEMBLY_PATHS", "check_assembly", "RetargetingKernel", "ControllerKernel"]
+
+# The kernels as plain callables (numba's Dispatcher stub types a fixed signature).
+_retargeting_qp: Callable[..., Any] = K.retargeting_qp
+_controller_qp: Callable[..., Any] = K.controller_qp
 
 #: The ``assembly`` choices of RetargetingConfig / ControllerConfig.
 ASSEMBLY_PATHS = ("compiled", "terms")
@@ -68,6 +73,10 @@ class _Kernel:
                      qp.x_lb, qp.x_ub)
         self.vJ = np.ascontiguousarray(vJ, dtype=np.int64)
         self.eff_i = _effector_ints(contacts)
+
+    def assemble(self, ctx) -> None:
+        """Fills the QP for the tick ``ctx`` (the core's QP context)."""
+        raise NotImplementedError
 
     def warm_up(self, ctx) -> None:
         """One call on ``ctx`` (zero data of a tick's types) when the core is built, so
@@ -119,7 +128,7 @@ class RetargetingKernel(_Kernel):
     def assemble(self, ctx) -> None:
         """Fills the QP for the tick ``ctx`` (a RetargetingQpContext)."""
         s = ctx.s
-        rows, c_diag, _, _ = K.retargeting_qp(
+        rows, c_diag, _, _ = _retargeting_qp(
             *self._out, self.vJ, ctx.model.centroidal_momentum_matrix(), ctx.J_W,
             ctx.R_E, ctx.p_E, ctx.eq_A, ctx.eq_b, ctx.theta, s.posture_target,
             ctx.targets, s.enabled, s.disabling, s.pushing, s.f_min, s.lam, s.w,
@@ -161,7 +170,7 @@ class ControllerKernel(_Kernel):
     def assemble(self, ctx) -> None:
         """Fills the QP for the tick ``ctx`` (a ControllerQpContext)."""
         s = ctx.s
-        rows, c_diag, _, _ = K.controller_qp(
+        rows, c_diag, _, _ = _controller_qp(
             *self._out, self.vJ, ctx.eq_A, ctx.eq_b, ctx.J_W, ctx.R_E, ctx.p_E, ctx.R_d,
             ctx.p_d, ctx.effort, ctx.theta_cmd, ctx.theta_flex, s.o, s.tau_max, s.enabled,
             s.contact_target, self.eff_i, self.effort_weights, self.foot_pose_weights,
