@@ -132,6 +132,12 @@ def replay(ticks, cores, block: int, warmup: int):
         for name, core, i, fields in (("retargeting", cores[0], 0, ("q", "lam")),
                                       ("controller", cores[1], 2, ("o", "lam"))):
             for tick in chunk:
+                if i == 0:
+                    # Untimed: the Retargeting's model at the tick's q_d, where the loop's
+                    # previous tick (its projection) left it; otherwise only the version
+                    # whose next states are bit-identical to the recording's would find
+                    # it there (docs/decisions.md#tick-benchmark-design).
+                    core.model.set_configuration(tick[0].q)
                 c0, t0 = time.thread_time(), time.perf_counter()
                 s, info = core.step(tick[i], tick[i + 1])
                 out[name]["total"].append(time.perf_counter() - t0)
