@@ -48,8 +48,14 @@ def test_benchmark_tick_runs_and_paths_agree(tmp_path, bench):
     # numpy model): measured 4e-13 / 9e-16 here, <= 7e-9 over 1500 ticks
     assert r["max_state_difference_retargeting"] < 1e-6
     assert r["max_state_difference_controller"] < 1e-6
-    assert r["failed_solves"] == {"retargeting": 0, "controller": 0,
-                                  "reference_retargeting": 0, "reference_controller": 0}
+    # The fast path never fails here. The reference Controller's Clarabel at its 1e-10
+    # tolerances stops with "InsufficientProgress" on some ticks, which ones depends on
+    # the inputs' last bits (docs/results.md: 133 of 375 wall-push ticks): on these 100
+    # ticks 0 when main (aa970c7) records them, 4 when the compiled assembly does, the
+    # same 4 with main's reference code. The comparison above is on the solved ones.
+    f = r["failed_solves"]
+    assert f["retargeting"] == 0 and f["controller"] == 0
+    assert f["reference_retargeting"] == 0 and f["reference_controller"] <= 10
     # The same run as a baseline JSON: the ratios are baseline / new of the printed stats.
     base = {"new": {key: {"p50": 2.0 * v["p50"], "p95": 2.0 * v["p95"],
                           "p99": 2.0 * v["p99"], "max": 2.0 * v["max"]}
