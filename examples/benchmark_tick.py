@@ -86,7 +86,10 @@ def save_ticks(ticks, path: Path) -> None:
     arrays = {}
     for i, part in enumerate(PARTS):
         for f in dataclasses.fields(ticks[0][i]):
-            arrays[f"{part}.{f.name}"] = np.stack([getattr(t[i], f.name) for t in ticks])
+            values = [getattr(t[i], f.name) for t in ticks]
+            if any(v is None for v in values):
+                continue      # an optional input left unset (e.g. feedback_hold): default
+            arrays[f"{part}.{f.name}"] = np.stack(values)
     np.savez(path, **arrays)
 
 
@@ -100,7 +103,10 @@ def load_ticks(path: Path, classes, templates=None) -> list:
     n = next(iter(data.values())).shape[0]
     columns = []
     for part, cls in zip(PARTS, classes):
-        names = [f.name for f in dataclasses.fields(cls)]
+        # A field with a default may be absent (not recorded, or unset: None).
+        names = [f.name for f in dataclasses.fields(cls) if f"{part}.{f.name}" in data
+                 or (f.default is dataclasses.MISSING
+                     and f.default_factory is dataclasses.MISSING)]
         missing = [k for k in names if f"{part}.{k}" not in data]
         if missing:
             raise SystemExit(f"{path}: {cls.__name__} fields {missing} not recorded")
