@@ -86,7 +86,10 @@ def save_ticks(ticks, path: Path) -> None:
     arrays = {}
     for i, part in enumerate(PARTS):
         for f in dataclasses.fields(ticks[0][i]):
-            arrays[f"{part}.{f.name}"] = np.stack([getattr(t[i], f.name) for t in ticks])
+            values = [getattr(t[i], f.name) for t in ticks]
+            if any(v is None for v in values):
+                continue      # an optional input left unset (e.g. feedback_hold): default
+            arrays[f"{part}.{f.name}"] = np.stack(values)
     np.savez(path, **arrays)
 
 
@@ -100,7 +103,10 @@ def load_ticks(path: Path, classes, templates=None) -> list:
     n = next(iter(data.values())).shape[0]
     columns = []
     for part, cls in zip(PARTS, classes):
-        names = [f.name for f in dataclasses.fields(cls)]
+        # A field with a default may be absent (not recorded, or unset: None).
+        names = [f.name for f in dataclasses.fields(cls) if f"{part}.{f.name}" in data
+                 or (f.default is dataclasses.MISSING
+                     and f.default_factory is dataclasses.MISSING)]
         missing = [k for k in names if f"{part}.{k}" not in data]
         if missing:
             raise SystemExit(f"{path}: {cls.__name__} fields {missing} not recorded")
@@ -132,6 +138,12 @@ def replay(ticks, cores, block: int, warmup: int):
         for name, core, i, fields in (("retargeting", cores[0], 0, ("q", "lam")),
                                       ("controller", cores[1], 2, ("o", "lam"))):
             for tick in chunk:
+                if i == 0:
+                    # Untimed: the Retargeting's model at the tick's q_d, where the loop's
+                    # previous tick (its projection) left it; otherwise only the version
+                    # whose next states are bit-identical to the recording's would find
+                    # it there (docs/decisions.md#tick-benchmark-design).
+                    core.model.set_configuration(tick[0].q)
                 c0, t0 = time.thread_time(), time.perf_counter()
                 s, info = core.step(tick[i], tick[i + 1])
                 out[name]["total"].append(time.perf_counter() - t0)
@@ -286,8 +298,9 @@ def state_difference(new_runs, base_runs) -> dict:
 
 
 def reference_check(ticks) -> dict:
-    """The fast path against the reference path (AutoDiffXd, Clarabel, numpy model) of
-    the current code on the recorded ticks: the largest next-state difference."""
+    """The fast path against the reference path (AutoDiffXd, Clarabel, numpy model, the
+    QP terms' assembly) of the current code on the recorded ticks: the largest
+    next-state difference."""
     from seiko_drake.controller import ControllerConfig, SeikoControllerCore
     from seiko_drake.model import WholeBodyModel
     from seiko_drake.qp import kClarabelReferenceOptions
@@ -295,12 +308,14 @@ def reference_check(ticks) -> dict:
     fast = (SeikoRetargetingCore(), SeikoControllerCore())
     ref_rt = SeikoRetargetingCore(model=WholeBodyModel(compiled=False),
                                   config=RetargetingConfig(solver="clarabel",
-                                                           derivative="autodiff"))
+                                                           derivative="autodiff",
+                                                           assembly="terms"))
     ref_rt.qp.SetSolverOptions("clarabel", {**kClarabelReferenceOptions,
                                             "tol_gap_abs": 1e-14, "tol_gap_rel": 1e-14})
     ref_c = SeikoControllerCore(model=WholeBodyModel(compiled=False),
                                 config=ControllerConfig(solver="clarabel",
-                                                        derivative="autodiff"))
+                                                        derivative="autodiff",
+                                                        assembly="terms"))
     # kClarabelReferenceOptions (1e-12) stall on most Controller ticks (Clarabel
     # "InsufficientProgress", the tick then holds its state); at 1e-10 it solves them
     # and agrees with daqp to ~5e-11.

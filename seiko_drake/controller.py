@@ -27,6 +27,7 @@ import typing
 
 import numpy as np
 
+from seiko_drake import compiled as compiled_kernels
 from seiko_drake import se3
 from seiko_drake import terms as T
 from seiko_drake.contact_cones import ContactConeParams
@@ -39,6 +40,7 @@ from seiko_drake.qp import (
 )
 from seiko_drake.state import Field, StateCodec
 from seiko_drake.terms import QpAssembly, assemble
+from seiko_drake.terms.kernel import ControllerKernel, check_assembly
 from seiko_drake.timing import LOOKAHEAD_S, PERIOD_S
 
 __all__ = ["ControllerConfig", "ControllerInput", "ControllerState", "ControllerTick",
@@ -75,6 +77,9 @@ class ControllerConfig:
     """Weights, gains and limits; defaults from docs/algorithm.md#controllerconfig unless said."""
     solver: str = "daqp"
     derivative: str = "closed_form"    # or "autodiff" (the slow reference path)
+    # QP (11) filled by one compiled kernel, or "terms" (the term objects, the reference;
+    # seiko_drake.terms.kernel)
+    assembly: str = "compiled"
     enabled: bool = True               # False: theta_cmd = theta_d (Retargeting only)
     torque_limits: bool = True         # False: drop (11i) and law (12) (robustness grid)
     # Feedback law (10), rate form (docs/algorithm.md#feedback-law): Kp in 1/s, Kd
@@ -131,6 +136,7 @@ class ControllerConfig:
         if self.derivative not in ("closed_form", "autodiff"):
             raise ConfigError(f"ControllerConfig.derivative must be 'closed_form' or "
                               f"'autodiff', got {self.derivative!r}")
+        check_assembly("ControllerConfig", self.assembly)
         if self.damping_sign not in (1.0, -1.0):
             raise ConfigError(f"ControllerConfig.damping_sign must be +1 or -1, got "
                               f"{self.damping_sign!r}")
@@ -173,8 +179,9 @@ class ControllerState:
     diagnostics: np.ndarray
 
     def copy(self) -> "ControllerState":
-        return ControllerState(**{f.name: getattr(self, f.name).copy()
-                                  for f in dataclasses.fields(self)})
+        # The fields in order (a dataclass's __dict__ keeps them in __init__ order; no
+        # dataclasses.fields per tick).
+        return ControllerState(*[v.copy() for v in self.__dict__.values()])
 
 
 @dataclasses.dataclass
@@ -253,7 +260,14 @@ class SeikoControllerCore:
         sel_uJ[np.arange(self.n), self.vJ] = 1.0
         self._K_sel_uJ = self.K[:, None] * sel_uJ       # K S^T on x = [u; w]
         self.terms = self._make_terms()
+        self._kernel = ControllerKernel(self) if c.assembly == "compiled" else None
+        if self._kernel is not None:
+            self._kernel.warm_up(ControllerKernel.zero_tick(self))
         self._alpha_tau = _lowpass_alpha(c.torque_filter_hz, self.dt)
+        if m.compiled:   # compiled (or loaded) now, not in a tick
+            z = np.zeros(self.n)
+            compiled_kernels.torque_law(z, z, 0.5, z, z, self.tau_urdf, 0.7, 1.0, 0.02, 0.1,
+                                        True)
         self._ctx = ControllerQpContext()
         self._ctx.contacts, self._ctx.dt, self._ctx.u_cols = self.contacts, self.dt, \
             slice(0, self.nv)
@@ -464,6 +478,13 @@ class SeikoControllerCore:
         passes the trigger gets its limit lowered to |tau_flex| + eps1; below the trigger
         minus the band, the limit recovers at eps2_rate."""
         c = self.config
+        if self.model.compiled:   # the same operations in one call (bit-identical)
+            s.tau_read_filtered, s.tau_max = compiled_kernels.torque_law(
+                s.tau_read_filtered, np.array(inp.tau_read, dtype=float),
+                self._alpha_tau, s.tau_f, s.tau_max, self.tau_urdf,
+                c.torque_trigger_ratio, c.torque_eps1, c.torque_eps2_rate * self.dt,
+                c.torque_eps3_ratio, c.torque_limits)
+            return
         a = self._alpha_tau
         s.tau_read_filtered = a * s.tau_read_filtered + (1 - a) * np.abs(inp.tau_read)
         if not c.torque_limits:
@@ -530,9 +551,10 @@ class SeikoControllerCore:
         self.timing["model"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         ctx = self._ctx
-        ctx.T_J, ctx.t_J = T_[vJ], t[vJ]
-        ctx.O = self.K_inv[:, None] * ctx.T_J          # o_dot = O x + o0
-        ctx.o0 = self.K_inv * ctx.t_J / dt
+        if self._kernel is None:           # the terms' own inputs (the kernel forms them)
+            ctx.T_J, ctx.t_J = T_[vJ], t[vJ]
+            ctx.O = self.K_inv[:, None] * ctx.T_J          # o_dot = O x + o0
+            ctx.o0 = self.K_inv * ctx.t_J / dt
         # Kinematics of the flex model (cached read-only views) and the effector poses
         # of the goal model q_d (poses only: no full forward-kinematics pass).
         ctx.J_W = m.frame_jacobians()
@@ -542,7 +564,10 @@ class SeikoControllerCore:
             s.q[m.q_index]
         ctx.eq_A, ctx.eq_b = T_, t
         ctx.enabled, ctx.contact_target = s.enabled, s.contact_target
-        assemble(self._asm, self.terms, ctx)
+        if self._kernel is not None:
+            self._kernel.assemble(ctx)
+        else:
+            assemble(self._asm, self.terms, ctx)
         self.timing["assembly"] = time.perf_counter() - t0
         return T_, t
 

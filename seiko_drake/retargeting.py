@@ -34,6 +34,7 @@ from typing import Sequence
 
 import numpy as np
 
+from seiko_drake import compiled as compiled_kernels
 from seiko_drake import se3
 from seiko_drake import terms as T
 from seiko_drake.contact_cones import ContactConeParams
@@ -51,6 +52,7 @@ from seiko_drake.state import Field, StateCodec
 from seiko_drake.static_solve import solve_static_equilibrium
 from seiko_drake.surfaces import ContactSurfaces
 from seiko_drake.terms import QpAssembly, assemble
+from seiko_drake.terms.kernel import RetargetingKernel, check_assembly
 from seiko_drake.timing import LOOKAHEAD_S, PERIOD_S
 
 __all__ = ["RetargetingConfig", "RetargetingCommand", "RetargetingState", "TickInfo",
@@ -63,6 +65,9 @@ class RetargetingConfig:
     """Weights, limits and thresholds; default robot's (docs/algorithm.md#retargetingconfig)."""
     solver: str = "daqp"                   # or "clarabel" (reference), "osqp", ...
     derivative: str = "closed_form"        # or "autodiff" (the slow reference path)
+    # QP (9) filled by one compiled kernel, or "terms" (the term objects, the reference;
+    # seiko_drake.terms.kernel)
+    assembly: str = "compiled"
     # Costs, paper (9b)-(9e) (docs/algorithm.md#retargeting-costs).
     momentum_weight: float = 1e-6
     joint_rate_weight: float = 1000.0
@@ -130,6 +135,7 @@ class RetargetingConfig:
         if self.derivative not in ("closed_form", "autodiff"):
             raise ConfigError(f"RetargetingConfig.derivative must be 'closed_form' or "
                               f"'autodiff', got {self.derivative!r}")
+        check_assembly("RetargetingConfig", self.assembly)
         if len(self.plane_wrench_weights) != 6 or len(self.point_wrench_weights) != 3:
             raise ConfigError("RetargetingConfig: plane_wrench_weights needs 6 entries and "
                               "point_wrench_weights 3")
@@ -188,8 +194,9 @@ class RetargetingState:
     diagnostics: np.ndarray      # QP diagnostics (seiko_drake.qp)
 
     def copy(self) -> "RetargetingState":
-        return RetargetingState(**{f.name: getattr(self, f.name).copy()
-                                   for f in dataclasses.fields(self)})
+        # The fields in order (a dataclass's __dict__ keeps them in __init__ order; no
+        # dataclasses.fields per tick).
+        return RetargetingState(*[v.copy() for v in self.__dict__.values()])
 
 
 def _state_fields(m: WholeBodyModel, layout: EffectorLayout) -> list[Field]:
@@ -281,6 +288,12 @@ class SeikoRetargetingCore:
                           self.n + sum(ct.cone_size for ct in self.contacts), solver=c.solver)
         self._asm = QpAssembly(self.qp, 6 + 6 * lay.count + self.n)
         self.terms = self._make_terms()
+        self._kernel = RetargetingKernel(self) if c.assembly == "compiled" else None
+        if self._kernel is not None:
+            self._kernel.warm_up(RetargetingKernel.zero_tick(self))
+        if m.compiled:   # the projection's kernel compiled (or loaded) now, not in a tick
+            compiled_kernels.base_projection(m.contact_jacobians(), m.gravity_vector(),
+                                             np.zeros(self.m), np.zeros(self.m, bool))
         self.diagnostics = QpDiagnostics()
         #: Wall time (s) of the phases of the last tick: model (kinematics and the
         #: equilibrium derivative), assembly, solve, integration. For benchmarks.
@@ -602,7 +615,10 @@ class SeikoRetargetingCore:
         ctx.R_E, ctx.p_E = m.effector_poses()
         ctx.eq_A, ctx.eq_b, ctx.A_J, ctx.b_J = A, b, A[vJ], b[vJ]
         ctx.enabled, ctx.contact_target = s.enabled, s.contact_target
-        assemble(self._asm, self.terms, ctx)
+        if self._kernel is not None:
+            self._kernel.assemble(ctx)
+        else:
+            assemble(self._asm, self.terms, ctx)
         self.timing["assembly"] = time.perf_counter() - t1
         return A, b
 
@@ -668,6 +684,15 @@ class SeikoRetargetingCore:
         m.set_configuration(s.q)
         if not axes.any():
             return self._base_residual(s)
+        if m.compiled:
+            # The same normal equations in one compiled call (the numpy below is the
+            # reference, and the path with fewer than 6 enabled rows).
+            dlam, residual, ok = compiled_kernels.base_projection(
+                m.contact_jacobians(), m.gravity_vector(), s.lam, axes)
+            if ok:
+                s.lam += dlam
+                s.projection[0] = math.sqrt(float(dlam @ dlam))
+                return residual
         J_B = m.contact_jacobians()[axes, :6]                      # (m_enabled, 6)
         r_B = m.gravity_vector()[:6] - J_B.T @ s.lam[axes]
         if J_B.shape[0] >= 6:
