@@ -288,7 +288,10 @@ class SeikoRetargetingCore:
                           self.n + sum(ct.cone_size for ct in self.contacts), solver=c.solver)
         self._asm = QpAssembly(self.qp, 6 + 6 * lay.count + self.n)
         self.terms = self._make_terms()
-        self._kernel = RetargetingKernel(self) if c.assembly == "compiled" else None
+        # The compiled kernel holds the paper's QP (9); the base tilt task (an addition)
+        # is assembled by the terms only.
+        self._kernel = RetargetingKernel(self) \
+            if c.assembly == "compiled" and c.base_tilt_weight == 0.0 else None
         if self._kernel is not None:
             self._kernel.warm_up(RetargetingKernel.zero_tick(self))
         if m.compiled:   # the projection's kernel compiled (or loaded) now, not in a tick

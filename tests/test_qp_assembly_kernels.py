@@ -187,6 +187,15 @@ def test_assembly_path_is_checked():
         dataclasses.replace(ControllerConfig(), assembly="numpy").validate()
 
 
+def test_the_base_tilt_task_is_assembled_by_the_terms():
+    """The kernel holds the paper's QP (9) only: a Retargeting with the base tilt task
+    (an addition) assembles with the terms, which include it."""
+    core = SeikoRetargetingCore(config=RetargetingConfig(base_tilt_weight=100.0))
+    assert core._kernel is None
+    assert any(type(t).__name__ == "BaseTiltTask" for t in core.terms)
+    assert SeikoRetargetingCore()._kernel is not None
+
+
 def test_base_projection_kernel_matches_numpy(model):
     """The Retargeting's base-equilibrium projection (seiko_drake.compiled.base_projection)
     against its numpy normal equations, at random configurations and contact sets
