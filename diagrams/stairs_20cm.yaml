@@ -41,9 +41,9 @@ timeline:
              max_speed: 0.02, after_previous_m: 0.005}
   - !Contact {effector: right_foot, time_s: 3.0, enable: true,
               when: {near_target_m: 0.02, normal_force_n: 30.0}}
-  # -- left foot onto step 1, released once the right foot is there carrying 300 N
+  # -- left foot onto step 1, released once the right foot is there carrying 150 N
   - !Contact {effector: left_foot, time_s: 3.0, enable: false,
-              when: {of: right_foot, near_target_m: 0.02, normal_force_n: 300.0}}
+              when: {of: right_foot, near_target_m: 0.02, normal_force_n: 150.0}}
   - !MoveTo {effector: left_foot, start_s: 3.0, offset: [0.0, 0.0, 0.28], max_speed: 0.06}
   - !MoveTo {effector: left_foot, start_s: 3.0, pose: [0.35, 0.085, 0.08], onto_surface: true,
              max_speed: 0.06, after_previous_m: 0.005}
@@ -63,7 +63,7 @@ timeline:
               when: {near_target_m: 0.02, normal_force_n: 5.0}}
   # -- right foot onto step 2 (centre x = 0.65), once the hand is back on the rail
   - !Contact {effector: right_foot, time_s: 3.0, enable: false,
-              when: {of: right_hand, near_target_m: 0.02, normal_force_n: 20.0}}
+              when: {of: right_hand, near_target_m: 0.02, normal_force_n: 15.0}}
   - !MoveTo {effector: right_foot, start_s: 50.0, offset: [0.0, 0.0, 0.28], max_speed: 0.06}
   - !MoveTo {effector: right_foot, start_s: 50.0, pose: [0.65, -0.085, 0.08], onto_surface: true,
              max_speed: 0.06, after_previous_m: 0.005}
@@ -71,9 +71,9 @@ timeline:
              max_speed: 0.02, after_previous_m: 0.005}
   - !Contact {effector: right_foot, time_s: 3.0, enable: true,
               when: {near_target_m: 0.02, normal_force_n: 30.0}}
-  # -- left foot onto step 2, released once the right foot is there carrying 300 N
+  # -- left foot onto step 2, released once the right foot is there carrying 150 N
   - !Contact {effector: left_foot, time_s: 3.0, enable: false,
-              when: {of: right_foot, near_target_m: 0.02, normal_force_n: 300.0}}
+              when: {of: right_foot, near_target_m: 0.02, normal_force_n: 150.0}}
   - !MoveTo {effector: left_foot, start_s: 100.0, offset: [0.0, 0.0, 0.28], max_speed: 0.06}
   - !MoveTo {effector: left_foot, start_s: 100.0, pose: [0.65, 0.085, 0.08], onto_surface: true,
              max_speed: 0.06, after_previous_m: 0.005}

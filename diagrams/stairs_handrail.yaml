@@ -5,13 +5,13 @@
 # moved forward over the step (!MoveTo onto_surface: 8 cm above its top, sole level),
 # lowered 3 mm into it, and enabled once it is there and its measured normal force reaches
 # 30 N (each MoveTo waits for the previous one: after_previous_m). The next foot is
-# released once the placed one carries 300 N (when.of). Between the steps the hand is
+# released once the placed one carries 150 N (when.of). Between the steps the hand is
 # released and put back on the rail 30 cm further forward. The pelvis is kept upright
 # (base_tilt_weight). Measured: docs/results.md#stairs-slope-and-handrail-issue-20.
 #   seiko-drake run diagrams/stairs_handrail.yaml [--no-controller]
 name: stairs_handrail
 description: Two 10 cm steps climbed, right hand on a handrail, ending with both feet on top.
-duration_s: 190.0
+duration_s: 200.0
 station:
   props:
     # The toes are at x = 0.10: the first riser 10 cm in front of them.
@@ -46,9 +46,9 @@ timeline:
              max_speed: 0.02, after_previous_m: 0.005}
   - !Contact {effector: right_foot, time_s: 3.0, enable: true,
               when: {near_target_m: 0.02, normal_force_n: 30.0}}
-  # -- left foot onto step 1, released once the right foot is there carrying 300 N
+  # -- left foot onto step 1, released once the right foot is there carrying 150 N
   - !Contact {effector: left_foot, time_s: 3.0, enable: false,
-              when: {of: right_foot, near_target_m: 0.02, normal_force_n: 300.0}}
+              when: {of: right_foot, near_target_m: 0.02, normal_force_n: 150.0}}
   - !MoveTo {effector: left_foot, start_s: 3.0, offset: [0.0, 0.0, 0.18], max_speed: 0.06}
   - !MoveTo {effector: left_foot, start_s: 3.0, pose: [0.35, 0.085, 0.08], onto_surface: true,
              max_speed: 0.06, after_previous_m: 0.005}
@@ -68,7 +68,7 @@ timeline:
               when: {near_target_m: 0.02, normal_force_n: 5.0}}
   # -- right foot onto step 2 (centre x = 0.65), once the hand is back on the rail
   - !Contact {effector: right_foot, time_s: 3.0, enable: false,
-              when: {of: right_hand, near_target_m: 0.02, normal_force_n: 20.0}}
+              when: {of: right_hand, near_target_m: 0.02, normal_force_n: 15.0}}
   - !MoveTo {effector: right_foot, start_s: 50.0, offset: [0.0, 0.0, 0.18], max_speed: 0.06}
   - !MoveTo {effector: right_foot, start_s: 50.0, pose: [0.65, -0.085, 0.08], onto_surface: true,
              max_speed: 0.06, after_previous_m: 0.005}
@@ -76,9 +76,10 @@ timeline:
              max_speed: 0.02, after_previous_m: 0.005}
   - !Contact {effector: right_foot, time_s: 3.0, enable: true,
               when: {near_target_m: 0.02, normal_force_n: 30.0}}
-  # -- left foot onto step 2, released once the right foot is there carrying 300 N
+  # -- left foot onto step 2, released once the right foot is there carrying 60 N (its
+  # planned share, 30 cm ahead of the left foot, is ~95 N)
   - !Contact {effector: left_foot, time_s: 3.0, enable: false,
-              when: {of: right_foot, near_target_m: 0.02, normal_force_n: 300.0}}
+              when: {of: right_foot, near_target_m: 0.02, normal_force_n: 60.0}}
   - !MoveTo {effector: left_foot, start_s: 100.0, offset: [0.0, 0.0, 0.18], max_speed: 0.06}
   - !MoveTo {effector: left_foot, start_s: 100.0, pose: [0.65, 0.085, 0.08], onto_surface: true,
              max_speed: 0.06, after_previous_m: 0.005}

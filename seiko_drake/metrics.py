@@ -135,6 +135,24 @@ def _true_point_normal_force(robot, logs: dict, eff: str) -> np.ndarray | None:
 
 
 # -- Fig. 4: contact switch -----------------------------------------------------------------
+def _fired_index(logs: dict, enabled: np.ndarray, k: int, enable: bool,
+                 i_from: int) -> int | None:
+    """The sample at which a conditional Contact of effector k took effect: the first
+    change of ``contact_desired`` to the request at or after ``i_from`` (the events of one
+    effector fire in order; the previous one's sample + 1), else, without that log, for
+    an enable the contact's first rising edge. None if it never fired. A release may
+    still be under way at time_s, and a chain's events share it."""
+    i_from = max(i_from, 1)
+    if "contact_desired" in logs:
+        col = logs["contact_desired"][:, k] == (1.0 if enable else 0.0)
+    elif enable:
+        col = enabled
+    else:
+        return i_from
+    hit = np.flatnonzero(col[i_from:] & ~col[i_from - 1:-1])
+    return None if not len(hit) else i_from + int(hit[0])
+
+
 def contact_switch_metrics(scenario, logs: dict, *, slope_window_s: float = 0.5,
                            settle_rate_n_per_s: float = 1.0,
                            lift_threshold_n: float = 5.0, robot=None) -> dict:
@@ -166,20 +184,18 @@ def contact_switch_metrics(scenario, logs: dict, *, slope_window_s: float = 0.5,
     enabled = logs["contact_state"][:, :lay.count] > 0.5
     lam_d, lam = logs["lambda_d"], logs["lambda_read"]
     windows: list[dict] = []
+    after = np.full(lay.count, -1)     # the sample at which each effector's last event began
     for e in events:
         k = lay.index(e.effector)
         i0 = int(np.searchsorted(t, e.time_s))
         if i0 >= len(t):
             continue
-        if e.enable and getattr(e, "when", None) is not None:
-            # A conditional enable: its transfer starts when it fired (the contact's
-            # first rising edge at or after time_s), not at time_s; the contact may
-            # still be enabled at time_s (a release under way).
-            on = enabled[:, k]
-            rise = np.flatnonzero(on[max(i0, 1):] & ~on[max(i0, 1) - 1:-1])
-            if not len(rise):
+        if getattr(e, "when", None) is not None:
+            fired = _fired_index(logs, enabled[:, k], k, e.enable, max(i0, after[k] + 1))
+            if fired is None:
                 continue
-            i0 = max(i0, 1) + int(rise[0])
+            i0 = fired
+        after[k] = i0
         if not e.enable:
             i1 = _disable_window_end(t, enabled[:, k], i0)
         else:

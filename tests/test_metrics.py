@@ -78,14 +78,19 @@ def test_contact_switch_rates_and_touchdown_peak():
 
 
 def test_a_conditional_enable_window_starts_when_the_contact_comes_back():
-    """diagrams/stairs_handrail.yaml's pattern: the disable and the ``when:`` enable share
-    time_s = 3 s, the foot is still enabled then (its release under way until 10 s) and
-    the enable fires at 20 s; its window starts at 20 s, not at 3 s."""
+    """diagrams/stairs_handrail.yaml's pattern: the right foot's disable and its chain of
+    ``when:`` events share time_s = 3 s; the foot is still enabled then (its release
+    under way until 10 s) and the step-1 enable fires at 20 s (``contact_desired``);
+    its window starts at 20 s, not at 3 s, and the step-2 events, which never fire
+    here, have no window."""
     sc = load_scenario(DIAGRAMS / "stairs_handrail.yaml")
     L = _logs(30.0)
     t = L["time"]
     L["contact_state"][:, 0] = 1.0
     L["contact_state"][(t < 10.0) | (t >= 20.0), 1] = 1.0
+    L["contact_desired"] = np.full((len(t), 4), -1.0)
+    L["contact_desired"][t >= 3.0, 1] = 0.0
+    L["contact_desired"][t >= 20.0, 1] = 1.0
     f = np.where(t < 10.0, np.clip(420.0 - 60.0 * (t - 3.0), 0.0, 420.0),
                  np.where(t >= 20.0, np.minimum(50.0 * (t - 20.0), 420.0), 0.0))
     L["lambda_d"][:, 11] = L["lambda_read"][:, 11] = f
