@@ -19,9 +19,8 @@ from pathlib import Path
 import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource
 
-from seiko_drake.diagram import build_scenario
+from seiko_drake.diagram import add_posture_hold, build_scenario
 from seiko_drake.scenario import load_scenario
 from seiko_drake.station import StationConfig, make_station
 
@@ -41,8 +40,7 @@ def station_alone(engine: str, duration: float) -> dict:
     station = make_station(StationConfig(engine=engine))
     b = DiagramBuilder()
     st = b.AddSystem(station.diagram)
-    hold = b.AddSystem(ConstantVectorSource(station.default_desired_state()))
-    b.Connect(hold.get_output_port(), st.GetInputPort("desired_state"))
+    add_posture_hold(b, station, st)
     sim = Simulator(b.Build())
     sim.Initialize()
     ctx = st.GetMyContextFromRoot(sim.get_mutable_context())

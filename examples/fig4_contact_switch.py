@@ -42,13 +42,7 @@ def figure(results, path: Path) -> None:
     rows = len(NORMAL) + 1
     groups, fig, axes = ex.condition_axes(results, rows=rows, height=2.3 * rows + 0.6)
     for col, rs in enumerate(groups.values()):
-        for row, (name, j) in enumerate(NORMAL.items()):
-            ax = axes[row, col]
-            ex.plot_wrench_tracking(ax, rs, j, color="tab:orange")
-            ax.set_ylabel(f"{name} f_n [N]")
-            if row == 0:
-                ax.set_title(rs[0].condition.label)
-                ax.legend(loc="best", fontsize=7)
+        ex.plot_normal_force_rows(axes, col, rs, NORMAL)
         ax = axes[-1, col]
 
         def z0(L):

@@ -68,13 +68,7 @@ def figure(results, path: Path) -> None:
     rows = len(NORMAL) + 2
     groups, fig, axes = ex.condition_axes(results, rows=rows, height=2.0 * rows + 0.6)
     for col, rs in enumerate(groups.values()):
-        for row, (label, j) in enumerate(NORMAL.items()):
-            ax = axes[row, col]
-            ex.plot_wrench_tracking(ax, rs, j, color="tab:orange")
-            ax.set_ylabel(f"{label} f_n [N]")
-            if row == 0:
-                ax.set_title(rs[0].condition.label)
-                ax.legend(loc="best", fontsize=7)
+        ex.plot_normal_force_rows(axes, col, rs, NORMAL)
         ax = axes[-2, col]
         ex.plot_trials(ax, rs, lambda L: L["plant_state"][:, 6] - L["plant_state"][0, 6],
                        label="base height - start (true)", color="tab:green")

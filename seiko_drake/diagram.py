@@ -25,7 +25,7 @@ from seiko_drake.station import RobotStation, make_station
 from seiko_drake.layout import EffectorLayout
 from seiko_drake.timeline import CommandTimeline, body_indices_for
 
-__all__ = ["StepTimer", "BuiltScenario", "build_scenario", "graphviz"]
+__all__ = ["StepTimer", "BuiltScenario", "build_scenario", "add_posture_hold", "graphviz"]
 
 _TIMELINE_COMMANDS = ("velocity_command", "contact_desired", "pose_command",
                       "pose_command_active", "push_mode", "push_force_rate")
@@ -174,10 +174,14 @@ def _add_pipeline(builder, scenario: Scenario, station: RobotStation, st, timeli
     return pipeline, timers
 
 
-def _add_posture_hold(builder, station: RobotStation, st) -> None:
+def add_posture_hold(builder, station, st):
+    """Commands the station (its system ``st`` in ``builder``; a RobotStation or a
+    MujocoStation) to hold its default posture: the servos alone, no SEIKO. Returns the
+    source."""
     command = builder.AddSystem(ConstantVectorSource(station.default_desired_state()))
     command.set_name("posture_hold")
     builder.Connect(command.get_output_port(), st.GetInputPort("desired_state"))
+    return command
 
 
 def build_scenario(scenario: Scenario, *, meshcat=None, command_source=None) -> BuiltScenario:
@@ -197,7 +201,7 @@ def build_scenario(scenario: Scenario, *, meshcat=None, command_source=None) -> 
     if scenario.pipeline.enabled:
         pipeline, timers = _add_pipeline(builder, scenario, station, st, timeline, loggers)
     else:
-        _add_posture_hold(builder, station, st)
+        add_posture_hold(builder, station, st)
     for name in SENSOR_LOGS + tuple(f"wrench_{e}" for e in station.robot.effector_names):
         loggers.log(name, st.GetOutputPort(name))
     loggers.log("plant_state", st.GetOutputPort("plant_state"))

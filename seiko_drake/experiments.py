@@ -33,8 +33,8 @@ from seiko_drake.campaign import Campaign, git_commit, replace_fields, run_campa
 __all__ = ["Condition", "TrialRun", "TrialResult", "TRIAL_COLUMNS", "run_trials",
            "load_trials", "by_condition", "summarize", "write_summary", "band",
            "SENSOR_NOISE", "example_parser", "conditions_with_noise", "plot_trials",
-           "plot_wrench_tracking", "print_summary", "pyplot", "condition_axes",
-           "save_figure",
+           "plot_wrench_tracking", "plot_normal_force_rows", "print_summary", "pyplot",
+           "condition_axes", "save_figure",
            "figure_main"]
 
 #: An assignment of a scenario field: its dotted name and its value.
@@ -277,6 +277,20 @@ def plot_wrench_tracking(ax, results: typing.Sequence[TrialResult], index: int, 
     plot_trials(ax, results, lambda L: L["lambda_read"][:, index], label="measured",
                 color=color, desired=lambda L: L["lambda_d"][:, index],
                 desired_label="lambda_d")
+
+
+def plot_normal_force_rows(axes, col: int, results: typing.Sequence[TrialResult],
+                           normals: dict) -> None:
+    """The first rows of column ``col``: per ``label -> index`` of ``normals`` (rows of
+    the stacked wrench), the measured and desired normal force; the condition's title
+    and the legend on the first row."""
+    for row, (label, j) in enumerate(normals.items()):
+        ax = axes[row, col]
+        plot_wrench_tracking(ax, results, j, color="tab:orange")
+        ax.set_ylabel(f"{label} f_n [N]")
+        if row == 0:
+            ax.set_title(results[0].condition.label)
+            ax.legend(loc="best", fontsize=7)
 
 
 def print_summary(summary: dict, keys: typing.Sequence[str]) -> None:

@@ -5,8 +5,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource
 
+from seiko_drake.diagram import add_posture_hold
 from seiko_drake.branching import BRANCH_LEAD_S, _load_warm, _save_warm
 from seiko_drake.fault_campaign import (
     FaultGroup, FaultTarget, FaultTrial, run_fault_group, run_fault_trial,
@@ -31,8 +31,7 @@ def _station_diagram(*faults):
     station = RobotStation(StationConfig(faults=list(faults)))
     builder = DiagramBuilder()
     st = builder.AddSystem(station.diagram)
-    src = builder.AddSystem(ConstantVectorSource(station.default_desired_state()))
-    builder.Connect(src.get_output_port(), st.GetInputPort("desired_state"))
+    add_posture_hold(builder, station, st)
     return station, st, builder.Build()
 
 

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource
 
+from seiko_drake.diagram import add_posture_hold
 from seiko_drake.errors import ConfigError
 from seiko_drake.faults import (
     EncoderFrozen, EncoderOffset, FtBias, FtDropout, FtFrozen, FtNaN, FtSpike, ImuDropout,
@@ -23,8 +23,7 @@ def _station(*faults):
     station = RobotStation(StationConfig(faults=list(faults)))
     builder = DiagramBuilder()
     st = builder.AddSystem(station.diagram)
-    src = builder.AddSystem(ConstantVectorSource(station.default_desired_state()))
-    builder.Connect(src.get_output_port(), st.GetInputPort("desired_state"))
+    add_posture_hold(builder, station, st)
     diagram = builder.Build()
     return station, st, diagram
 

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource
 
+from seiko_drake.diagram import add_posture_hold
 from seiko_drake.errors import ConfigError
 from seiko_drake.scenario import load_scenario
 from seiko_drake.station import RobotStation, StationConfig, make_station
@@ -29,8 +29,7 @@ def standing(station):
     """1 s of posture hold on MuJoCo: (station, its system, its context)."""
     b = DiagramBuilder()
     st = b.AddSystem(station.diagram)
-    hold = b.AddSystem(ConstantVectorSource(station.default_desired_state()))
-    b.Connect(hold.get_output_port(), st.GetInputPort("desired_state"))
+    add_posture_hold(b, station, st)
     sim = Simulator(b.Build())
     sim.Initialize()
     sim.AdvanceTo(1.0)
@@ -94,8 +93,7 @@ def test_faults_wrap_the_mujoco_station():
     assert st.sensor_faults is not None and st.servo_faults is not None
     b = DiagramBuilder()
     sys_ = b.AddSystem(st.diagram)
-    hold = b.AddSystem(ConstantVectorSource(st.default_desired_state()))
-    b.Connect(hold.get_output_port(), sys_.GetInputPort("desired_state"))
+    add_posture_hold(b, st, sys_)
     sim = Simulator(b.Build())
     sim.AdvanceTo(0.1)
     ctx = sys_.GetMyContextFromRoot(sim.get_context())
@@ -112,8 +110,7 @@ def test_hand_load_attached_during_the_run_reaches_mujoco():
         hand_loads=[HandLoad(effector="right_hand", mass_kg=6.0, time_s=0.3, at="wrist")])))
     b = DiagramBuilder()
     sys_ = b.AddSystem(st.diagram)
-    hold = b.AddSystem(ConstantVectorSource(st.default_desired_state()))
-    b.Connect(hold.get_output_port(), sys_.GetInputPort("desired_state"))
+    add_posture_hold(b, st, sys_)
     sim = Simulator(b.Build())
     root = sim.get_mutable_context()
     (t_load, body, mass), = st.pending_load_events()

@@ -128,26 +128,10 @@ def test_dae_visuals_become_the_urdf_primitives(go1):
 def test_views_draw_the_four_feet_and_their_support_polygon():
     """Posture hold 0.3 s, raw F/T views: an arrow up from each ball's lowest point, the
     support polygon through the four balls, the CoM projection inside it."""
-    from pydrake.systems.analysis import Simulator
-    from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import ConstantVectorSource
-    from seiko_drake.station import RobotStation, StationConfig
-    from seiko_drake.views import SeikoViews, convex_hull_2d
-    from test_views import FakeMeshcat
-    station = RobotStation(StationConfig(robot_file="go1"))
-    builder = DiagramBuilder()
-    st = builder.AddSystem(station.diagram)
-    hold = builder.AddSystem(ConstantVectorSource(station.default_desired_state()))
-    builder.Connect(hold.get_output_port(), st.GetInputPort("desired_state"))
-    m = FakeMeshcat()
-    views = builder.AddSystem(SeikoViews(station, m, period=1 / 32, pipeline=False))
-    builder.Connect(st.GetOutputPort("plant_state"), views.GetInputPort("plant_state"))
-    for s in views.layout:
-        builder.Connect(st.GetOutputPort(f"wrench_{s.name}"),
-                        views.GetInputPort(f"wrench_{s.name}"))
-    sim = Simulator(builder.Build())
-    sim.Initialize()
-    sim.AdvanceTo(0.3)
+    from seiko_drake.station import StationConfig
+    from seiko_drake.views import convex_hull_2d
+    from test_views import run_standing_views
+    _, m = run_standing_views(StationConfig(robot_file="go1"), 0.3)
     for foot in FEET:
         X = m.world_pose(f"/seiko/forces/measured/{foot}")
         # up within 18 deg (measured 10 deg: the held legs' deflection loads friction)

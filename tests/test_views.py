@@ -7,8 +7,8 @@ import pytest
 from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource
 
+from seiko_drake.diagram import add_posture_hold
 from seiko_drake.scenario import load_scenario
 from seiko_drake.station import StationConfig, RobotStation
 from seiko_drake.views import (
@@ -127,13 +127,13 @@ def test_page_title():
 
 
 # -- the system on a standing robot (no pipeline: raw F/T) --------------------------------
-@pytest.fixture(scope="module")
-def standing_views():
-    station = RobotStation(StationConfig())
+def run_standing_views(config: StationConfig, t: float):
+    """SeikoViews (no pipeline: raw F/T) on a station holding its default posture for
+    ``t`` s: (station, the FakeMeshcat it drew on)."""
+    station = RobotStation(config)
     builder = DiagramBuilder()
     st = builder.AddSystem(station.diagram)
-    hold = builder.AddSystem(ConstantVectorSource(station.default_desired_state()))
-    builder.Connect(hold.get_output_port(), st.GetInputPort("desired_state"))
+    add_posture_hold(builder, station, st)
     meshcat = FakeMeshcat()
     views = builder.AddSystem(SeikoViews(station, meshcat, period=1 / 32, pipeline=False))
     builder.Connect(st.GetOutputPort("plant_state"), views.GetInputPort("plant_state"))
@@ -142,8 +142,13 @@ def standing_views():
                         views.GetInputPort(f"wrench_{s.name}"))
     sim = Simulator(builder.Build())
     sim.Initialize()
-    sim.AdvanceTo(0.5)
+    sim.AdvanceTo(t)
     return station, meshcat
+
+
+@pytest.fixture(scope="module")
+def standing_views():
+    return run_standing_views(StationConfig(), 0.5)
 
 
 def test_sole_force_arrows_point_up_out_of_the_ground(standing_views):

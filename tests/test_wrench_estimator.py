@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource
 
+from seiko_drake.diagram import add_posture_hold
 from seiko_drake.layout import EffectorLayout
 from seiko_drake.model import WholeBodyModel
 from seiko_drake.station import StationConfig, RobotStation
@@ -19,8 +19,7 @@ def _standing(robot_file: str, t: float = 0.6):
     station = RobotStation(StationConfig(robot_file=robot_file))
     builder = DiagramBuilder()
     st = builder.AddSystem(station.diagram)
-    src = builder.AddSystem(ConstantVectorSource(station.default_desired_state()))
-    builder.Connect(src.get_output_port(), st.GetInputPort("desired_state"))
+    add_posture_hold(builder, station, st)
     diagram = builder.Build()
     sim = Simulator(diagram)
     sim.AdvanceTo(t)
