@@ -424,7 +424,11 @@ class CommandTimeline(CommandSourcePorts, LeafSystem):
         self._conditional = [e for e in self._contact if e.when is not None]
         # A conditional Contact is armed once its effector's previous Contact event (in
         # time, then file order) has taken effect: a chain of them fires in order.
-        self._armed_after = [_previous_contact(self._contact, e) for e in self._conditional]
+        # (that event, its index among the conditional ones or None), by identity: two
+        # events of a chain may have equal fields.
+        index = {id(c): i for i, c in enumerate(self._conditional)}
+        self._armed_after = [(p, None if p is None else index.get(id(p))) for p in
+                             (_previous_contact(self._contact, e) for e in self._conditional)]
         self._move = [e for e in events if isinstance(e, MoveTo)]
         self._push = [e for e in events if isinstance(e, Push)]
         self._push_to = [e for e in events if isinstance(e, PushTo)]
@@ -641,12 +645,12 @@ class CommandTimeline(CommandSourcePorts, LeafSystem):
     def _armed_since(self, j: int, x, t: float) -> float | None:
         """Conditional Contact j is armed once its effector's previous Contact event has
         taken effect: the time it did (-inf without one), or None (not yet)."""
-        prev = self._armed_after[j]
+        prev, i_prev = self._armed_after[j]
         if prev is None:
             return -math.inf
-        if prev.when is None:
+        if i_prev is None:
             return prev.time_s if t >= prev.time_s - _EPS else None
-        t_prev = float(x[MOVE_STATE_SIZE * len(self._move) + self._conditional.index(prev)])
+        t_prev = float(x[MOVE_STATE_SIZE * len(self._move) + i_prev])
         return t_prev if t_prev >= 0.0 else None
 
     def _previous_done(self, i: int, e: MoveTo, x, q, t: float) -> bool:

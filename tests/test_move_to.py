@@ -159,6 +159,27 @@ def test_conditional_contacts_of_one_effector_fire_in_order(model):
     assert tl.GetOutputPort("contact_desired").Eval(ctx)[2] == 1.0    # then the second
 
 
+def test_a_chain_with_equal_events_waits_for_its_own_predecessor(model):
+    """The stairs' chains repeat an event with equal fields (an enable on 20 N before and
+    after a release): the last release waits for the second enable, not the first."""
+    enable = dict(effector="left_hand", time_s=0.5, enable=True,
+                  when=When(normal_force_n=20.0))
+    release = dict(effector="left_hand", time_s=0.5, enable=False,
+                   when=When(normal_force_n=300.0, of="right_foot"))
+    events = [Contact(**enable), Contact(**release), Contact(**enable), Contact(**release)]
+    tl, ctx, _ = _timeline_alone(model, events)
+    tl.get_input_port_contact_state().FixValue(ctx, np.zeros(12))
+    lam = np.zeros(18)
+    lam[14], lam[11] = 25.0, 301.0       # both conditions hold throughout
+    tl.get_input_port_lambda_measured().FixValue(ctx, lam)
+    desired = []
+    for k in range(5):
+        _tick(tl, ctx, 1.0 + 0.002 * k)
+        ctx.SetTime(1.001 + 0.002 * k)
+        desired.append(tl.GetOutputPort("contact_desired").Eval(ctx)[2])
+    assert desired == [1.0, 0.0, 1.0, 0.0, 0.0]    # one event per tick, in file order
+
+
 def test_move_to_ends_within_1_mm_through_the_command_filters(model):
     """Open loop (the Retargeting alone): the left hand moves 10 cm forward and 5 cm up
     at 5 cm/s, then its contact is enabled once within 1 mm of the target."""
