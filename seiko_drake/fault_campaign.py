@@ -13,9 +13,18 @@ shortened scenario), with the figure scripts' sensor noise
   ``fade`` or ``safe_stop`` action) and the robot stood;
 * ``degraded``: standing, but the monitor acted otherwise (``drop_ft``, ``end_push``,
   ``stop_command``, ``refuse_contact``) or the normal forces of the enabled contacts
-  tracked lambda_d after the onset with an RMS error above ``tracked_rms_n``;
-* ``tracked``: standing, no action, tracking within ``tracked_rms_n``;
+  tracked lambda_d after the onset with an RMS error more than ``tracked_excess_n``
+  above the nominal run's;
+* ``tracked``: standing, no action, tracking within ``tracked_excess_n`` of nominal;
 * ``error``: the run stopped on an error (its message is in the row).
+
+Everything is judged from the onset on and against the **nominal run**: the same
+scenario and seed with no fault, over the same window (a branch of the same checkpoint
+with no fault armed, its RMS in ``nominal_rms_n`` and its actions in
+``nominal_actions``). An action counts only if it came at or after the onset and the
+nominal run did not take it in that window (the touchdown ``impact`` of contact_switch
+is the scenario's, not the fault's); the RMS rule compares the excess over nominal (a
+load transfer tracks lambda_d with a lag in every run).
 
 Nothing lost: ``servo_finite`` (every logged servo command is finite) and
 ``max_command_step`` (the largest change of any joint's command between two log
@@ -37,7 +46,7 @@ import numpy as np
 from seiko_drake.campaign import Campaign, git_commit, read_trials_csv, run_campaign
 
 __all__ = ["FaultTarget", "FaultTrial", "FaultGroup", "FAULT_KINDS", "COLUMNS", "OUTCOMES",
-           "make_fault", "fault_trials", "fault_groups", "run_fault_trial",
+           "make_fault", "fault_trials", "fault_groups", "run_fault_trial", "Nominal", "nominal_of",
            "run_fault_group", "classify", "summarize_faults", "run_fault_campaign"]
 
 FAULT_KINDS = ("FtDropout", "FtFrozen", "FtSpike", "FtBias", "FtNaN", "EncoderFrozen",
@@ -45,7 +54,8 @@ FAULT_KINDS = ("FtDropout", "FtFrozen", "FtSpike", "FtBias", "FtNaN", "EncoderFr
 OUTCOMES = ("tracked", "degraded", "safe_stopped", "fell", "error")
 COLUMNS = ("fault", "scenario", "onset_s", "seed", "outcome", "fell_at_s", "actions",
            "first_event", "servo_finite", "max_command_step", "rms_normal_error_n",
-           "duration_s", "wall_s", "digest", "commit", "error")
+           "nominal_rms_n", "nominal_actions", "duration_s", "wall_s", "digest",
+           "commit", "error")
 _ACTING = ("drop_ft", "end_push", "stop_command", "refuse_contact")
 
 
@@ -139,15 +149,32 @@ def fault_trials(targets: typing.Sequence[FaultTarget], out: str, *,
             for onset in (t.onsets_s[onset_i],) for k in kinds]
 
 
-def classify(metrics: dict, rms_n: float, tracked_rms_n: float = 10.0) -> str:
+@dataclasses.dataclass(frozen=True)
+class Nominal:
+    """The nominal run over a trial's window: its RMS normal-force error and the
+    monitor's actions from the onset on."""
+    rms_n: float = 0.0
+    actions: frozenset = frozenset()
+
+
+def events_since(metrics: dict, onset_s: float) -> list[dict]:
+    """The health events at or after the onset (a tick before it: the onset's tick)."""
+    return [e for e in metrics.get("health_events") or []
+            if float(e.get("t", math.inf)) >= onset_s - 1e-9]
+
+
+def classify(metrics: dict, rms_n: float, onset_s: float = 0.0,
+             nominal: Nominal = Nominal(), tracked_excess_n: float = 5.0) -> str:
+    """The outcome class of a trial (module docstring). ``tracked_excess_n``: 5 N, ten
+    times the F/T force noise (0.5 N, SENSOR_NOISE) and 7 % of the 75 N push."""
     if metrics.get("fell"):
         return "fell"
     if metrics.get("error"):
         return "error"
-    actions = {e["action"] for e in metrics.get("health_events") or []}
+    actions = {e["action"] for e in events_since(metrics, onset_s)} - nominal.actions
     if actions & {"fade", "safe_stop"}:
         return "safe_stopped"
-    if actions & set(_ACTING) or not (rms_n <= tracked_rms_n):
+    if actions & set(_ACTING) or not (rms_n - nominal.rms_n <= tracked_excess_n):
         return "degraded"
     return "tracked"
 
@@ -169,48 +196,65 @@ def _checks(logs: dict, robot, layout, onset_s: float, log_period_s: float) -> t
     return finite, max_step, rms
 
 
-def _row(trial: FaultTrial, built, root, outcome, wall_s: float,
-         keep: dict | None = None) -> dict:
-    """The CSV row of a finished trial (its Diagram ``built``, its context ``root``);
-    ``keep``: gets the trial's logs (``keep[trial.key]``, for tests)."""
+def _evaluate(built, root, outcome, onset_s: float) -> tuple:
+    """(logs, metrics, (servo_finite, max_command_step, rms)) of a finished run."""
     from seiko_drake.layout import EffectorLayout
     from seiko_drake.logs import collect_logs
     from seiko_drake.run_metrics import run_metrics
-    s = built.scenario
     logs = collect_logs(built, root)
+    metrics = run_metrics(built, root, logs, outcome)
+    checks = _checks(logs, built.station.robot,
+                     EffectorLayout.from_robot(built.station.robot), onset_s,
+                     built.scenario.log_period_s)
+    return logs, metrics, checks
+
+
+def nominal_of(built, root, outcome, onset_s: float) -> Nominal:
+    """The :class:`Nominal` of a run with no fault armed, over the window from onset_s."""
+    _, metrics, (_, _, rms) = _evaluate(built, root, outcome, onset_s)
+    return Nominal(rms, frozenset(e["action"] for e in events_since(metrics, onset_s)))
+
+
+def _row(trial: FaultTrial, built, root, outcome, wall_s: float,
+         keep: dict | None = None, nominal: Nominal = Nominal()) -> dict:
+    """The CSV row of a finished trial (its Diagram ``built``, its context ``root``),
+    classified against ``nominal``; ``keep``: gets the trial's logs
+    (``keep[trial.key]``, for tests)."""
+    logs, metrics, (finite, max_step, rms) = _evaluate(built, root, outcome, trial.onset_s)
     if keep is not None:
         keep[trial.key] = logs
-    metrics = run_metrics(built, root, logs, outcome)
-    finite, max_step, rms = _checks(logs, built.station.robot,
-                                    EffectorLayout.from_robot(built.station.robot),
-                                    trial.onset_s, s.log_period_s)
-    events = metrics.get("health_events") or []
+    events = events_since(metrics, trial.onset_s)
     return {"fault": trial.fault, "scenario": trial.name, "onset_s": trial.onset_s,
-            "seed": trial.seed, "outcome": classify(metrics, rms),
+            "seed": trial.seed,
+            "outcome": classify(metrics, rms, trial.onset_s, nominal),
             "fell_at_s": metrics.get("fell_at_s"),
             "actions": " ".join(sorted({e["action"] for e in events})),
             "first_event": (f"{events[0]['t']} {events[0]['what']} {events[0]['target']}"
                             if events else ""),
             "servo_finite": finite, "max_command_step": round(max_step, 4),
-            "rms_normal_error_n": round(rms, 3), "duration_s": trial.duration_s,
+            "rms_normal_error_n": round(rms, 3), "nominal_rms_n": round(nominal.rms_n, 3),
+            "nominal_actions": " ".join(sorted(nominal.actions)),
+            "duration_s": trial.duration_s,
             "wall_s": round(wall_s, 1), **trial.target_columns(), "commit": git_commit(),
             "error": metrics.get("error") or ""}
 
 
 def run_fault_trial(trial: FaultTrial, keep: dict | None = None) -> dict:
-    """Runs one trial from t = 0 (no record folder: the row is the result); the campaign
+    """Runs one trial from t = 0, and its nominal run (the same Diagram with its fault
+    disarmed) from t = 0 too (no record folder: the row is the result); the campaign
     runs its trials as branches of one prefix instead (:func:`run_fault_group`).
     ``keep``: as :func:`run_fault_group`'s."""
+    from seiko_drake.branching import BranchingRun
     from seiko_drake.diagram import build_scenario
-    from seiko_drake.run import _simulate
-    from pydrake.systems.analysis import Simulator
-    wall0 = time.perf_counter()
     built = build_scenario(trial.build_scenario())
-    sim = Simulator(built.diagram)
-    sim.Initialize()
-    outcome = _simulate(built, sim, trial.duration_s, None)
-    return _row(trial, built, sim.get_mutable_context(), outcome,
-                time.perf_counter() - wall0, keep)
+    run = BranchingRun(built, [False])
+    nominal = nominal_of(built, run.context, run.advance(trial.duration_s), trial.onset_s)
+    wall0 = time.perf_counter()
+    built = build_scenario(trial.build_scenario())   # (fresh solvers' warm starts)
+    run = BranchingRun(built, [True])
+    outcome = run.advance(trial.duration_s)
+    return _row(trial, built, run.context, outcome, time.perf_counter() - wall0, keep,
+                nominal)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -265,7 +309,8 @@ def run_fault_group(group: FaultGroup, keep: dict | None = None) -> list[dict]:
     """The rows of a group's trials: the prefix simulated once, paused
     :data:`~seiko_drake.branching.BRANCH_LEAD_S` before each onset, each trial a branch
     from that checkpoint. A branch is the trial run from t = 0 (tests/test_branching.py);
-    its ``wall_s`` is the branch's own (the prefix's is shared). ``keep``: gets each
+    its ``wall_s`` is the branch's own (the prefix's is shared). Each onset's nominal
+    run (no fault armed) is a branch too, its result in the rows. ``keep``: gets each
     trial's logs by its key (for tests)."""
     from seiko_drake.branching import BRANCH_LEAD_S, BranchingRun
     from seiko_drake.diagram import build_scenario
@@ -285,6 +330,8 @@ def run_fault_group(group: FaultGroup, keep: dict | None = None) -> list[dict]:
             rows += [_prefix_row(t, prefix) for _, t in at]
             continue   # (the later onsets come to the same end)
         checkpoint = run.checkpoint()
+        run.restore(checkpoint, none)   # the nominal run over the trials' window
+        nominal = nominal_of(built, run.context, run.advance(at[0][1].duration_s), onset)
         for i, trial in at:
             if group.stop_at is not None and time.time() > group.stop_at:
                 break
@@ -292,7 +339,7 @@ def run_fault_group(group: FaultGroup, keep: dict | None = None) -> list[dict]:
             run.restore(checkpoint, [j == i for j in range(len(none))])
             outcome = run.advance(trial.duration_s)
             rows.append(_row(trial, built, run.context, outcome,
-                             time.perf_counter() - wall0, keep))
+                             time.perf_counter() - wall0, keep, nominal))
         run.restore(checkpoint, none)   # on with the prefix
     return rows
 

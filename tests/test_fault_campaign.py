@@ -5,7 +5,8 @@ from pathlib import Path
 import pytest
 
 from seiko_drake.fault_campaign import (
-    COLUMNS, FAULT_KINDS, FaultTarget, classify, fault_trials, make_fault, summarize_faults,
+    COLUMNS, FAULT_KINDS, FaultTarget, Nominal, classify, fault_trials, make_fault,
+    summarize_faults,
 )
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -37,6 +38,30 @@ def test_every_fault_kind_builds_on_its_target_and_validates():
 ])
 def test_outcome_classes(metrics, rms, outcome):
     assert classify(metrics, rms) == outcome
+
+
+def _event(t, action):
+    return {"t": t, "what": "x", "target": "y", "action": action}
+
+
+@pytest.mark.parametrize("events, rms, nominal, outcome", [
+    # An action before the onset is the run's, not the fault's.
+    ([_event(4.9, "stop_command")], 1.0, Nominal(), "tracked"),
+    ([_event(5.0, "stop_command")], 1.0, Nominal(), "degraded"),
+    ([_event(4.0, "fade"), _event(6.0, "report")], 1.0, Nominal(), "tracked"),
+    # An action the nominal run took in the same window is the scenario's.
+    ([_event(5.5, "stop_command")], 1.0, Nominal(1.0, frozenset({"stop_command"})),
+     "tracked"),
+    ([_event(5.5, "stop_command"), _event(5.6, "fade")], 1.0,
+     Nominal(1.0, frozenset({"stop_command"})), "safe_stopped"),
+    # The RMS rule: the excess over the nominal run's RMS (a transfer's lag is nominal).
+    ([], 16.7, Nominal(15.0), "tracked"),
+    ([], 21.0, Nominal(15.0), "degraded"),
+    ([], 6.0, Nominal(0.5), "degraded"),
+])
+def test_outcomes_count_from_the_onset_against_the_nominal_run(events, rms, nominal,
+                                                                outcome):
+    assert classify({"health_events": events}, rms, 5.0, nominal) == outcome
 
 
 def test_the_table_counts_outcomes_and_the_nothing_lost_checks(tmp_path):
