@@ -76,6 +76,10 @@ class RetargetingConfig:
     # An addition to QP (9): the pelvis kept upright (0: off, the paper's QP;
     # docs/decisions.md#base-tilt-task).
     base_tilt_weight: float = 0.0
+    # An addition to QP (9): after a contact is removed the posture target (9c) is the
+    # posture of that tick, then returns to the reset posture at this rate per joint
+    # (rad/s; 0: off, the paper's fixed target; docs/decisions.md#posture-return).
+    posture_return_rate: float = 0.0
     foot_position_weight: float = 1e5
     foot_orientation_weight: float = 1e4
     hand_position_weight: float = 5e3
@@ -110,6 +114,11 @@ class RetargetingConfig:
     # docs/decisions.md#smooth-contact-switch-ramp).
     foot_force_accel: float = 120.0        # N/s^2 (0.5 s to reach 60 N/s)
     hand_force_accel: float = 100.0        # N/s^2 (the push filter's acceleration limit)
+    # An addition to the above: a disabling contact's tangential forces and torques
+    # ramp the same way (accelerations scaled by their rate limits over the normal's).
+    # Off (False): they start at their full rate, a joint-velocity step of the plan at
+    # every removal's start (docs/decisions.md#smooth-ramp-on-every-axis).
+    switch_all_axes: bool = False
     # Timing (docs/algorithm.md#start-up).
     startup_ramp_s: float = 2.0
     # Contact-removal diagnostics: a disabling contact whose normal force falls slower
@@ -187,7 +196,10 @@ class RetargetingState:
     push_target: np.ndarray      # (m,) lambda target while pushing
     push_filter: np.ndarray      # (ne, PushForceFilter.state_size)
     command: np.ndarray          # (ne, CommandProcessor.state_size)
-    posture_target: np.ndarray   # theta_target (n): the joint posture at reset
+    posture_target: np.ndarray   # theta_target (n): the joint posture at reset (with
+    #                              posture_return_rate > 0: reset to theta at a removal,
+    #                              then back towards posture_reset)
+    posture_reset: np.ndarray    # (n,) the joint posture at reset
     ramp: np.ndarray             # (1,) start-up ratio, 0 -> 1 over startup_ramp_s
     projection: np.ndarray       # (1,) |dlambda| of the last base-equilibrium projection
     stall_time: np.ndarray       # (ne,) how long a disabling contact has not unloaded
@@ -209,7 +221,8 @@ def _state_fields(m: WholeBodyModel, layout: EffectorLayout) -> list[Field]:
             Field("contact_frame", 9 * ne, (ne, 9)),
             Field("push_target", nw), Field("push_filter", ps * ne, (ne, ps)),
             Field("command", cs * ne, (ne, cs)), Field("posture_target", m.n),
-            Field("ramp", 1), Field("projection", 1), Field("stall_time", ne),
+            Field("posture_reset", m.n), Field("ramp", 1), Field("projection", 1),
+            Field("stall_time", ne),
             Field("diagnostics", kDiagnosticsSize)]
 
 
@@ -320,6 +333,7 @@ class SeikoRetargetingCore:
         self.removal_threshold = self.dt * np.where(foot, c.foot_force_rate,
                                                     c.hand_force_rate)
         self.force_accel = np.where(foot, c.foot_force_accel, c.hand_force_accel)
+        self.switch_accel = self._switch_accel()
         self.base_weights = tuple(np.array(c.plane_wrench_weights if s.is_plane
                                            else c.point_wrench_weights, dtype=float)
                                   for s in lay)
@@ -328,6 +342,19 @@ class SeikoRetargetingCore:
             [c.foot_orientation_weight if s.is_plane else c.hand_orientation_weight] * 3
             + [c.foot_position_weight if s.is_foot else c.hand_position_weight] * 3
             for s in lay])
+
+    def _switch_accel(self) -> np.ndarray:
+        """Per wrench axis, the switching ramp's acceleration (SwitchingRateBounds):
+        force_accel on the normals; with switch_all_axes, on the other axes too,
+        scaled by their rate limit over the normal's (torques: 0.04 x the force's)."""
+        accel = np.zeros(self.m)
+        for slot in self.layout:
+            a = self.force_accel[slot.index]
+            if self.config.switch_all_axes:
+                sl = slot.wrench
+                accel[sl] = a * self.rate_limit[sl] / self.rate_limit[slot.normal]
+            accel[slot.normal] = a
+        return accel
 
     def _cone(self, slot, f_min: float = 0.0) -> ContactConeParams:
         c = self.config
@@ -354,7 +381,7 @@ class SeikoRetargetingCore:
             T.FixedContacts(),
             T.JointStepBounds(self.u_max, self.theta_min, self.theta_max),
             T.WrenchRateBounds(self.rate_limit),
-            T.SwitchingRateBounds(self.force_accel, self.nominal_f_min),
+            T.SwitchingRateBounds(self.switch_accel, self.nominal_f_min),
             T.JointTorqueLimits(self.tau_max),
             T.ContactStability(),
         ]
@@ -398,7 +425,8 @@ class SeikoRetargetingCore:
             f_min=np.where(enabled, self.nominal_f_min, 0.0),
             contact_target=targets, contact_frame=frames,
             push_target=np.zeros(self.m), push_filter=push_filter,
-            command=command, posture_target=q[m.q_index].copy(), ramp=np.zeros(1),
+            command=command, posture_target=q[m.q_index].copy(),
+            posture_reset=q[m.q_index].copy(), ramp=np.zeros(1),
             projection=np.zeros(1), stall_time=np.zeros(lay.count),
             diagnostics=InitialQpDiagnostics())
 
@@ -467,6 +495,7 @@ class SeikoRetargetingCore:
             self.diagnostics.Reset()
         self._switch_requests(s, cmd)
         removed = self._removals(s)
+        self._return_posture(s, bool(removed))
         targets = self._process_commands(s, cmd)
         self._push_targets(s, cmd)
         result, A, b = self._solve(s, targets)
@@ -543,6 +572,19 @@ class SeikoRetargetingCore:
             elif s.f_min[k] < self.nominal_f_min[k] and fn > s.f_min[k] + 0.01:
                 s.f_min[k] = min(fn - 0.01, self.nominal_f_min[k])
         return removed
+
+    def _return_posture(self, s: RetargetingState, removed: bool) -> None:
+        """posture_return_rate > 0: a removal frees the joints its contact held, and the
+        posture cost (9c) would pull them to the reset posture within ~0.2 s (its weight
+        over the joint-rate weight, 10 / 1000 per tick), a whole-body jolt; instead the
+        target restarts at the current posture and returns at the rate."""
+        rate = self.config.posture_return_rate
+        if rate <= 0.0:
+            return
+        if removed:
+            s.posture_target[:] = self.theta(s)
+        step = rate * self.dt
+        s.posture_target += np.clip(s.posture_reset - s.posture_target, -step, step)
 
     def _process_commands(self, s: RetargetingState, cmd: RetargetingCommand) -> np.ndarray:
         """Command processing (paper eq. (8)): free effectors filter their commands;

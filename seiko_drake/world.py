@@ -74,12 +74,15 @@ class Table:
 
 @dataclasses.dataclass
 class Handrail:
-    """A horizontal bar along x at (y, height)."""
+    """A bar along x at y whose axis passes through (x_center, height), rising along +x
+    at ``pitch_deg`` (0: horizontal; a stair's rail follows its pitch, e.g.
+    atan(0.10 / 0.30) = 18.43 deg for 10 cm steps 30 cm deep)."""
     y: float = -0.45
     height: float = 0.9
     x_center: float = 0.2
     length: float = 1.5
     radius: float = 0.02
+    pitch_deg: float = 0.0
 
 
 PROP_TYPES = (Wall, SideWall, Stairs, Slope, Table, Handrail)
@@ -131,7 +134,12 @@ def prop_boxes(prop) -> list[tuple[str, object, RigidTransform]]:
                  RigidTransform([prop.x, prop.y, prop.height - prop.thickness / 2]))]
     if isinstance(prop, Handrail):
         _check_positive(prop, "height", "length", "radius")
-        R = RotationMatrix(RollPitchYaw(0.0, math.pi / 2, 0.0))  # cylinder z -> world x
+        if not (isinstance(prop.pitch_deg, (int, float)) and abs(prop.pitch_deg) < 80.0):
+            raise ConfigError(f"Handrail.pitch_deg must be a number in (-80, 80) deg, "
+                              f"got {prop.pitch_deg!r}")
+        # The cylinder's z axis onto (cos a, 0, sin a): a pitch of pi/2 - a about y.
+        a = math.radians(prop.pitch_deg)
+        R = RotationMatrix(RollPitchYaw(0.0, math.pi / 2 - a, 0.0))
         return [(name, Cylinder(prop.radius, prop.length),
                  RigidTransform(R, [prop.x_center, prop.y, prop.height]))]
     raise ConfigError(f"unknown prop type {type(prop).__name__!r}")

@@ -34,8 +34,8 @@ def model(request):
     return WholeBodyModel(load_robot_description(request.param))
 
 
-def _retargeting(model):
-    config = RetargetingConfig(**(GO1 if model.robot.name == "go1" else {}))
+def _retargeting(model, **kw):
+    config = RetargetingConfig(**(GO1 if model.robot.name == "go1" else {}), **kw)
     return SeikoRetargetingCore(model=model, config=config)
 
 
@@ -121,8 +121,9 @@ def _random_retargeting_state(core, s0, rng):
     return s, targets
 
 
-def test_retargeting_kernel_matches_terms(model):
-    core = _retargeting(model)
+@pytest.mark.parametrize("switch_all_axes", [False, True])
+def test_retargeting_kernel_matches_terms(model, switch_all_axes):
+    core = _retargeting(model, switch_all_axes=switch_all_axes)
     s0 = core.initial_state()
     rng = np.random.default_rng(24)
     kernel, worst = core._kernel, 0.0

@@ -276,3 +276,81 @@ def test_posture_target_is_the_posture_at_reset():
     # It stays (the torque cost (9d) alone moves it by a few mrad), instead of drifting
     # 0.2 rad to the default posture (-1.4169).
     assert s.q[core.model.q_index][j] == pytest.approx(-1.2, abs=0.02)
+
+
+def _release_strained_hand(rate: float):
+    """The right hand on a contact with its elbow 0.2 rad off the reset posture, then
+    released: (posture targets, reset posture, elbow rates) from the removal on."""
+    from seiko_drake.retargeting import RetargetingConfig
+    core = SeikoRetargetingCore(config=RetargetingConfig(posture_return_rate=rate))
+    j = core.model.joint_names.index("arm_right_4_joint")
+    theta = core.model.robot.default_posture.copy()
+    theta[j] += 0.2
+    s = core.initial_state(theta, contacts=("left_foot", "right_foot", "right_hand"))
+    s.posture_reset[:] = s.posture_target[:] = core.model.robot.default_posture
+    s.ramp[0] = 1.0
+    cmd = RetargetingCommand.zero()
+    cmd.contact_desired[RH] = 0.0
+    targets, rates, theta_at_removal = [], [], None
+    for i in range(4000):
+        theta_before = core.theta(s).copy()
+        s, info = core.step(s, cmd)
+        assert info.success, (i, info.status, info.message)
+        if "right_hand" in info.removed:
+            theta_at_removal = theta_before
+        if theta_at_removal is not None:
+            targets.append(s.posture_target.copy())
+            rates.append(s.u[core.vJ][j])
+            if len(rates) == 500:
+                break
+    assert theta_at_removal is not None, "the hand was never removed"
+    return core, np.array(targets), s.posture_reset, np.abs(rates), theta_at_removal
+
+
+def test_posture_return_restarts_the_target_at_a_removal_and_limits_the_jolt():
+    core, targets, reset, rates, theta0 = _release_strained_hand(0.05)
+    step = 0.05 * core.dt
+    # At the removal the target is the posture of that tick, moved one step to reset.
+    assert np.max(np.abs(targets[0] - theta0)) <= step + 1e-12
+    assert np.max(np.abs(np.diff(targets, axis=0))) <= step + 1e-12
+    assert np.all(np.abs(targets[-1] - reset) <= np.abs(targets[0] - reset) + 1e-12)
+    # The freed elbow, 0.2 rad off the reset posture: without the return it jumps to
+    # ~0.39 rad/s at the removal (the hand's pose cost holds the hand, the other arm
+    # joints take part of the way); with it, it follows the moving target at < 0.08 rad/s.
+    _, _, _, rates_off, _ = _release_strained_hand(0.0)
+    assert np.max(rates_off) > 0.3
+    assert np.max(rates) < 0.25 * np.max(rates_off)
+
+
+def _disable_from_rest(**config):
+    """Feet and right hand at rest (3000 ticks), then the right foot disabled: the
+    joints' largest rate over the first 8 ticks, and the wrench rates of its first."""
+    from seiko_drake.retargeting import RetargetingConfig
+    core = SeikoRetargetingCore(config=RetargetingConfig(**config))
+    s = core.initial_state(contacts=("left_foot", "right_foot", "right_hand"))
+    s.ramp[0] = 1.0
+    cmd = RetargetingCommand.zero()
+    s, _ = run(core, s, lambda i: cmd, 3000, check=False)
+    assert np.abs(s.u[core.vJ]).max() < 1e-4        # at rest
+    cmd.contact_desired[RF] = 0.0
+    s, _ = core.step(s, cmd)
+    w_first, u_max = s.w.copy(), np.abs(s.u[core.vJ]).max()
+    for _ in range(7):
+        s, info = core.step(s, cmd)
+        check_limits(core, s, info)
+        u_max = max(u_max, np.abs(s.u[core.vJ]).max())
+    return core, u_max, w_first
+
+
+def test_a_smooth_ramp_on_every_axis_removes_the_plans_jolt_at_a_removals_start():
+    # Paper ramp: the foot's tangential forces and torques start at their rate limits
+    # (the lateral force the hand's contact leaves in the feet) and the plan's joints
+    # jump from rest to > 0.01 rad/s within 8 ticks.
+    core, u_paper, w = _disable_from_rest()
+    rf = core.layout.slot("right_foot").wrench
+    assert np.max(np.abs(w[rf][:5])) >= 0.99 * min(core.rate_limit[rf][:5])
+    assert u_paper > 0.01
+    # Every axis ramped at 120 N/s^2 (torques 4.8 N m/s^2): one tick's rate, and no jolt.
+    core, u_smooth, w = _disable_from_rest(switch_all_axes=True)
+    assert np.all(np.abs(w[rf]) <= core.switch_accel[rf] * core.dt + 1e-9)
+    assert u_smooth < 0.05 * u_paper

@@ -11,6 +11,7 @@ from seiko_drake.model import WholeBodyModel
 from seiko_drake.retargeting import SeikoRetargetingCore
 from seiko_drake.scenario import load_scenario
 from seiko_drake.surfaces import ContactSurfaces, frame_from_normal
+from seiko_drake.errors import ConfigError
 from seiko_drake.world import Handrail, SideWall, Slope, Wall, nearest_surface
 
 
@@ -27,6 +28,17 @@ def test_nearest_surface_faces_and_cylinder():
     np.testing.assert_allclose(n, [0.0, 0.0, 1.0], atol=1e-12)
     d, n, what = nearest_surface([], [0.0, 0.0, 0.3])
     assert (d, what) == (0.3, "ground")
+    # A rail pitched up along +x: its axis rises tan(a) per metre, the normal of its top
+    # is tilted back by a.
+    a = math.radians(18.43)
+    rail = Handrail(y=-0.45, height=0.9, x_center=0.2, radius=0.02, pitch_deg=18.43)
+    n_top = np.array([-math.sin(a), 0.0, math.cos(a)])
+    axis_at = np.array([0.5, -0.45, 0.9 + 0.3 * math.tan(a)])
+    d, n, _ = nearest_surface([rail], axis_at + 0.07 * n_top)
+    assert d == pytest.approx(0.05)
+    np.testing.assert_allclose(n, n_top, atol=1e-12)
+    with pytest.raises(ConfigError, match="Handrail.pitch_deg"):
+        nearest_surface([Handrail(pitch_deg=90.0)], [0.0, 0.0, 1.0])
     # A slope's top face: the normal is tilted back by the slope angle.
     a = math.radians(15.0)
     p_on = np.array([0.5 + 0.3 * math.cos(a), 0.0, 0.3 * math.sin(a)])

@@ -220,8 +220,15 @@ def test_joint_step_bounds_and_outside_range():
     np.testing.assert_allclose(qp.qp.x_lb[VJ], [-1.0, -1.0, -0.2 / DT])
 
 
+def _normal_accel(foot: float, hand: float) -> np.ndarray:
+    """The per-axis accelerations with only the normals ramped (the paper's ramp)."""
+    accel = np.zeros(M)
+    accel[5], accel[8] = foot, hand
+    return accel
+
+
 def test_switching_rate_bounds_brake_and_accelerate():
-    term = T.SwitchingRateBounds(np.array([120.0, 0.0]), np.array([100.0, 10.0]))
+    term = T.SwitchingRateBounds(_normal_accel(120.0, 0.0), np.array([100.0, 10.0]))
     s = state(enabled=(True, True), disabling=(True, False))
     s.lam[5], s.w[5] = 0.5, -30.0
     qp = make_qp()
@@ -237,6 +244,33 @@ def test_switching_rate_bounds_brake_and_accelerate():
     T.WrenchRateBounds(np.full(M, 60.0)).add_to(qp, context(s))
     term.add_to(qp, context(s))
     assert qp.qp.x_ub[NV + 5] == pytest.approx(10.0 + 120.0 * DT)
+
+
+def test_switching_rate_bounds_on_every_axis():
+    """switch_all_axes: a disabling foot's tangential force and torque brake towards zero
+    from either sign; while it loads up they move at most a dt either way (0 inside)."""
+    accel = _normal_accel(120.0, 0.0)
+    accel[:3], accel[3:5] = 4.8, 120.0
+    term = T.SwitchingRateBounds(accel, np.array([100.0, 10.0]))
+    s = state(enabled=(True, True), disabling=(True, False))
+    s.lam[0], s.w[0] = -0.3, 0.0       # a negative torque: its rate goes up to zero
+    s.lam[3], s.w[3] = 40.0, -1.0      # a positive tangential force: down
+    qp = make_qp()
+    T.WrenchRateBounds(np.full(M, 60.0)).add_to(qp, context(s))
+    term.add_to(qp, context(s))
+    assert qp.qp.x_ub[NV + 0] == pytest.approx(4.8 * DT)          # 0 + a dt < brake
+    assert qp.qp.x_lb[NV + 0] == -60.0
+    assert qp.qp.x_lb[NV + 3] == pytest.approx(-1.0 - 120.0 * DT)
+    assert qp.qp.x_ub[NV + 3] == 60.0
+    s = state(enabled=(True, True))
+    s.f_min[0], s.w[3], s.w[1] = 50.0, 10.0, 0.0   # loading up: either way, 0 inside
+    qp = make_qp()
+    T.WrenchRateBounds(np.full(M, 60.0)).add_to(qp, context(s))
+    term.add_to(qp, context(s))
+    assert qp.qp.x_ub[NV + 3] == pytest.approx(10.0 + 120.0 * DT)
+    assert qp.qp.x_lb[NV + 3] == 0.0
+    assert qp.qp.x_ub[NV + 1] == pytest.approx(4.8 * DT)
+    assert qp.qp.x_lb[NV + 1] == pytest.approx(-4.8 * DT)
 
 
 def test_joint_torque_limits_rows():

@@ -235,7 +235,7 @@ def _rt_costs(M, lsb, lsw, d, dtv, vJ, A_G, J_W, R_E, p_E, A, b, theta, posture_
 
 @njit(cache=True)
 def _rt_bounds(x_lb, x_ub, vJ, theta, theta_min, theta_max, u_max, rate_limit, enabled,
-               disabling, f_min, lam, w, eff_i, eff_f, nv, dt):
+               disabling, f_min, lam, w, eff_i, eff_f, switch_accel, nv, dt):
     """JointStepBounds (9l)/(9i), WrenchRateBounds (9m), SwitchingRateBounds."""
     for i in range(vJ.shape[0]):
         lo = max(-u_max[i], (theta_min[i] - theta[i]) / dt)
@@ -244,17 +244,24 @@ def _rt_bounds(x_lb, x_ub, vJ, theta, theta_min, theta_max, u_max, rate_limit, e
         x_ub[vJ[i]] = hi
     _wrench_bounds(x_lb, x_ub, eff_i, enabled, nv, rate_limit, True)
     for k in range(eff_i.shape[0]):
-        a = eff_f[k, 13]
-        if not enabled[k] or a <= 0:
+        if not enabled[k]:
             continue
-        j = eff_i[k, OFFSET] + eff_i[k, SIZE] - 1
-        col = nv + j
-        w_prev = w[j]
-        if disabling[k]:
-            brake = math.sqrt(2.0 * a * max(lam[j], 0.0))
-            x_lb[col] = min(0.0, max(max(x_lb[col], w_prev - a * dt), -brake))
-        elif f_min[k] < eff_f[k, 14]:
-            x_ub[col] = max(0.0, min(x_ub[col], w_prev + a * dt))
+        o, sz = eff_i[k, OFFSET], eff_i[k, SIZE]
+        for j in range(o, o + sz):
+            a = switch_accel[j]
+            if a <= 0:
+                continue
+            col = nv + j
+            if disabling[k]:
+                brake = math.sqrt(2.0 * a * abs(lam[j]))
+                if lam[j] >= 0.0:
+                    x_lb[col] = min(0.0, max(max(x_lb[col], w[j] - a * dt), -brake))
+                else:
+                    x_ub[col] = max(0.0, min(min(x_ub[col], w[j] + a * dt), brake))
+            elif f_min[k] < eff_f[k, 14]:
+                x_ub[col] = max(0.0, min(x_ub[col], w[j] + a * dt))
+                if j != o + sz - 1:   # (the normal only grows)
+                    x_lb[col] = min(0.0, max(x_lb[col], w[j] - a * dt))
 
 
 @njit(cache=True)
@@ -287,7 +294,7 @@ def retargeting_qp(M, lsb, lsw, d, dtv, A_eq, b_eq, A_in, lb, ub, x_lb, x_ub,
                    vJ, A_G, J_W, R_E, p_E, A, b, theta, posture_target, targets,
                    enabled, disabling, pushing, f_min, lam, w, push_target, contact_target,
                    eff_i, eff_f, cone_C, cone_c, dt_C, w_tau, u_max, theta_min, theta_max,
-                   rate_limit, tau_max, par):
+                   rate_limit, tau_max, switch_accel, par):
     """QP (9) of one tick, in place (the terms of SeikoRetargetingCore._make_terms).
 
     Returns (cost rows, c of the diagonal cost terms, equality rows, inequality rows).
@@ -304,7 +311,7 @@ def retargeting_qp(M, lsb, lsw, d, dtv, A_eq, b_eq, A_in, lb, ub, x_lb, x_ub,
     eq_rows = _fixed_rows(A_eq, b_eq, 6, eff_i, enabled, contact_target, J_W, R_E, p_E,
                           nv, dt, par[8])
     _rt_bounds(x_lb, x_ub, vJ, theta, theta_min, theta_max, u_max, rate_limit, enabled,
-               disabling, f_min, lam, w, eff_i, eff_f, nv, dt)
+               disabling, f_min, lam, w, eff_i, eff_f, switch_accel, nv, dt)
     in_rows = _rt_inequalities(A_in, lb, ub, vJ, A, b, tau_max, enabled, f_min, lam,
                                eff_i, cone_C, cone_c, dt_C, nv, dt)
     return rows, c_diag, eq_rows, in_rows

@@ -105,7 +105,7 @@ class RetargetingKernel(_Kernel):
         self.cone_C, self.cone_c, self.dt_C = _cones(core.contacts)
         self.limits = tuple(np.ascontiguousarray(a, dtype=float) for a in (
             core.w_tau, core.u_max, core.theta_min, core.theta_max, core.rate_limit,
-            core.tau_max))
+            core.tau_max, core.switch_accel))
         self.par = np.array([core.dt, c.momentum_weight, c.joint_rate_weight,
                              c.posture_weight, c.posture_clamp_rad, c.pose_clamp_rad,
                              c.pose_clamp_m, c.hand_orientation_weight, se3.LOG_ZERO_BELOW,

@@ -167,33 +167,45 @@ class JointStepBounds:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class SwitchingRateBounds:
-    """The normal-force rate of a contact being switched changes by at most
-    ``force_accel`` per second (docs/decisions.md#smooth-contact-switch-ramp).
+    """The wrench rate of a contact being switched changes by at most ``accel`` per
+    second on each axis (docs/decisions.md#smooth-contact-switch-ramp).
 
-    A disabling contact accelerates to the rate limit and brakes
-    (|w_n| <= sqrt(2 a lambda_n)) so that it reaches zero with zero rate; a contact
-    loading up after an enable (f_min below nominal) accelerates likewise. It only
-    tightens the bounds WrenchRateBounds set (so it comes after it), only on the side the
-    ramp moves; a zero rate always stays inside. Bounding every contact's normal force
-    this way made the QP infeasible within 117 ticks of a removal.
+    A disabling contact's axis accelerates towards zero at most at its rate limit and
+    brakes (|w_i| <= sqrt(2 a_i |lambda_i|)) so that it reaches zero with zero rate; a
+    contact loading up after an enable (f_min below nominal) accelerates likewise (its
+    normal force up, its other axes either way). ``accel`` holds one entry per wrench
+    axis: the normal's is ``force_accel``; the tangential forces' and torques' are zero
+    (unbounded: the paper's ramp) unless ``switch_all_axes``. It only tightens the bounds
+    WrenchRateBounds set (so it comes after it), only on the side the ramp moves; a zero
+    rate always stays inside. Bounding every contact's normal force this way made the QP
+    infeasible within 117 ticks of a removal.
     """
-    force_accel: np.ndarray           # (ne,) N/s^2, 0 = off
+    accel: np.ndarray                 # (m,) per wrench axis, 0 = off
     nominal_f_min: np.ndarray         # (ne,)
 
     def add_to(self, qp: QpAssembly, ctx) -> None:
         s, dt = ctx.s, ctx.dt
         for c in ctx.contacts:
             k = c.index
-            a = self.force_accel[k]
-            if not s.enabled[k] or a <= 0:
+            if not s.enabled[k]:
                 continue
-            col, j = c.normal_column, c.normal
-            w_prev = float(s.w[j])
-            if s.disabling[k]:
-                brake = math.sqrt(2.0 * a * max(float(s.lam[j]), 0.0))
-                qp.qp.x_lb[col] = min(0.0, max(qp.qp.x_lb[col], w_prev - a * dt, -brake))
-            elif s.f_min[k] < self.nominal_f_min[k]:
-                qp.qp.x_ub[col] = max(0.0, min(qp.qp.x_ub[col], w_prev + a * dt))
+            for j, col in zip(range(c.wrench.start, c.wrench.stop), c.column_index):
+                a = self.accel[j]
+                if a <= 0:
+                    continue
+                w_prev, lam = float(s.w[j]), float(s.lam[j])
+                if s.disabling[k]:
+                    brake = math.sqrt(2.0 * a * abs(lam))
+                    if lam >= 0.0:
+                        qp.qp.x_lb[col] = min(0.0, max(qp.qp.x_lb[col], w_prev - a * dt,
+                                                       -brake))
+                    else:
+                        qp.qp.x_ub[col] = max(0.0, min(qp.qp.x_ub[col], w_prev + a * dt,
+                                                       brake))
+                elif s.f_min[k] < self.nominal_f_min[k]:
+                    qp.qp.x_ub[col] = max(0.0, min(qp.qp.x_ub[col], w_prev + a * dt))
+                    if j != c.normal:   # (the normal only grows)
+                        qp.qp.x_lb[col] = min(0.0, max(qp.qp.x_lb[col], w_prev - a * dt))
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
