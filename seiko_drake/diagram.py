@@ -206,10 +206,9 @@ def build_scenario(scenario: Scenario, *, meshcat=None, command_source=None) -> 
         loggers.log(name, st.GetOutputPort(name))
     loggers.log("plant_state", st.GetOutputPort("plant_state"))
     if meshcat is not None:
-        from seiko_drake.views import add_views, camera_target, default_camera
+        from seiko_drake.views import add_views, scene_camera
         add_views(builder, st, station, meshcat, period=scenario.publish_period_s,
-                  pipeline=pipeline,
-                  camera=default_camera(scenario.station.props, camera_target(station)))
+                  pipeline=pipeline, camera=scene_camera(scenario, station))
     diagram = builder.Build()
     diagram.set_name(f"seiko_drake_{scenario.name}")
     return BuiltScenario(scenario, station, diagram, st, loggers.sinks, pipeline, timeline,

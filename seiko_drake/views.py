@@ -46,7 +46,8 @@ from seiko_drake.world import prop_boxes
 if TYPE_CHECKING:  # pragma: no cover
     from seiko_drake.station import RobotStation
 
-__all__ = ["ViewParams", "SeikoViews", "add_views", "default_camera", "set_default_camera",
+__all__ = ["ViewParams", "SeikoViews", "add_views", "default_camera", "scene_camera",
+           "scenario_travel", "set_default_camera",
            "set_page_title", "MEASURED_RGBA", "DESIRED_RGBA"]
 
 ROOT = "/seiko"
@@ -125,8 +126,8 @@ def _angle_between_deg(a: float, b: float) -> float:
     return abs((a - b + 180.0) % 360.0 - 180.0)
 
 
-def default_camera(props, target, *, params: ViewParams | None = None
-                   ) -> tuple[np.ndarray, np.ndarray]:
+def default_camera(props, target, *, params: ViewParams | None = None,
+                   travel=None) -> tuple[np.ndarray, np.ndarray]:
     """(eye, target) of the default view of a scenario, in the world frame.
 
     Among view directions every 15 deg of azimuth around ``target`` (the pelvis), at the
@@ -135,12 +136,22 @@ def default_camera(props, target, *, params: ViewParams | None = None
     the robot's volume cross a prop box (none, unless the props surround the robot); among
     those, the one nearest :data:`PREFERRED_AZIMUTH_DEG`. E.g. a wall in front of the robot
     turns the view to its left side (the wall then seen edge-on beside the robot).
+    ``travel``: how far the pelvis goes during the scenario (:func:`scenario_travel`,
+    e.g. up a flight of stairs): the view is centred half-way, frames the height plus
+    the travel, sees the robot at both ends and prefers the walk's left side.
     """
     params = params or ViewParams()
-    target = np.asarray(target, dtype=float)
+    travel = np.zeros(3) if travel is None else np.asarray(travel, dtype=float)
+    start = np.asarray(target, dtype=float)
+    target = start + travel / 2
     obbs = _prop_obbs(props)
-    points = _robot_points(target[:2])
-    distance = params.frame_height_m / 2 / math.tan(math.radians(MESHCAT_FOV_DEG / 2))
+    points = np.vstack([_robot_points(start[:2]),
+                        _robot_points((start + travel)[:2]) + [0.0, 0.0, travel[2]]])
+    distance = (params.frame_height_m + float(np.linalg.norm(travel))) / 2 \
+        / math.tan(math.radians(MESHCAT_FOV_DEG / 2))
+    preferred = PREFERRED_AZIMUTH_DEG
+    if np.linalg.norm(travel[:2]) > 0.1:       # a walk: seen from its left side
+        preferred = math.degrees(math.atan2(travel[1], travel[0])) + 90.0
     el = math.radians(params.elevation_deg)
     best = None
     for k in range(24):
@@ -149,7 +160,7 @@ def default_camera(props, target, *, params: ViewParams | None = None
         u = np.array([math.cos(el) * math.cos(a), math.cos(el) * math.sin(a), math.sin(el)])
         eye = target + distance * u
         blocked = sum(any(_segment_hits_box(eye, p, X, h) for X, h in obbs) for p in points)
-        key = (blocked, _angle_between_deg(az, PREFERRED_AZIMUTH_DEG))
+        key = (blocked, _angle_between_deg(az, preferred))
         if best is None or key < best[0]:
             best = (key, eye)
     assert best is not None
@@ -180,9 +191,39 @@ def camera_target(station: RobotStation) -> np.ndarray:
     return np.asarray(station.X_WB_default.translation(), dtype=float)
 
 
+def scenario_travel(scenario, station: RobotStation) -> np.ndarray:
+    """How far the robot goes in a scenario, estimated from its timeline: the midpoint of
+    the feet's last absolute (``frame: world`` ``pose``) !MoveTo targets, on the surface
+    under them for ``onto_surface``, from the feet's midpoint at the start (the world
+    origin, on the surface under it: RobotStation's default pose); zero when a foot has
+    none (the robot stays where it stands)."""
+    from seiko_drake.timeline import MoveTo
+    from seiko_drake.world import surface_under
+    last: dict = {}
+    feet = set(EffectorLayout.from_robot(station.robot).foot_names())
+    for e in scenario.timeline:
+        if isinstance(e, MoveTo) and e.effector in feet and len(e.pose or ()) >= 3 \
+                and e.frame == "world":
+            x, y, z = (float(v) for v in e.pose[:3])
+            if e.onto_surface:
+                z = surface_under(scenario.station.props, x, y)[0]
+            last[e.effector] = np.array([x, y, z])
+    if len(last) < len(feet):
+        return np.zeros(3)
+    start = np.array([0.0, 0.0, surface_under(scenario.station.props, 0.0, 0.0)[0]])
+    return np.mean([last[f] for f in sorted(feet)], axis=0) - start
+
+
+def scene_camera(scenario, station: RobotStation) -> tuple[np.ndarray, np.ndarray]:
+    """(eye, target) of a scenario's default view: :func:`default_camera` at the start
+    pelvis, with the robot's :func:`scenario_travel`."""
+    return default_camera(scenario.station.props, camera_target(station),
+                          travel=scenario_travel(scenario, station))
+
+
 def set_default_camera(meshcat, built) -> tuple[np.ndarray, np.ndarray]:
-    """Puts Meshcat's camera at the scenario's :func:`default_camera`; returns it."""
-    eye, target = default_camera(built.scenario.station.props, camera_target(built.station))
+    """Puts Meshcat's camera at the scenario's :func:`scene_camera`; returns it."""
+    eye, target = scene_camera(built.scenario, built.station)
     meshcat.SetCameraPose(eye, target)
     return eye, target
 

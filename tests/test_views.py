@@ -92,6 +92,26 @@ def test_default_camera_prefers_a_front_three_quarter_view():
     assert _sees_robot([Table()], eye)
 
 
+def test_a_climb_is_framed_from_its_left_side_at_both_ends():
+    """The stairs: the robot's travel (its feet's last world-frame targets) is 0.65 m
+    forward and 0.20 m up; the view is centred half-way, from the robot's left (the rail
+    on its right), far enough to frame the start and the top."""
+    from seiko_drake.station import RobotStation
+    from seiko_drake.views import scenario_travel, scene_camera
+    s = load_scenario(ROOT / "diagrams" / "stairs_handrail.yaml")
+    station = RobotStation(s.station)
+    np.testing.assert_allclose(scenario_travel(s, station), [0.65, 0.0, 0.20], atol=1e-9)
+    eye, target = scene_camera(s, station)
+    np.testing.assert_allclose(target, PELVIS + [0.325, 0.0, 0.10], atol=0.01)
+    assert eye[1] > 1.0 and abs(eye[0] - target[0]) < 0.3
+    start, top = PELVIS, PELVIS + [0.65, 0.0, 0.20]
+    for p in (start, top):
+        assert not any(_segment_hits_box(eye, p, X, h) for X, h in _prop_obbs(s.station.props))
+    # A scenario that stays in place keeps the former view.
+    w = load_scenario(ROOT / "diagrams" / "wall_push.yaml")
+    assert np.all(scenario_travel(w, RobotStation(w.station)) == 0.0)
+
+
 def test_segment_box_intersection():
     X = RigidTransform([1.0, 0.0, 0.0])
     half = np.array([0.1, 0.5, 0.5])
