@@ -1,13 +1,16 @@
 # Paper abstract / Fig. 1 / video: stair climbing with a handrail. Two 10 cm steps, 30 cm
-# deep; the right ball hand rests on a handrail (a point contact whose frame comes from the
-# rail's top, normal +z, docs/decisions.md#contact-frames-from-surfaces). Each foot in turn:
-# released (its load ramps to the other foot and the hand at <= 30 N/s), lifted 18 cm,
-# moved forward over the step (!MoveTo onto_surface: 8 cm above its top, sole level),
-# lowered 3 mm into it, and enabled once it is there and its measured normal force reaches
-# 30 N (each MoveTo waits for the previous one: after_previous_m). The next foot is
-# released once the placed one carries 150 N (when.of). Between the steps the hand is
-# released and put back on the rail 30 cm further forward. The pelvis is kept upright
-# (base_tilt_weight). Measured: docs/results.md#stairs-slope-and-handrail-issue-20.
+# deep; the right ball hand rests on a level handrail (a point contact whose frame comes
+# from the rail's top, normal +z, docs/decisions.md#contact-frames-from-surfaces). Each
+# foot in turn: released (its load ramps to the other foot and the hand at <= 30 N/s),
+# lifted 18 cm, moved forward over the step (!MoveTo onto_surface: 8 cm above its top,
+# sole level), lowered 3 mm into it, and enabled once it is there and its measured
+# normal force reaches 15 N (each MoveTo waits for the previous one: after_previous_m).
+# The next foot is released once the placed one carries its load (when.of). Between the
+# steps the hand is released and put back on the rail 30 cm further along it; on top it
+# leaves the rail. The pelvis is kept upright (base_tilt_weight), every axis of a switch
+# ramps smoothly (switch_all_axes) and the posture target restarts at each removal
+# (posture_return_rate).
+# Measured: docs/results.md#stairs-slope-and-handrail-issue-20.
 #   seiko-drake run diagrams/stairs_handrail.yaml [--no-controller]
 name: stairs_handrail
 description: Two 10 cm steps climbed, right hand on a handrail, ending with both feet on top.
@@ -18,7 +21,9 @@ station:
     - !Stairs {x_start: 0.20, step_height: 0.10, step_depth: 0.30, num_steps: 2, width: 1.0}
     # At the default posture the right ball hand's centre is at (0.275, -0.372, 0.996),
     # r = 5 cm: a 2 cm rail under it with its top at 0.950 presses it 4 mm (as the side
-    # wall of contact_switch.yaml does).
+    # wall of contact_switch.yaml does). Level: on a rail pitched with the stairs
+    # (pitch_deg: 18.43) the ball needs friction along it and slid off when the body
+    # rose (docs/decisions.md#stairs-sequencing).
     - !Handrail {y: -0.372, height: 0.930, x_center: 0.55, length: 1.6, radius: 0.02}
 pipeline:
   enabled: true
@@ -30,6 +35,14 @@ pipeline:
     # Without it the planned pelvis pitched back 18-21 deg and the robot fell backwards
     # at 50.95 s (docs/decisions.md#base-tilt-task).
     base_tilt_weight: 100.0
+    # Without it each removal (the hand off the rail, a foot lifted) let the posture
+    # cost pull the freed joints to the reset posture within ~0.5 s: +-190 N on the
+    # feet at the hand's release, the stance leg straightened and the base raised 10 cm
+    # in 2.5 s at the left foot's lift on step 2 (docs/decisions.md#posture-return).
+    posture_return_rate: 0.05
+    # Every axis of a switched contact ramps smoothly, not only its normal force
+    # (docs/decisions.md#smooth-ramp-on-every-axis).
+    switch_all_axes: true
 timeline:
   # Each effector's conditional !Contact events fire in file order (each waits for the
   # previous one), and a when.near_target_m counts only a !MoveTo latched since then
@@ -45,7 +58,7 @@ timeline:
   - !MoveTo {effector: right_foot, start_s: 3.0, pose: [0.35, -0.085, -0.003], onto_surface: true,
              max_speed: 0.02, after_previous_m: 0.005}
   - !Contact {effector: right_foot, time_s: 3.0, enable: true,
-              when: {near_target_m: 0.02, normal_force_n: 30.0}}
+              when: {near_target_m: 0.02, normal_force_n: 15.0}}
   # -- left foot onto step 1, released once the right foot is there carrying 150 N
   - !Contact {effector: left_foot, time_s: 3.0, enable: false,
               when: {of: right_foot, near_target_m: 0.02, normal_force_n: 150.0}}
@@ -55,7 +68,7 @@ timeline:
   - !MoveTo {effector: left_foot, start_s: 3.0, pose: [0.35, 0.085, -0.003], onto_surface: true,
              max_speed: 0.02, after_previous_m: 0.005}
   - !Contact {effector: left_foot, time_s: 3.0, enable: true,
-              when: {near_target_m: 0.02, normal_force_n: 30.0}}
+              when: {near_target_m: 0.02, normal_force_n: 15.0}}
   # -- the hand 30 cm further along the rail, once the left foot carries 250 N
   - !Contact {effector: right_hand, time_s: 3.0, enable: false,
               when: {of: left_foot, near_target_m: 0.02, normal_force_n: 250.0}}
@@ -66,6 +79,9 @@ timeline:
              after_previous_m: 0.005}
   - !Contact {effector: right_hand, time_s: 3.0, enable: true,
               when: {near_target_m: 0.02, normal_force_n: 5.0}}
+  # -- the free left hand along with the body once both feet are on step 1 (~70 s): a
+  # free hand keeps its world pose, and 30 cm behind the pelvis it strains the arm
+  - !MoveTo {effector: left_hand, start_s: 75.0, offset: [0.30, 0.0, 0.10], max_speed: 0.03}
   # -- right foot onto step 2 (centre x = 0.65), once the hand is back on the rail
   - !Contact {effector: right_foot, time_s: 3.0, enable: false,
               when: {of: right_hand, near_target_m: 0.02, normal_force_n: 15.0}}
@@ -75,7 +91,7 @@ timeline:
   - !MoveTo {effector: right_foot, start_s: 50.0, pose: [0.65, -0.085, -0.003], onto_surface: true,
              max_speed: 0.02, after_previous_m: 0.005}
   - !Contact {effector: right_foot, time_s: 3.0, enable: true,
-              when: {near_target_m: 0.02, normal_force_n: 30.0}}
+              when: {near_target_m: 0.02, normal_force_n: 15.0}}
   # -- left foot onto step 2, released once the right foot is there carrying 60 N (its
   # planned share, 30 cm ahead of the left foot, is ~95 N)
   - !Contact {effector: left_foot, time_s: 3.0, enable: false,
@@ -86,4 +102,10 @@ timeline:
   - !MoveTo {effector: left_foot, start_s: 100.0, pose: [0.65, 0.085, -0.003], onto_surface: true,
              max_speed: 0.02, after_previous_m: 0.005}
   - !Contact {effector: left_foot, time_s: 3.0, enable: true,
-              when: {near_target_m: 0.02, normal_force_n: 30.0}}
+              when: {near_target_m: 0.02, normal_force_n: 15.0}}
+  # -- on top: the hand leaves the rail (its level top, 0.95 m, holds the body ~4 cm
+  # low: measured +15.9 cm with it), once the left foot carries 300 N and not before
+  # 178 s (after its enable's transfer); the body rises to the reset posture
+  - !Contact {effector: right_hand, time_s: 178.0, enable: false,
+              when: {of: left_foot, normal_force_n: 300.0}}
+  - !MoveTo {effector: right_hand, start_s: 178.0, offset: [0.0, 0.0, 0.05], max_speed: 0.05}
