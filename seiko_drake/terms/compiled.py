@@ -258,7 +258,7 @@ def _rt_bounds(x_lb, x_ub, vJ, theta, theta_min, theta_max, u_max, rate_limit, e
                     x_lb[col] = min(0.0, max(max(x_lb[col], w[j] - a * dt), -brake))
                 else:
                     x_ub[col] = max(0.0, min(min(x_ub[col], w[j] + a * dt), brake))
-            elif f_min[k] < eff_f[k, 14]:
+            elif f_min[k] < eff_f[k, 13]:
                 x_ub[col] = max(0.0, min(x_ub[col], w[j] + a * dt))
                 if j != o + sz - 1:   # (the normal only grows)
                     x_lb[col] = min(0.0, max(x_lb[col], w[j] - a * dt))

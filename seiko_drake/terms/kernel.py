@@ -95,13 +95,14 @@ class RetargetingKernel(_Kernel):
     def __init__(self, core):
         super().__init__(core._asm, core.vJ, core.contacts)
         c = core.config
-        self.eff_f = np.zeros((core.layout.count, 15))
+        # Per effector: pose weights (0:6), wrench weights (6:12), enabled scale (12),
+        # nominal f_min (13); the switching accelerations are per axis (core.switch_accel).
+        self.eff_f = np.zeros((core.layout.count, 14))
         for k in range(core.layout.count):
             bw = core.base_weights[k]
             self.eff_f[k, 0:6] = core.pose_weights[k]
             self.eff_f[k, 6:6 + bw.size] = bw
-            self.eff_f[k, 12:15] = (core.enabled_scale[k], core.force_accel[k],
-                                    core.nominal_f_min[k])
+            self.eff_f[k, 12:14] = (core.enabled_scale[k], core.nominal_f_min[k])
         self.cone_C, self.cone_c, self.dt_C = _cones(core.contacts)
         self.limits = tuple(np.ascontiguousarray(a, dtype=float) for a in (
             core.w_tau, core.u_max, core.theta_min, core.theta_max, core.rate_limit,
