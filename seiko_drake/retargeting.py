@@ -53,6 +53,7 @@ from seiko_drake.static_solve import solve_static_equilibrium
 from seiko_drake.surfaces import ContactSurfaces
 from seiko_drake.terms import QpAssembly, assemble
 from seiko_drake.terms.kernel import RetargetingKernel, check_assembly
+from seiko_drake.terms.retargeting import base_tilt_error
 from seiko_drake.timing import LOOKAHEAD_S, PERIOD_S
 
 __all__ = ["RetargetingConfig", "RetargetingCommand", "RetargetingState", "TickInfo",
@@ -80,6 +81,14 @@ class RetargetingConfig:
     # posture of that tick, then returns to the reset posture at this rate per joint
     # (rad/s; 0: off, the paper's fixed target; docs/decisions.md#posture-return).
     posture_return_rate: float = 0.0
+    # With posture_return_rate > 0: the base tilt task's target restarts at the tilt of
+    # a removal's tick too, and returns to upright at that rate (docs/decisions.md#posture-return).
+    tilt_return: bool = False
+    # An addition to QP (9): after a contact is removed, weight |u - u_prev|^2 on the
+    # plan's velocity (its acceleration), fading linearly to 0 over removal_smoothing_s
+    # (0: off; docs/decisions.md#removal-smoothing).
+    removal_smoothing_weight: float = 0.0
+    removal_smoothing_s: float = 2.0
     foot_position_weight: float = 1e5
     foot_orientation_weight: float = 1e4
     hand_position_weight: float = 5e3
@@ -200,6 +209,11 @@ class RetargetingState:
     #                              posture_return_rate > 0: reset to theta at a removal,
     #                              then back towards posture_reset)
     posture_reset: np.ndarray    # (n,) the joint posture at reset
+    smoothing: np.ndarray        # (1,) removal smoothing left, 1 at a removal -> 0
+    tilt_target: np.ndarray      # (3,) the base tilt the tilt task holds (rotation vector
+    #                              taking z_B to z_W, world): 0 (upright), or with
+    #                              posture_return_rate > 0 the tilt at a removal, then
+    #                              back to 0 at that rate
     ramp: np.ndarray             # (1,) start-up ratio, 0 -> 1 over startup_ramp_s
     projection: np.ndarray       # (1,) |dlambda| of the last base-equilibrium projection
     stall_time: np.ndarray       # (ne,) how long a disabling contact has not unloaded
@@ -221,7 +235,9 @@ def _state_fields(m: WholeBodyModel, layout: EffectorLayout) -> list[Field]:
             Field("contact_frame", 9 * ne, (ne, 9)),
             Field("push_target", nw), Field("push_filter", ps * ne, (ne, ps)),
             Field("command", cs * ne, (ne, cs)), Field("posture_target", m.n),
-            Field("posture_reset", m.n), Field("ramp", 1), Field("projection", 1),
+            Field("posture_reset", m.n), Field("tilt_target", 3),
+            Field("smoothing", 1), Field("ramp", 1),
+            Field("projection", 1),
             Field("stall_time", ne),
             Field("diagnostics", kDiagnosticsSize)]
 
@@ -304,7 +320,8 @@ class SeikoRetargetingCore:
         # The compiled kernel holds the paper's QP (9); the base tilt task (an addition)
         # is assembled by the terms only.
         self._kernel = RetargetingKernel(self) \
-            if c.assembly == "compiled" and c.base_tilt_weight == 0.0 else None
+            if c.assembly == "compiled" and c.base_tilt_weight == 0.0 \
+            and c.removal_smoothing_weight == 0.0 else None
         if self._kernel is not None:
             self._kernel.warm_up(RetargetingKernel.zero_tick(self))
         if m.compiled:   # the projection's kernel compiled (or loaded) now, not in a tick
@@ -366,13 +383,16 @@ class SeikoRetargetingCore:
         c = self.config
         self._wrench_task = T.WrenchTask(self.base_weights, self.enabled_scale,
                                          c.disabling_scale, c.push_scale)
-        tilt = ([T.BaseTiltTask(c.base_tilt_weight, c.pose_clamp_rad)]
-                if c.base_tilt_weight > 0.0 else [])
+        # Additions to the paper's QP, off (absent) by default.
+        extra: list = ([T.BaseTiltTask(c.base_tilt_weight, c.pose_clamp_rad)]
+                       if c.base_tilt_weight > 0.0 else [])
+        extra += ([T.RemovalSmoothing(c.removal_smoothing_weight)]
+                  if c.removal_smoothing_weight > 0.0 else [])
         return [
             T.MomentumRegularization(c.momentum_weight),
             T.JointRateRegularization(c.joint_rate_weight),
             T.PostureTask(c.posture_weight, c.posture_clamp_rad),
-            *tilt,
+            *extra,
             T.EffectorPoseTask(self.pose_weights, c.pose_clamp_rad, c.pose_clamp_m,
                                c.hand_orientation_weight),
             T.JointTorqueTask(self.w_tau),
@@ -426,7 +446,8 @@ class SeikoRetargetingCore:
             contact_target=targets, contact_frame=frames,
             push_target=np.zeros(self.m), push_filter=push_filter,
             command=command, posture_target=q[m.q_index].copy(),
-            posture_reset=q[m.q_index].copy(), ramp=np.zeros(1),
+            posture_reset=q[m.q_index].copy(), tilt_target=np.zeros(3),
+            smoothing=np.zeros(1), ramp=np.zeros(1),
             projection=np.zeros(1), stall_time=np.zeros(lay.count),
             diagnostics=InitialQpDiagnostics())
 
@@ -496,6 +517,7 @@ class SeikoRetargetingCore:
         self._switch_requests(s, cmd)
         removed = self._removals(s)
         self._return_posture(s, bool(removed))
+        self._fade_smoothing(s, bool(removed))
         targets = self._process_commands(s, cmd)
         self._push_targets(s, cmd)
         result, A, b = self._solve(s, targets)
@@ -574,17 +596,34 @@ class SeikoRetargetingCore:
         return removed
 
     def _return_posture(self, s: RetargetingState, removed: bool) -> None:
-        """posture_return_rate > 0: a removal frees the joints its contact held, and the
-        posture cost (9c) would pull them to the reset posture within ~0.2 s (its weight
-        over the joint-rate weight, 10 / 1000 per tick), a whole-body jolt; instead the
-        target restarts at the current posture and returns at the rate."""
+        """posture_return_rate > 0: a removal frees what its contact held, and the
+        regulating costs would pull it back at once: the posture cost (9c) the freed
+        joints to the reset posture within ~0.2 s (its weight over the joint-rate weight,
+        10 / 1000 per tick), the base tilt task the pelvis upright within ~0.1 s; a
+        whole-body jolt. Instead the posture target (and with tilt_return the tilt
+        task's) restarts at the current posture (tilt) and returns at the rate
+        (docs/decisions.md#posture-return)."""
         rate = self.config.posture_return_rate
         if rate <= 0.0:
             return
         if removed:
             s.posture_target[:] = self.theta(s)
+            if self.config.tilt_return:
+                s.tilt_target[:] = base_tilt_error(s.q[:4], self.config.pose_clamp_rad)
         step = rate * self.dt
         s.posture_target += np.clip(s.posture_reset - s.posture_target, -step, step)
+        norm = float(np.linalg.norm(s.tilt_target))
+        s.tilt_target *= max(0.0, norm - step) / norm if norm > 0.0 else 0.0
+
+    def _fade_smoothing(self, s: RetargetingState, removed: bool) -> None:
+        """The removal smoothing's share: 1 at a removal, then down to 0 over
+        removal_smoothing_s (terms.RemovalSmoothing weights |u - u_prev|^2 by it)."""
+        c = self.config
+        if removed:
+            s.smoothing[0] = 1.0
+        elif s.smoothing[0] > 0.0:
+            s.smoothing[0] = max(0.0, s.smoothing[0] - self.dt / max(c.removal_smoothing_s,
+                                                                     self.dt))
 
     def _process_commands(self, s: RetargetingState, cmd: RetargetingCommand) -> np.ndarray:
         """Command processing (paper eq. (8)): free effectors filter their commands;

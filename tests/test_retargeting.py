@@ -278,11 +278,11 @@ def test_posture_target_is_the_posture_at_reset():
     assert s.q[core.model.q_index][j] == pytest.approx(-1.2, abs=0.02)
 
 
-def _release_strained_hand(rate: float):
+def _release_strained_hand(rate: float, **config):
     """The right hand on a contact with its elbow 0.2 rad off the reset posture, then
     released: (posture targets, reset posture, elbow rates) from the removal on."""
     from seiko_drake.retargeting import RetargetingConfig
-    core = SeikoRetargetingCore(config=RetargetingConfig(posture_return_rate=rate))
+    core = SeikoRetargetingCore(config=RetargetingConfig(posture_return_rate=rate, **config))
     j = core.model.joint_names.index("arm_right_4_joint")
     theta = core.model.robot.default_posture.copy()
     theta[j] += 0.2
@@ -354,3 +354,62 @@ def test_a_smooth_ramp_on_every_axis_removes_the_plans_jolt_at_a_removals_start(
     core, u_smooth, w = _disable_from_rest(switch_all_axes=True)
     assert np.all(np.abs(w[rf]) <= core.switch_accel[rf] * core.dt + 1e-9)
     assert u_smooth < 0.05 * u_paper
+
+
+def test_posture_return_holds_the_base_tilt_at_a_removal_and_returns_it_at_the_rate():
+    # A removal frees what the contact held: with base_tilt_weight the tilt task would
+    # pull the pelvis upright within ~0.1 s. Its target restarts at the tilt of that
+    # tick (no pull: the task's error is zero) and returns to upright at the rate.
+    from seiko_drake.retargeting import RetargetingConfig
+    from seiko_drake.terms import BaseTiltTask
+    from seiko_drake.terms.retargeting import base_tilt_error
+    rate = 0.05
+    core = SeikoRetargetingCore(config=RetargetingConfig(
+        posture_return_rate=rate, base_tilt_weight=100.0, tilt_return=True, assembly="terms"))
+    s = core.initial_state(contacts=("left_foot", "right_foot", "right_hand"))
+    pitch = np.radians(5.0)                        # the pelvis pitched 5 deg
+    s.q[:4] = [np.cos(pitch / 2), 0.0, np.sin(pitch / 2), 0.0]
+    e = base_tilt_error(s.q[:4], core.config.pose_clamp_rad)
+    assert np.linalg.norm(e) == pytest.approx(pitch)
+    assert np.all(s.tilt_target == 0.0)            # upright until a removal
+    core._return_posture(s, True)
+    step = rate * core.dt
+    assert np.linalg.norm(s.tilt_target) == pytest.approx(pitch - step)
+    np.testing.assert_allclose(s.tilt_target / np.linalg.norm(s.tilt_target), e / pitch)
+
+    class Capture:                                 # the one cost the task adds
+        def __init__(self):
+            self.ls = self
+        def AddDiagonal(self, index, target, weight):
+            self.index, self.target, self.weight = index, target, weight
+
+    class Ctx:
+        dt = core.dt
+    ctx = Ctx()
+    ctx.s = s
+    qp = Capture()
+    BaseTiltTask(100.0, core.config.pose_clamp_rad).add_to(qp, ctx)
+    # Its target rate is one tick's return step, not the 5 deg error over one tick.
+    assert np.linalg.norm(qp.target) == pytest.approx(step / core.dt, rel=1e-9)
+    ticks = int(np.ceil(pitch / step)) + 1
+    for _ in range(ticks):
+        core._return_posture(s, False)
+    assert np.all(s.tilt_target == 0.0)            # upright again after pitch / rate
+
+
+def test_removal_smoothing_spreads_the_plans_jolt_at_a_removal_and_then_fades():
+    # Without the posture return the freed elbow jumps to ~0.39 rad/s at the removal;
+    # the smoothing (1e6 on |u - u_prev|^2, fading over 2 s) lets it accelerate only
+    # gradually, and it is off again after removal_smoothing_s.
+    _, _, _, rates_off, _ = _release_strained_hand(0.0)
+    core, _, _, rates, _ = _release_strained_hand(
+        0.0, removal_smoothing_weight=1e6, removal_smoothing_s=2.0, assembly="terms")
+    assert np.max(rates_off) > 0.3
+    # Measured: 0.385 rad/s without, 0.026 in the first 50 ms and 0.031 over 1 s with.
+    assert np.max(rates[:25]) < 0.1 * np.max(rates_off[:25])      # the first 50 ms
+    assert np.max(rates) < 0.15 * np.max(rates_off)
+    s = core.initial_state(contacts=("left_foot", "right_foot"))
+    s.smoothing[0] = 1.0
+    for _ in range(int(round(2.0 / core.dt))):
+        core._fade_smoothing(s, False)
+    assert s.smoothing[0] == pytest.approx(0.0, abs=1e-9)

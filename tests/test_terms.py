@@ -57,7 +57,8 @@ def state(enabled=(True, False), disabling=(False, False), pushing=(False, False
         push_target=rng.normal(size=M), posture_target=rng.normal(size=N),
         contact_target=np.array([np.r_[random_rotation().ravel(), rng.normal(size=3)]
                                  for _ in range(2)]),
-        o=rng.normal(size=N) * 0.1, tau_max=np.full(N, 40.0))
+        o=rng.normal(size=N) * 0.1, tau_max=np.full(N, 40.0),
+        tilt_target=np.zeros(3), smoothing=np.zeros(1), u=rng.normal(size=NV))
 
 
 def context(s=None, **kw):
@@ -153,6 +154,21 @@ def test_base_tilt_task_rotates_z_b_onto_the_vertical():
     e = base_tilt_error(ctx.s.q[:4], 1.0)
     np.testing.assert_allclose(e, [0.0, -a, 0.0], atol=1e-12)
     np.testing.assert_allclose(base_tilt_error(np.array([1.0, 0, 0, 0]), 1.0), 0.0)
+    # A tilt target (held after a removal) equal to the error: no pull.
+    ctx.s.tilt_target = base_tilt_error(ctx.s.q[:4], 0.2)
+    H, g = cost(T.BaseTiltTask(7.0, 0.2), ctx)
+    np.testing.assert_allclose(g, 0.0, atol=1e-9)
+
+
+def test_removal_smoothing_pulls_u_towards_the_previous_rate_with_its_fading_weight():
+    ctx = context()
+    H, g = cost(T.RemovalSmoothing(5.0), ctx)            # smoothing 0: no cost
+    assert np.count_nonzero(H) == 0 and np.count_nonzero(g) == 0
+    ctx.s.smoothing[0] = 0.4
+    H, g = cost(T.RemovalSmoothing(5.0), ctx)
+    np.testing.assert_allclose(np.diag(H)[:NV], 2.0)
+    np.testing.assert_allclose(g[:NV], -2.0 * ctx.s.u, atol=1e-12)
+    assert np.count_nonzero(H) == NV and np.count_nonzero(g[NV:]) == 0
 
 
 def test_effector_pose_task_free_and_enabled_point():

@@ -6,7 +6,7 @@ from seiko_drake.terms.controller import (
 )
 from seiko_drake.terms.retargeting import (
     BaseTiltTask, ContactStability, EffectorPoseTask, JointRateRegularization, JointStepBounds,
-    JointTorqueLimits, JointTorqueTask, MomentumRegularization, PostureTask,
+    JointTorqueLimits, JointTorqueTask, MomentumRegularization, PostureTask, RemovalSmoothing,
     SwitchingRateBounds, WrenchTask,
 )
 from seiko_drake.terms.shared import BaseEquilibrium, FixedContacts, WrenchRateBounds
@@ -15,6 +15,7 @@ __all__ = [
     "QpAssembly", "QpTerm", "assemble",
     "BaseEquilibrium", "FixedContacts", "WrenchRateBounds",
     "MomentumRegularization", "JointRateRegularization", "PostureTask", "BaseTiltTask",
+    "RemovalSmoothing",
     "EffectorPoseTask",
     "JointTorqueTask", "WrenchTask", "JointStepBounds", "SwitchingRateBounds",
     "JointTorqueLimits", "ContactStability",

@@ -18,6 +18,7 @@ from seiko_drake.terms.shared import add_disabled_wrench_cost
 
 __all__ = [
     "MomentumRegularization", "JointRateRegularization", "PostureTask", "BaseTiltTask",
+    "RemovalSmoothing",
     "EffectorPoseTask",
     "JointTorqueTask", "WrenchTask", "JointStepBounds", "SwitchingRateBounds",
     "JointTorqueLimits", "ContactStability",
@@ -60,14 +61,29 @@ class BaseTiltTask:
     """An addition to QP (9): the floating base's z axis towards the world vertical,
     ``weight |P u_w - P e / dt|^2`` on the horizontal components (P) of the base's world
     angular velocity u_w = u[0:3], with e the rotation vector taking z_B to z_W, its
-    angle clamped to ``clamp_rad``. Yaw is left free. Added only when weight > 0
-    (docs/decisions.md#base-tilt-task)."""
+    angle clamped to ``clamp_rad``, minus the state's ``tilt_target`` (0: upright; the
+    tilt held after a removal, docs/decisions.md#posture-return). Yaw is left free.
+    Added only when weight > 0 (docs/decisions.md#base-tilt-task)."""
     weight: float
     clamp_rad: float
 
     def add_to(self, qp: QpAssembly, ctx) -> None:
-        qp.ls.AddDiagonal(slice(0, 2), base_tilt_error(ctx.s.q[:4], self.clamp_rad)[:2]
-                          / ctx.dt, self.weight)
+        e = base_tilt_error(ctx.s.q[:4], self.clamp_rad) - ctx.s.tilt_target
+        qp.ls.AddDiagonal(slice(0, 2), e[:2] / ctx.dt, self.weight)
+
+
+@dataclasses.dataclass(frozen=True)
+class RemovalSmoothing:
+    """An addition to QP (9): ``weight r |u - u_prev|^2`` on the plan's velocity, r the
+    state's ``smoothing`` (1 at a contact's removal, fading to 0): a removal changes
+    which costs balance which, and the plan would otherwise jump to the new balance
+    within ~0.1 s (docs/decisions.md#removal-smoothing). Added only when weight > 0."""
+    weight: float
+
+    def add_to(self, qp: QpAssembly, ctx) -> None:
+        r = float(ctx.s.smoothing[0])
+        if r > 0.0:
+            qp.ls.AddDiagonal(slice(0, ctx.s.u.shape[0]), ctx.s.u.copy(), self.weight * r)
 
 
 def base_tilt_error(quat_wxyz: np.ndarray, clamp_rad: float) -> np.ndarray:
