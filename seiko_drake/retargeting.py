@@ -212,8 +212,8 @@ class RetargetingState:
     smoothing: np.ndarray        # (1,) removal smoothing left, 1 at a removal -> 0
     tilt_target: np.ndarray      # (3,) the base tilt the tilt task holds (rotation vector
     #                              taking z_B to z_W, world): 0 (upright), or with
-    #                              posture_return_rate > 0 the tilt at a removal, then
-    #                              back to 0 at that rate
+    #                              tilt_return the tilt at a removal, then back to 0 at
+    #                              posture_return_rate
     ramp: np.ndarray             # (1,) start-up ratio, 0 -> 1 over startup_ramp_s
     projection: np.ndarray       # (1,) |dlambda| of the last base-equilibrium projection
     stall_time: np.ndarray       # (ne,) how long a disabling contact has not unloaded
@@ -235,9 +235,8 @@ def _state_fields(m: WholeBodyModel, layout: EffectorLayout) -> list[Field]:
             Field("contact_frame", 9 * ne, (ne, 9)),
             Field("push_target", nw), Field("push_filter", ps * ne, (ne, ps)),
             Field("command", cs * ne, (ne, cs)), Field("posture_target", m.n),
-            Field("posture_reset", m.n), Field("tilt_target", 3),
-            Field("smoothing", 1), Field("ramp", 1),
-            Field("projection", 1),
+            Field("posture_reset", m.n), Field("smoothing", 1),
+            Field("tilt_target", 3), Field("ramp", 1), Field("projection", 1),
             Field("stall_time", ne),
             Field("diagnostics", kDiagnosticsSize)]
 
@@ -317,8 +316,8 @@ class SeikoRetargetingCore:
                           self.n + sum(ct.cone_size for ct in self.contacts), solver=c.solver)
         self._asm = QpAssembly(self.qp, 6 + 6 * lay.count + self.n)
         self.terms = self._make_terms()
-        # The compiled kernel holds the paper's QP (9); the base tilt task (an addition)
-        # is assembled by the terms only.
+        # The compiled kernel holds the paper's QP (9); the additions (the base tilt
+        # task, the removal smoothing) are assembled by the terms only.
         self._kernel = RetargetingKernel(self) \
             if c.assembly == "compiled" and c.base_tilt_weight == 0.0 \
             and c.removal_smoothing_weight == 0.0 else None
@@ -446,8 +445,8 @@ class SeikoRetargetingCore:
             contact_target=targets, contact_frame=frames,
             push_target=np.zeros(self.m), push_filter=push_filter,
             command=command, posture_target=q[m.q_index].copy(),
-            posture_reset=q[m.q_index].copy(), tilt_target=np.zeros(3),
-            smoothing=np.zeros(1), ramp=np.zeros(1),
+            posture_reset=q[m.q_index].copy(), smoothing=np.zeros(1),
+            tilt_target=np.zeros(3), ramp=np.zeros(1),
             projection=np.zeros(1), stall_time=np.zeros(lay.count),
             diagnostics=InitialQpDiagnostics())
 
@@ -612,8 +611,9 @@ class SeikoRetargetingCore:
                 s.tilt_target[:] = base_tilt_error(s.q[:4], self.config.pose_clamp_rad)
         step = rate * self.dt
         s.posture_target += np.clip(s.posture_reset - s.posture_target, -step, step)
-        norm = float(np.linalg.norm(s.tilt_target))
-        s.tilt_target *= max(0.0, norm - step) / norm if norm > 0.0 else 0.0
+        if self.config.tilt_return:
+            norm = float(np.linalg.norm(s.tilt_target))
+            s.tilt_target *= max(0.0, norm - step) / norm if norm > 0.0 else 0.0
 
     def _fade_smoothing(self, s: RetargetingState, removed: bool) -> None:
         """The removal smoothing's share: 1 at a removal, then down to 0 over

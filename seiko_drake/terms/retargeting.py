@@ -83,7 +83,7 @@ class RemovalSmoothing:
     def add_to(self, qp: QpAssembly, ctx) -> None:
         r = float(ctx.s.smoothing[0])
         if r > 0.0:
-            qp.ls.AddDiagonal(slice(0, ctx.s.u.shape[0]), ctx.s.u.copy(), self.weight * r)
+            qp.ls.AddDiagonal(slice(0, ctx.s.u.shape[0]), ctx.s.u, self.weight * r)
 
 
 def base_tilt_error(quat_wxyz: np.ndarray, clamp_rad: float) -> np.ndarray:
