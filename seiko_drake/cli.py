@@ -60,6 +60,9 @@ def summary_line(metrics: dict) -> str:
         parts.append("no fall")
     if metrics.get("qp_failures"):
         parts.append(f"{metrics['qp_failures']} QP failures")
+    if metrics.get("removals_before_unload"):
+        parts.append(f"{metrics['removals_before_unload']} contact removals made by the "
+                     "unload timeout (still loaded)")
     for key, fmt in (("push_force_rms_error_n", "plateau RMS error {:.2f} N"),
                      ("log_decrement_median", "log decrement {:.3f}"),
                      ("hand_reach_m", "hand reach {:.3f} m")):

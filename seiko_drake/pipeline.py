@@ -99,6 +99,7 @@ def add_seiko_pipeline(builder, station_system, *, robot=None,
     builder.Connect(rt.get_output_port_lambda_d_rate(), ctrl.get_input_port_lambda_d_rate())
     builder.Connect(rt.get_output_port_contact_state(), ctrl.get_input_port_contact_state())
     builder.Connect(filt.get_output_port_lambda_filtered(), ctrl.get_input_port_lambda_filtered())
+    builder.Connect(filt.get_output_port_lambda_filtered(), rt.get_input_port_lambda_measured())
     builder.Connect(filt.get_output_port_lambda_read_rate(),
                     ctrl.get_input_port_lambda_read_rate())
     builder.Connect(st.GetOutputPort("joint_torque"), ctrl.get_input_port_joint_torque())

@@ -89,6 +89,14 @@ class RetargetingConfig:
     # (0: off; docs/decisions.md#removal-smoothing).
     removal_smoothing_weight: float = 0.0
     removal_smoothing_s: float = 2.0
+    # An addition to the paper's removal: a disabling contact whose planned normal force
+    # has reached zero is removed only once its measured normal force (the wrench
+    # filter's, RetargetingCommand.lambda_measured) is at most this (N; 0: off, removed
+    # at the plan's zero as in the paper), or after unload_timeout_s of waiting, which
+    # is counted (docs/decisions.md#removal-waits-for-the-measured-unload).
+    foot_unload_n: float = 0.0
+    hand_unload_n: float = 0.0
+    unload_timeout_s: float = 10.0
     foot_position_weight: float = 1e5
     foot_orientation_weight: float = 1e4
     hand_position_weight: float = 5e3
@@ -168,6 +176,8 @@ class RetargetingCommand:
     pose: (ne, 4, 4) absolute target poses, used where pose_active.
     contact_desired: (ne,) 1 = wants contact, 0 = wants free, NaN = no request.
     push: (ne,) pushing-mode flags; push_rate: (ne,) normal-force rate commands (N/s).
+    lambda_measured: (m,) the measured wrenches (the wrench filter's lambda_filtered),
+    read only by a removal that waits for the measured unload; None: not measured.
     """
     velocity: np.ndarray
     admittance: np.ndarray
@@ -176,6 +186,7 @@ class RetargetingCommand:
     contact_desired: np.ndarray
     push: np.ndarray
     push_rate: np.ndarray
+    lambda_measured: np.ndarray | None = None
 
     @staticmethod
     def zero(count: int | None = None) -> "RetargetingCommand":
@@ -217,6 +228,9 @@ class RetargetingState:
     ramp: np.ndarray             # (1,) start-up ratio, 0 -> 1 over startup_ramp_s
     projection: np.ndarray       # (1,) |dlambda| of the last base-equilibrium projection
     stall_time: np.ndarray       # (ne,) how long a disabling contact has not unloaded
+    unload_wait: np.ndarray      # (ne,) how long a planned-unloaded contact has waited
+    #                              for its measured unload (foot_unload_n, hand_unload_n)
+    unload_timeouts: np.ndarray  # (ne,) removals made by unload_timeout_s, not the unload
     diagnostics: np.ndarray      # QP diagnostics (seiko_drake.qp)
 
     def copy(self) -> "RetargetingState":
@@ -237,7 +251,7 @@ def _state_fields(m: WholeBodyModel, layout: EffectorLayout) -> list[Field]:
             Field("command", cs * ne, (ne, cs)), Field("posture_target", m.n),
             Field("posture_reset", m.n), Field("smoothing", 1),
             Field("tilt_target", 3), Field("ramp", 1), Field("projection", 1),
-            Field("stall_time", ne),
+            Field("stall_time", ne), Field("unload_wait", ne), Field("unload_timeouts", ne),
             Field("diagnostics", kDiagnosticsSize)]
 
 
@@ -348,6 +362,7 @@ class SeikoRetargetingCore:
         # A removal completes when lambda_n is below one tick of its rate limit.
         self.removal_threshold = self.dt * np.where(foot, c.foot_force_rate,
                                                     c.hand_force_rate)
+        self.unload_threshold = np.where(foot, c.foot_unload_n, c.hand_unload_n)
         self.force_accel = np.where(foot, c.foot_force_accel, c.hand_force_accel)
         self.switch_accel = self._switch_accel()
         self.base_weights = tuple(np.array(c.plane_wrench_weights if s.is_plane
@@ -448,6 +463,7 @@ class SeikoRetargetingCore:
             posture_reset=q[m.q_index].copy(), smoothing=np.zeros(1),
             tilt_target=np.zeros(3), ramp=np.zeros(1),
             projection=np.zeros(1), stall_time=np.zeros(lay.count),
+            unload_wait=np.zeros(lay.count), unload_timeouts=np.zeros(lay.count),
             diagnostics=InitialQpDiagnostics())
 
     def _initial_frames(self, q: np.ndarray, ids: Sequence[int]) -> np.ndarray:
@@ -514,7 +530,7 @@ class SeikoRetargetingCore:
         else:
             self.diagnostics.Reset()
         self._switch_requests(s, cmd)
-        removed = self._removals(s)
+        removed = self._removals(s, cmd.lambda_measured)
         self._return_posture(s, bool(removed))
         self._fade_smoothing(s, bool(removed))
         targets = self._process_commands(s, cmd)
@@ -562,7 +578,7 @@ class SeikoRetargetingCore:
             elif want == 1.0 and s.disabling[k]:
                 # An enable request during a removal cancels the removal; the contact
                 # keeps its (reduced) load (docs/decisions.md#enable-request-during-a-removal).
-                s.disabling[k] = False
+                s.disabling[k], s.unload_wait[k] = False, 0.0
             active = s.enabled[k] and not s.disabling[k] and not just_enabled
             if active and cmd.push[k] and not s.pushing[k]:
                 s.pushing[k] = True
@@ -573,8 +589,9 @@ class SeikoRetargetingCore:
             elif s.pushing[k] and (not cmd.push[k] or not active):
                 s.pushing[k] = False
 
-    def _removals(self, s: RetargetingState) -> list:
-        """Removal of an unloaded disabling contact; progressive minimum-force raise."""
+    def _removals(self, s: RetargetingState, lambda_measured=None) -> list:
+        """Removal of an unloaded disabling contact (planned and, with foot_unload_n /
+        hand_unload_n, measured); progressive minimum-force raise."""
         removed = []
         for slot in self.layout:
             k = slot.index
@@ -582,7 +599,9 @@ class SeikoRetargetingCore:
                 continue
             fn = s.lam[slot.normal]
             if s.disabling[k]:
-                if fn < self.removal_threshold[k]:
+                if fn < self.removal_threshold[k] \
+                        and not self._waits_for_unload(s, slot, lambda_measured):
+                    s.unload_wait[k] = 0.0
                     s.enabled[k] = s.disabling[k] = False
                     s.lam[slot.wrench] = 0.0
                     s.w[slot.wrench] = 0.0
@@ -593,6 +612,23 @@ class SeikoRetargetingCore:
             elif s.f_min[k] < self.nominal_f_min[k] and fn > s.f_min[k] + 0.01:
                 s.f_min[k] = min(fn - 0.01, self.nominal_f_min[k])
         return removed
+
+    def _waits_for_unload(self, s: RetargetingState, slot, lambda_measured) -> bool:
+        """A planned-unloaded contact still measured above its unload threshold waits
+        (its lambda_d stays zero, the Controller's feedback (10) drives the measured
+        force there), until unload_timeout_s; a removal by the timeout is counted
+        (docs/decisions.md#removal-waits-for-the-measured-unload)."""
+        k = slot.index
+        threshold = self.unload_threshold[k]
+        # (a NaN reading does not hold a removal: not > threshold)
+        if threshold <= 0.0 or lambda_measured is None \
+                or not lambda_measured[slot.normal] > threshold:
+            return False
+        if s.unload_wait[k] >= self.config.unload_timeout_s:
+            s.unload_timeouts[k] += 1.0
+            return False
+        s.unload_wait[k] += self.dt
+        return True
 
     def _return_posture(self, s: RetargetingState, removed: bool) -> None:
         """posture_return_rate > 0: a removal frees what its contact held, and the
@@ -738,7 +774,7 @@ class SeikoRetargetingCore:
         c = self.config
         for slot in self.layout:
             k = slot.index
-            if s.disabling[k]:
+            if s.disabling[k] and s.unload_wait[k] == 0.0:
                 unloading = -s.w[slot.normal]
                 if unloading < c.stall_rate_fraction * self.rate_limit[slot.normal] \
                         and ramp >= 1.0:

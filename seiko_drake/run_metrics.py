@@ -119,6 +119,9 @@ def _qp_metrics(built: BuiltScenario, root, logs: dict) -> dict:
         "controller_qp_failures": ct_fail,
         "retargeting_qp_solves": int(rt_d[_diag_index(RT_DIAG, "qp_num_solves")]),
         "controller_qp_solves": int(ct_d[_diag_index(CTRL_DIAG, "qp_num_solves")]),
+        # removals made by the unload timeout while still measured loaded
+        "removals_before_unload": int(sum(
+            rt_d[i] for i, n in enumerate(RT_DIAG) if n.startswith("unload_timeouts_"))),
     }
     for name, timer in built.timers.items():
         s = timer.summary_ms()

@@ -413,3 +413,48 @@ def test_removal_smoothing_spreads_the_plans_jolt_at_a_removal_and_then_fades():
     for _ in range(int(round(2.0 / core.dt))):
         core._fade_smoothing(s, False)
     assert s.smoothing[0] == pytest.approx(0.0, abs=1e-9)
+
+
+def _remove_hand_measured(measured_n, **config):
+    """The right hand disabled from rest while its measured normal force is
+    measured_n(tick) (None: not measured): (tick of the removal or None, final state)."""
+    from seiko_drake.retargeting import RetargetingConfig
+    core = SeikoRetargetingCore(config=RetargetingConfig(**config))
+    s = core.initial_state(contacts=("left_foot", "right_foot", "right_hand"))
+    s.ramp[0] = 1.0
+    normal = core.layout.slot(RH).normal
+    for i in range(3000):
+        cmd = RetargetingCommand.zero()
+        cmd.contact_desired[RH] = 0.0
+        f = measured_n(i)
+        if f is not None:
+            cmd.lambda_measured = np.zeros(core.m)
+            cmd.lambda_measured[normal] = f
+        s, info = core.step(s, cmd)
+        assert info.success, (i, info.status, info.message)
+        if "right_hand" in info.removed:
+            return core, i, s
+        if s.unload_wait[RH] > 0.0:
+            # Waiting: the plan keeps the hand unloaded and fixed, not counted as stalled.
+            assert abs(s.lam[normal]) < core.removal_threshold[RH] and not info.stalled[RH]
+    return core, None, s
+
+
+def test_a_removal_waits_for_the_measured_unload_and_is_bounded_by_the_timeout():
+    # Off (the paper's removal at the plan's zero): a measured 20 N does not hold it.
+    core, off_at, s = _remove_hand_measured(lambda i: 20.0)
+    assert off_at is not None and s.unload_timeouts[RH] == 0.0
+    # On: the hand stays in contact at zero planned force until its measured force is at
+    # most hand_unload_n (here from tick off_at + 400), then it is removed.
+    core, at, s = _remove_hand_measured(lambda i: 20.0 if i < off_at + 400 else 1.5,
+                                        hand_unload_n=2.0)
+    assert at == off_at + 400 and s.unload_timeouts[RH] == 0.0 and s.unload_wait[RH] == 0.0
+    # Never unloaded: removed by the timeout (1 s = 500 ticks after the plan's zero) and
+    # counted; unmeasured (None) or NaN readings do not hold a removal.
+    core, at, s = _remove_hand_measured(lambda i: 20.0, hand_unload_n=2.0,
+                                        unload_timeout_s=1.0)
+    assert abs(at - (off_at + 500)) <= 1 and s.unload_timeouts[RH] == 1.0
+    for reading in (lambda i: None, lambda i: float("nan")):
+        core, at, s = _remove_hand_measured(reading, hand_unload_n=2.0)
+        assert at == off_at and s.unload_timeouts[RH] == 0.0
+

@@ -19,7 +19,7 @@ def test_structure(dut):
               for i in range(dut.num_input_ports())}
     assert inputs == {"velocity_command": 24, "admittance_velocity": 24, "pose_command": 28,
                       "pose_command_active": 4, "contact_desired": 4, "push_mode": 4,
-                      "push_force_rate": 4}
+                      "push_force_rate": 4, "lambda_measured": 18}
     outputs = {dut.get_output_port(i).get_name(): dut.get_output_port(i).size()
                for i in range(dut.num_output_ports())}
     assert outputs == {"q_d": 32, "theta_d": n, "theta_d_rate": n, "lambda_d": 18,

@@ -28,7 +28,11 @@ def diagnostics_names(layout: EffectorLayout) -> tuple[str, ...]:
     ) + tuple(
         # 1.0 while a requested contact removal cannot complete (the robot cannot
         # balance without that contact), per effector in layout order
-        f"stalled_{name}" for name in layout.names)
+        f"stalled_{name}" for name in layout.names) + tuple(
+        # seconds a planned-unloaded contact has waited for its measured unload, and
+        # the removals the unload timeout made (RetargetingConfig.unload_timeout_s)
+        f"unload_wait_{name}" for name in layout.names) + tuple(
+        f"unload_timeouts_{name}" for name in layout.names)
 
 
 class SeikoRetargeting(CommandInputPorts, LeafSystem):
@@ -45,6 +49,7 @@ class SeikoRetargeting(CommandInputPorts, LeafSystem):
         - contact_desired (optional)
         - push_mode (optional)
         - push_force_rate (optional)
+        - lambda_measured (optional)
         output_ports:
         - q_d
         - theta_d
@@ -66,7 +71,10 @@ class SeikoRetargeting(CommandInputPorts, LeafSystem):
     - ``pose_command`` (7 ne): per effector [qw qx qy qz x y z], used where
       ``pose_command_active`` (ne) is set;
     - ``contact_desired`` (ne): 1 = enable, 0 = disable, -1 (or unconnected) = no request;
-    - ``push_mode`` (ne): pushing-mode flags; ``push_force_rate`` (ne): N/s.
+    - ``push_mode`` (ne): pushing-mode flags; ``push_force_rate`` (ne): N/s;
+    - ``lambda_measured`` (m): the measured wrenches (the wrench filter's
+      lambda_filtered), read only by a removal that waits for the measured unload
+      (RetargetingConfig.foot_unload_n / hand_unload_n).
 
     Outputs (from the discrete state: no direct feedthrough, one-tick delay like
     hardware): ``q_d`` (nq, Drake order), ``theta_d`` and ``theta_d_rate`` (n),
@@ -113,6 +121,7 @@ class SeikoRetargeting(CommandInputPorts, LeafSystem):
             "contact_desired": self.DeclareVectorInputPort("contact_desired", ne),
             "push_mode": self.DeclareVectorInputPort("push_mode", ne),
             "push_force_rate": self.DeclareVectorInputPort("push_force_rate", ne),
+            "lambda_measured": self.DeclareVectorInputPort("lambda_measured", nw),
         }
         state_only = {self.xd_ticket()}
         sl = self._codec.slices
@@ -155,6 +164,9 @@ class SeikoRetargeting(CommandInputPorts, LeafSystem):
 
     def get_input_port_pose_command(self):
         return self._in["pose_command"]
+
+    def get_input_port_lambda_measured(self):
+        return self._in["lambda_measured"]
 
     def get_output_port_q_d(self):
         return self._out["q_d"]
@@ -229,7 +241,8 @@ class SeikoRetargeting(CommandInputPorts, LeafSystem):
             contact_desired=np.where(desired > 0.5, 1.0,
                                      np.where(desired > -0.5, 0.0, np.nan)),
             push=self._read(context, "push_mode", self._zero_flags) > 0.5,
-            push_rate=np.array(push_rate, dtype=float))
+            push_rate=np.array(push_rate, dtype=float),
+            lambda_measured=self._read(context, "lambda_measured", None))
 
     def _update(self, context, discrete_state):
         # Views of the context's vector (no copies): step() copies before it writes.
@@ -246,5 +259,9 @@ class SeikoRetargeting(CommandInputPorts, LeafSystem):
         out[kDiagnosticsSize] = s.ramp[0]
         out[kDiagnosticsSize + 1] = np.linalg.norm(core._base_residual(s))
         out[kDiagnosticsSize + 2] = s.projection[0]
-        out[kDiagnosticsSize + 3:] = (s.stall_time > core.config.stall_time_s).astype(float)
+        ne = self.layout.count
+        i = kDiagnosticsSize + 3
+        out[i:i + ne] = (s.stall_time > core.config.stall_time_s).astype(float)
+        out[i + ne:i + 2 * ne] = s.unload_wait
+        out[i + 2 * ne:] = s.unload_timeouts
         return out
