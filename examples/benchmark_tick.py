@@ -116,6 +116,8 @@ def load_ticks(path: Path, classes, templates=None) -> list:
     if templates is not None:
         for (cls, cols), tpl in zip(columns, templates):
             for k, v in cols.items():
+                if getattr(tpl, k) is None:
+                    continue      # an optional field the template leaves unset: as recorded
                 ref = np.asarray(getattr(tpl, k))
                 cols[k] = v.reshape((n,) + ref.shape).astype(ref.dtype, copy=False)
     return [tuple(cls(**{k: v[i].copy() for k, v in cols.items()}) for cls, cols in columns)
