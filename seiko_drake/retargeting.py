@@ -655,6 +655,8 @@ class SeikoRetargetingCore:
         """The removal smoothing's share: 1 at a removal, then down to 0 over
         removal_smoothing_s (terms.RemovalSmoothing weights |u - u_prev|^2 by it)."""
         c = self.config
+        if c.removal_smoothing_weight <= 0.0:
+            return
         if removed:
             s.smoothing[0] = 1.0
         elif s.smoothing[0] > 0.0:

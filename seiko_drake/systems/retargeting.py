@@ -108,6 +108,8 @@ class SeikoRetargeting(CommandInputPorts, LeafSystem):
         self._no_request = np.full(ne, -1.0)
         for default in (self._zero_twists, self._zero_flags, self._no_request):
             default.flags.writeable = False
+        # The measured wrenches are read only when a removal waits for them.
+        self._reads_measured = bool(np.any(core.unload_threshold > 0.0))
         s0 = core.initial_state(initial_theta, initial_contacts, R_WS=support_rotation)
         self._codec = core.codec
         self._state_index = self.DeclareDiscreteState(BasicVector(self._codec.pack(s0)))
@@ -242,7 +244,8 @@ class SeikoRetargeting(CommandInputPorts, LeafSystem):
                                      np.where(desired > -0.5, 0.0, np.nan)),
             push=self._read(context, "push_mode", self._zero_flags) > 0.5,
             push_rate=np.array(push_rate, dtype=float),
-            lambda_measured=self._read(context, "lambda_measured", None))
+            lambda_measured=self._read(context, "lambda_measured", None)
+            if self._reads_measured else None)
 
     def _update(self, context, discrete_state):
         # Views of the context's vector (no copies): step() copies before it writes.
