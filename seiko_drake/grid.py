@@ -50,7 +50,7 @@ from seiko_drake.grid_config import (
     REACH_MODES, VARIANTS, GridConfig, QuickGrid, TrialProtocol, load_grid_config,
 )
 from seiko_drake.grid_summary import (
-    mcnemar_exact_p, overall, paired_comparison, success_markdown, summarize,
+    grid_title, mcnemar_exact_p, overall, paired_comparison, success_markdown, summarize,
     write_heatmap, write_summaries,
 )
 from seiko_drake.grid_targets import (
@@ -69,7 +69,7 @@ __all__ = ["VARIANTS", "REACH_MODES", "TrialProtocol", "QuickGrid", "GridConfig"
            "trial_key", "row_key", "enumerate_trials", "trial_scenario", "run_trial",
            "trial_row", "read_trials_csv", "done_keys", "summarize", "mcnemar_exact_p",
            "paired_comparison", "overall", "write_summaries", "success_markdown",
-           "write_heatmap", "grid_campaign", "run_grid"]
+           "write_heatmap", "grid_title", "grid_campaign", "run_grid"]
 
 
 def _check_same_grid(out: Path, cfg: GridConfig) -> None:

@@ -11,7 +11,7 @@ from seiko_drake.grid_config import GridConfig
 from seiko_drake.grid_trials import read_trials_csv, row_key
 
 __all__ = ["summarize", "mcnemar_exact_p", "paired_comparison", "overall",
-           "write_summaries", "success_markdown", "write_heatmap"]
+           "write_summaries", "success_markdown", "write_heatmap", "grid_title"]
 
 
 def summarize(rows: typing.Iterable[dict], cfg: GridConfig | None = None) -> dict:
@@ -122,13 +122,26 @@ def write_summaries(out: str | Path, cfg: GridConfig | None = None) -> dict:
     variants = list(summary)
     pairs = [paired_comparison(rows, a, b) for i, a in enumerate(variants)
              for b in variants[:i]]
-    (out / "success.md").write_text(success_markdown(summary, pairs))
-    write_heatmap(summary, out / "heatmap.png")
+    title = grid_title(cfg)
+    (out / "success.md").write_text(success_markdown(summary, pairs, title=title))
+    write_heatmap(summary, out / "heatmap.png", title=title)
     return summary
 
 
-def success_markdown(summary: dict, pairs: typing.Sequence[dict] = ()) -> str:
-    lines = ["# Robustness grid (paper Fig. 7)", "",
+def grid_title(cfg: GridConfig | None = None) -> str:
+    """The summaries' title; it names the station's engine when it is not Drake's."""
+    engine = cfg.engine if cfg is not None else "drake"
+    if engine == "drake":
+        return "Robustness grid (paper Fig. 7)"
+    return f"Robustness grid (paper Fig. 7) on the {_ENGINE_NAMES.get(engine, engine)} station"
+
+
+_ENGINE_NAMES = {"mujoco": "MuJoCo"}
+
+
+def success_markdown(summary: dict, pairs: typing.Sequence[dict] = (), *,
+                     title: str = "Robustness grid (paper Fig. 7)") -> str:
+    lines = [f"# {title}", "",
              "Success = no fall (base drop > 0.25 m or tilt > 45 deg, `FallCriteria`), "
              "the sequence completed and, if the protocol sets `standing_drop_m`, the base "
              "within it of its initial height at the end. Cells: successes/trials.", ""]
@@ -175,7 +188,8 @@ def success_markdown(summary: dict, pairs: typing.Sequence[dict] = ()) -> str:
     return "\n".join(lines)
 
 
-def write_heatmap(summary: dict, path: str | Path) -> None:
+def write_heatmap(summary: dict, path: str | Path, *,
+                  title: str = "Robustness grid (paper Fig. 7)") -> None:
     """One panel per variant: success ratio over speed (x) and mass (y), like Fig. 7."""
     import matplotlib
     matplotlib.use("Agg")
@@ -207,7 +221,7 @@ def write_heatmap(summary: dict, path: str | Path) -> None:
             ax.set_ylabel("added left-hand mass [kg]")
     if im is not None:
         fig.colorbar(im, ax=list(axes[0]), label="success ratio", shrink=0.9)
-    fig.suptitle("Robustness grid (paper Fig. 7): successes / trials per cell")
+    fig.suptitle(f"{title}: successes / trials per cell")
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
 

@@ -231,6 +231,15 @@ def test_paired_comparison_pairs_only_common_trials():
     assert "| full vs no_torque_limits | 5 | 2 | 2 | 0 | 1 | 1 | 1 / 0, +0.50 s |" in md
 
 
+def test_summaries_name_the_engine_when_it_is_not_drake(tmp_path):
+    cfg, _ = grid.load_grid_config(GRIDS / "grid.yaml")
+    assert grid.grid_title(cfg) == grid.grid_title() == "Robustness grid (paper Fig. 7)"
+    mujoco = dataclasses.replace(cfg, engine="mujoco")
+    assert grid.grid_title(mujoco) == "Robustness grid (paper Fig. 7) on the MuJoCo station"
+    md = grid.success_markdown({"full": {}}, title=grid.grid_title(mujoco))
+    assert md.startswith("# Robustness grid (paper Fig. 7) on the MuJoCo station\n")
+
+
 # The quick grid end to end (CLI, local pool of 2, and on a Dask LocalCluster):
 # tests/test_cluster.py::test_quick_grid_on_a_local_cluster_is_the_pools.
 
