@@ -451,20 +451,27 @@ def test_trial_scenarios_are_the_recorded_ones():
 
 
 RESULTS = Path(__file__).resolve().parents[1] / "examples" / "results" / "grid"
+MUJOCO_RESULTS = RESULTS.parent / "grid_mujoco"
 
 
-def test_committed_grid_summaries_rebuild_byte_identical(tmp_path):
-    """examples/results/grid/: success.csv and success.md rebuilt from its trials.csv
-    are the committed ones; its trials used the targets of its targets.csv."""
+@pytest.mark.parametrize("folder, engine", [(RESULTS, "drake"), (MUJOCO_RESULTS, "mujoco")],
+                         ids=["drake", "mujoco"])
+def test_committed_grid_summaries_rebuild_byte_identical(tmp_path, folder, engine):
+    """examples/results/grid/ and grid_mujoco/: success.csv and success.md rebuilt from
+    the trials.csv are the committed ones; every trial of the grid is there, and ran
+    with the targets of the Drake grid's targets.csv (the targets are the
+    Retargeting's alone, so one file serves both engines)."""
     cfg, base = grid.load_grid_config(GRIDS / "grid.yaml")
-    assert (RESULTS / "grid_config.yaml").read_text() == yaml_dump_typed(cfg)
-    (tmp_path / "trials.csv").write_bytes((RESULTS / "trials.csv").read_bytes())
+    cfg = dataclasses.replace(cfg, engine=engine)
+    assert (folder / "grid_config.yaml").read_text() == yaml_dump_typed(cfg)
+    (tmp_path / "trials.csv").write_bytes((folder / "trials.csv").read_bytes())
     grid.write_summaries(tmp_path, cfg)
     for name in ("success.csv", "success.md"):
-        assert (tmp_path / name).read_bytes() == (RESULTS / name).read_bytes(), name
+        assert (tmp_path / name).read_bytes() == (folder / name).read_bytes(), name
+    assert (folder / "targets.csv").read_bytes() == (RESULTS / "targets.csv").read_bytes()
     targets = grid.read_targets_csv(RESULTS / "targets.csv", cfg)
     assert targets is not None
-    rows = grid.read_trials_csv(RESULTS / "trials.csv")
+    rows = grid.read_trials_csv(folder / "trials.csv")
     assert len(rows) == 750 and len(grid.done_keys(rows)) == 750
     trials = grid.enumerate_trials(cfg, base, targets)
     check_resumed_rows(rows, grid.grid_campaign(cfg, trials))   # raises if not
