@@ -2,8 +2,8 @@
 
 Two measurements, both engines side by side:
 
-1. One robustness-grid trial (default: 5 cm/s, 12 kg, trial 0, whose no_torque_limits
-   run falls in both engines and whose full run falls in Drake only), run with
+1. Robustness-grid trials (default: 5 cm/s, 12 kg, trial 0, whose no_torque_limits
+   run falls in both engines and whose full run falls in Drake only), each run with
    ``no_torque_limits`` and ``full`` on each station: the largest measured joint-torque
    ratio |tau| / tau_max, the measured centre of pressure of the left sole (its F/T in
    the sole frame: -tau_y / f_z) and how far the sole's origin rises off the ground
@@ -21,7 +21,6 @@ one ``mechanism_<trial>.png`` per trial into ``--out``:
         [--out examples/results/engine_mechanism] [--workers 2] [--grids-only]
 """
 import argparse
-import csv
 import json
 import re
 import tempfile
@@ -127,8 +126,9 @@ def account(run: dict) -> dict:
 
 def grid_pairs(folder: Path) -> dict:
     """no_torque_limits failed saturated -> what the full variant did (same trial)."""
-    rows = {(r["variant"], r["velocity_cm_s"], r["mass_kg"], r["trial"]): r
-            for r in csv.DictReader(open(folder / "trials.csv"))}
+    from seiko_drake.grid_trials import read_trials_csv, row_key
+    # keyed as the grid keys its rows (a later row of a key wins, as in its summaries)
+    rows = {row_key(r): r for r in read_trials_csv(folder / "trials.csv")}
     keys = [k[1:] for k in rows if k[0] == "full" and ("no_torque_limits",) + k[1:] in rows]
     out = {"pairs": len(keys), "ntl_failed_saturated": 0, "full_saturated": 0,
            "full_saturated_stood": 0, "full_below_limit": 0, "full_below_limit_stood": 0}

@@ -128,19 +128,22 @@ def write_summaries(out: str | Path, cfg: GridConfig | None = None) -> dict:
     return summary
 
 
+GRID_TITLE = "Robustness grid (paper Fig. 7)"
+
+
 def grid_title(cfg: GridConfig | None = None) -> str:
     """The summaries' title; it names the station's engine when it is not Drake's."""
     engine = cfg.engine if cfg is not None else "drake"
     if engine == "drake":
-        return "Robustness grid (paper Fig. 7)"
-    return f"Robustness grid (paper Fig. 7) on the {_ENGINE_NAMES.get(engine, engine)} station"
+        return GRID_TITLE
+    return f"{GRID_TITLE} on the {_ENGINE_NAMES.get(engine, engine)} station"
 
 
 _ENGINE_NAMES = {"mujoco": "MuJoCo"}
 
 
 def success_markdown(summary: dict, pairs: typing.Sequence[dict] = (), *,
-                     title: str = "Robustness grid (paper Fig. 7)") -> str:
+                     title: str = GRID_TITLE) -> str:
     lines = [f"# {title}", "",
              "Success = no fall (base drop > 0.25 m or tilt > 45 deg, `FallCriteria`), "
              "the sequence completed and, if the protocol sets `standing_drop_m`, the base "
@@ -189,7 +192,7 @@ def success_markdown(summary: dict, pairs: typing.Sequence[dict] = (), *,
 
 
 def write_heatmap(summary: dict, path: str | Path, *,
-                  title: str = "Robustness grid (paper Fig. 7)") -> None:
+                  title: str = GRID_TITLE) -> None:
     """One panel per variant: success ratio over speed (x) and mass (y), like Fig. 7."""
     import matplotlib
     matplotlib.use("Agg")
