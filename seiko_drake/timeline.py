@@ -62,7 +62,8 @@ class When:
     hold; docs/scenarios.md#state-sequenced-events):
 
     - ``near_target_m``: the effector (in q_d) is within this distance of the target of
-      its latest latched ``!MoveTo``;
+      its approach ``!MoveTo``: the last one listed before this event (file order), once
+      latched; without one listed before it, its latest latched ``!MoveTo``;
     - ``normal_force_n``: its measured normal force (the wrench filter's lambda_filtered,
       from the sensors) is at least this;
     - ``of``: the effector whose state the conditions read (default: the event's own),
@@ -231,6 +232,19 @@ def _previous_contact(contacts, e):
     same = [c for c in contacts if c.effector == e.effector]
     i = next(k for k, c in enumerate(same) if c is e)
     return same[i - 1] if i > 0 else None
+
+
+def _approach_move(events, moves, e) -> int | None:
+    """Index in ``moves`` of the approach MoveTo of conditional Contact e: the last
+    MoveTo of the effector its ``when`` reads that is listed before e in ``events``
+    (file order), or None (none listed before it, or no near_target_m)."""
+    if e.when is None or e.when.near_target_m is None:
+        return None
+    whose = e.effector if e.when.of is None else e.when.of
+    k = next(i for i, ev in enumerate(events) if ev is e)
+    before = [i for i, m in enumerate(moves) if m.effector == whose and
+              next(n for n, ev in enumerate(events) if ev is m) < k]
+    return before[-1] if before else None
 
 
 def _validate_when(tag, ev, others, names) -> None:
@@ -430,6 +444,7 @@ class CommandTimeline(CommandSourcePorts, LeafSystem):
         self._armed_after = [(p, None if p is None else index.get(id(p))) for p in
                              (_previous_contact(self._contact, e) for e in self._conditional)]
         self._move = [e for e in events if isinstance(e, MoveTo)]
+        self._approach = [_approach_move(events, self._move, e) for e in self._conditional]
         self._push = [e for e in events if isinstance(e, Push)]
         self._push_to = [e for e in events if isinstance(e, PushTo)]
         self._external = [e for e in events if isinstance(e, ExternalPush)]
@@ -638,7 +653,7 @@ class CommandTimeline(CommandSourcePorts, LeafSystem):
         for j, e in enumerate(self._conditional):
             since = self._armed_since(j, x_start, t)
             if x[base + j] < 0.0 and t >= e.time_s - _EPS and since is not None \
-                    and self._holds(ctx, e, x, q, since):
+                    and self._holds(ctx, j, x, q, since):
                 x[base + j] = t
         discrete_state.set_value(self._state_index, x)
 
@@ -683,17 +698,20 @@ class CommandTimeline(CommandSourcePorts, LeafSystem):
             sl = slice(MOVE_STATE_SIZE * i + 13, MOVE_STATE_SIZE * (i + 1))
             x[sl] = settle_step(off, X_1[:3, 3] - p, self._dt)
 
-    def _holds(self, ctx, e: Contact, x, q, since: float) -> bool:
-        """``e.when`` holds; near_target_m counts only a MoveTo latched at or after
-        ``since`` (when e was armed), not one that ended before its previous Contact."""
+    def _holds(self, ctx, j: int, x, q, since: float) -> bool:
+        """Conditional Contact j's ``when`` holds; near_target_m counts only its approach
+        MoveTo (:func:`_approach_move`) latched at or after ``since`` (when it was armed),
+        not one that ended before its previous Contact, nor a move listed after the
+        approach (a short lift right after a release would otherwise be "near" at
+        once, with the contact still loaded)."""
+        e = self._conditional[j]
         w = e.when
         assert w is not None
         whose = e.effector if w.of is None else w.of
         if w.near_target_m is not None:
-            latest = self._latched_moves(x).get(whose)
-            if latest is None or latest[1] < since - _EPS:
+            target = self._approach_target(j, whose, x, since)
+            if target is None:
                 return False
-            target = latest[3]
             _, p = self._model.effector_pose(whose, q)
             if np.linalg.norm(p - target[:3, 3]) > w.near_target_m:
                 return False
@@ -705,6 +723,20 @@ class CommandTimeline(CommandSourcePorts, LeafSystem):
             if lam[self.layout.slot(whose).normal] < w.normal_force_n:
                 return False
         return True
+
+    def _approach_target(self, j: int, whose: str, x, since: float):
+        """The target (4x4) of conditional Contact j's approach MoveTo if it has latched
+        at or after ``since``, else None."""
+        i = self._approach[j]
+        if i is None:
+            latest = self._latched_moves(x).get(whose)
+            if latest is None or latest[1] < since - _EPS:
+                return None
+            return latest[3]
+        t_latch, X_0, _ = unpack_move_state(x[MOVE_STATE_SIZE * i:MOVE_STATE_SIZE * (i + 1)])
+        if t_latch < 0.0 or t_latch < since - _EPS:
+            return None
+        return self._move_target(i, self._move[i], X_0)
 
     def sequencing_state(self, context) -> np.ndarray:
         """The latched start poses and trigger times in a context of this system."""

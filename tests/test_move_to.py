@@ -180,6 +180,31 @@ def test_a_chain_with_equal_events_waits_for_its_own_predecessor(model):
     assert desired == [1.0, 0.0, 1.0, 0.0, 0.0]    # one event per tick, in file order
 
 
+def test_an_enable_counts_only_its_approach_move_not_a_lift_before_it(model):
+    """Released, the left hand still reads 15 N and its first move is a 4 mm lift: the
+    enable (within 2 cm, 5 N) must not fire on that lift's target, only on the approach
+    listed just before it (the lowering, latched once the lift has ended its line)."""
+    events = [Contact(effector="left_hand", time_s=0.5, enable=False),
+              MoveTo(effector="left_hand", start_s=0.5, offset=[0.0, 0.0, 0.004],
+                     max_speed=0.002),
+              MoveTo(effector="left_hand", start_s=0.5, offset=[0.0, 0.0, -0.004],
+                     max_speed=0.002, after_previous_m=0.01),
+              Contact(effector="left_hand", time_s=0.5, enable=True,
+                      when=When(near_target_m=0.02, normal_force_n=5.0))]
+    tl, ctx, _ = _timeline_alone(model, events)
+    tl.get_input_port_contact_state().FixValue(ctx, np.zeros(12))   # the hand free
+    lam = np.zeros(18)
+    lam[14] = 15.0                       # still loaded: the lift has not unloaded it
+    tl.get_input_port_lambda_measured().FixValue(ctx, lam)
+    fired = []
+    for t in np.arange(1.0, 3.1, 0.002):          # the lift: 2 s from t = 1.0
+        _tick(tl, ctx, t)
+        ctx.SetTime(t + 0.001)
+        fired.append(tl.GetOutputPort("contact_desired").Eval(ctx)[2] == 1.0)
+    t_fired = 1.0 + 0.002 * fired.index(True)
+    assert 3.0 - 1e-9 <= t_fired <= 3.01    # after the lift's line, not at its latch
+
+
 def test_move_to_ends_within_1_mm_through_the_command_filters(model):
     """Open loop (the Retargeting alone): the left hand moves 10 cm forward and 5 cm up
     at 5 cm/s, then its contact is enabled once within 1 mm of the target."""
