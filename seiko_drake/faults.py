@@ -17,7 +17,7 @@ what a servo does with its command (:class:`ServoFaults`, between the station's
 ``desired_state`` input and the plant). Nothing else of the plant changes. Values held by
 a "frozen" fault are latched by a discrete update at ``start_s`` (one event per fault, no
 per-step cost); every other fault is a pure function of the time and the inputs. Without
-faults the station has neither system (no overhead). docs/scenarios.md#faults.
+faults the station has neither system (no overhead). docs/scenarios.md#faults-stationfaults.
 
 Each fault is armed by a numeric parameter of its system (1 by default: it acts over its
 interval; 0: it never does), so a Diagram can hold several faults and a run choose in its

@@ -1,6 +1,6 @@
 """Health monitor logic (issue 21): checks of the sensors, the servos and the QP status,
 and the policy that answers each fault. Pure numpy; the LeafSystem around it is
-:class:`seiko_drake.systems.health.HealthMonitor` (docs/scenarios.md#health-monitor).
+:class:`seiko_drake.systems.health.HealthMonitor` (docs/scenarios.md#health-monitor-pipelinehealth).
 
 Every 500 Hz tick :meth:`HealthCore.step` reads what the pipeline reads (the ReadModel's
 wrenches, the raw F/T readings, the encoders and joint torques), the servo command sent,

@@ -1,4 +1,5 @@
-"""The robot's start pose in a scenario: ``station.start`` (docs/scenarios.md#the-start).
+"""The robot's start pose in a scenario: ``station.start``
+(docs/scenarios.md#a-start-pose-stationstart).
 
 A start is a posture (joint angles over the robot file's default posture) and a base
 pose: its orientation (roll, pitch, yaw), its height, or neither (the height "settled":

@@ -103,9 +103,9 @@ class StationConfig:
     # common) surface under them, e.g. a stairs' step or a table top.
     start_on_props: bool = False
     # A start pose (posture, base orientation and height) instead of the default posture
-    # with level soles (seiko_drake.start, docs/scenarios.md#the-start).
+    # with level soles (seiko_drake.start, docs/scenarios.md#a-start-pose-stationstart).
     start: typing.Optional[StartPose] = None
-    # Injected sensor and servo faults (seiko_drake.faults, docs/scenarios.md#faults).
+    # Injected sensor and servo faults (seiko_drake.faults, docs/scenarios.md#faults-stationfaults).
     faults: typing.List[Fault] = dataclasses.field(default_factory=list)
     # MuJoCo's contact and solver parameters (engine: mujoco only).
     mujoco: MujocoConfig = dataclasses.field(default_factory=MujocoConfig)

@@ -59,7 +59,7 @@ class Velocity:
 @dataclasses.dataclass
 class When:
     """Conditions on the robot's state that a ``!Contact`` waits for (all given ones must
-    hold; docs/scenarios.md#state-sequenced-events):
+    hold; docs/scenarios.md#state-sequenced-contact-when):
 
     - ``near_target_m``: the effector (in q_d) is within this distance of the target of
       its approach ``!MoveTo``: the last one listed before this event (file order), once
