@@ -234,17 +234,22 @@ def _previous_contact(contacts, e):
     return same[i - 1] if i > 0 else None
 
 
-def _approach_move(events, moves, e) -> int | None:
-    """Index in ``moves`` of the approach MoveTo of conditional Contact e: the last
-    MoveTo of the effector its ``when`` reads that is listed before e in ``events``
-    (file order), or None (none listed before it, or no near_target_m)."""
+def _approach_move(events, e) -> int | None:
+    """Index among the MoveTo events (file order) of the approach MoveTo of conditional
+    Contact e: the last MoveTo of the effector its ``when`` reads that is listed before
+    e in ``events``, or None (none listed before it, or no near_target_m)."""
     if e.when is None or e.when.near_target_m is None:
         return None
     whose = e.effector if e.when.of is None else e.when.of
-    k = next(i for i, ev in enumerate(events) if ev is e)
-    before = [i for i, m in enumerate(moves) if m.effector == whose and
-              next(n for n, ev in enumerate(events) if ev is m) < k]
-    return before[-1] if before else None
+    approach, i = None, 0
+    for ev in events:
+        if ev is e:
+            return approach
+        if isinstance(ev, MoveTo):
+            if ev.effector == whose:
+                approach = i
+            i += 1
+    return approach
 
 
 def _validate_when(tag, ev, others, names) -> None:
@@ -444,7 +449,7 @@ class CommandTimeline(CommandSourcePorts, LeafSystem):
         self._armed_after = [(p, None if p is None else index.get(id(p))) for p in
                              (_previous_contact(self._contact, e) for e in self._conditional)]
         self._move = [e for e in events if isinstance(e, MoveTo)]
-        self._approach = [_approach_move(events, self._move, e) for e in self._conditional]
+        self._approach = [_approach_move(events, e) for e in self._conditional]
         self._push = [e for e in events if isinstance(e, Push)]
         self._push_to = [e for e in events if isinstance(e, PushTo)]
         self._external = [e for e in events if isinstance(e, ExternalPush)]
